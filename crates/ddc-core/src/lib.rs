@@ -1,0 +1,20 @@
+//! Shared types of ddc, in SI units (metres, radians), right-handed, y up.
+//!
+//! Every other crate speaks these types: `ddc-formats` produces them from files (converting
+//! millimetres and degrees at the boundary), `ddc-character` poses them, `ddc-render` draws
+//! them. The types hold data only; the maths lives in the crates that own it.
+
+pub mod camera;
+pub mod error;
+pub mod mesh;
+pub mod motion;
+pub mod skeleton;
+pub mod skin;
+
+pub use camera::Camera;
+pub use error::{ErrorKind, InputError, Location};
+pub use glam;
+pub use mesh::{Aabb, Mesh};
+pub use motion::Motion;
+pub use skeleton::{Dof, Joint, JointKind, Marker, ScalingJoint, Skeleton};
+pub use skin::Skin;

@@ -1,0 +1,14 @@
+//! Readers and writers for every file format ddc touches. Units are converted to SI (metres,
+//! radians) here, at the boundary, and nowhere else. Every reader returns
+//! [`ddc_core::InputError`] naming the file, the line (or glTF accessor) and the field; no
+//! reader panics on bad input and no writer leaves a half-written file (see [`atomic`]).
+
+pub mod atomic;
+pub mod bvh;
+pub mod gltf_import;
+pub mod obj;
+pub mod ply;
+pub mod skeletool;
+pub mod text;
+
+pub use ddc_core::{ErrorKind, InputError, Location};

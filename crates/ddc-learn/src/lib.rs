@@ -1,0 +1,2 @@
+//! Everything differentiable, on burn tensors: differentiable shading and image losses, the
+//! SAGC layer and networks, and (later) the training stages.
