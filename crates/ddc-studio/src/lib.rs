@@ -1,0 +1,1 @@
+//! The synthetic capture studio (ground truth for evaluation only).
