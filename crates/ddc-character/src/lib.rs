@@ -3,14 +3,35 @@
 //! This crate is the single source of truth that the differentiable code in `ddc-learn` is
 //! tested against.
 //!
-//! Shapes in the docs: `N` template vertices, `K` graph nodes, `J` joints, `D` DOFs, `B` skin
-//! bones. Units are SI (metres, radians).
+//! Shapes in the docs: `N` template vertices, `K` graph nodes, `E` graph edges, `J` joints,
+//! `D` DOFs, `B` skin bones. Units are SI (metres, radians).
+//!
+//! | module | contents |
+//! | --- | --- |
+//! | [`kinematics`] | DOFs → joint parameters → global joint transforms, bind transforms |
+//! | [`dualquat`], [`skinning`] | dual quaternions, LBS and DQS (Eq. 3) |
+//! | [`geodesic`], [`graph`] | mesh edge graph, Dijkstra, the embedded graph and w_ik |
+//! | [`rings`] | R-ring neighbourhoods and SAGC weights a_kl (Eq. 5–6) |
+//! | [`rigidity`] | s_i from segmentation labels, u_kl for ARAP (Eq. 9) |
+//! | [`deform`] | Euler angles, embedded deformation (Eq. 2) |
+//! | [`character`] | the [`Character`] bundle and its posing functions (Eq. 1) |
 
+pub mod character;
+pub mod deform;
 pub mod dualquat;
 pub mod error;
+pub mod geodesic;
+pub mod graph;
 pub mod kinematics;
+pub mod rigidity;
+pub mod rings;
 pub mod skinning;
 
+pub use character::{Character, CharacterParts, PoseBuffers};
+pub use deform::{embedded_deformation, euler_to_matrix, Deformation};
 pub use dualquat::DualQuat;
 pub use error::{CharacterError, Result};
+pub use geodesic::Adjacency;
+pub use graph::{EmbeddedGraph, GraphParams, VertexWeights};
+pub use rings::Rings;
 pub use skinning::{SkinWeights, Skinning, SkinningPose};

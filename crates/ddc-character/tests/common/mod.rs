@@ -130,3 +130,35 @@ pub fn twist_rig(mesh: &Mesh, h: f32) -> (Skeleton, Skin) {
     };
     (skeleton, skin)
 }
+
+/// A flat `nx × ny` grid in the xz plane with spacing `h`, two triangles per cell.
+pub fn grid(nx: usize, ny: usize, h: f32) -> Mesh {
+    let mut positions = Vec::new();
+    for j in 0..ny {
+        for i in 0..nx {
+            positions.push(Vec3::new(i as f32 * h, 0.0, j as f32 * h));
+        }
+    }
+    let id = |i: usize, j: usize| (j * nx + i) as u32;
+    let mut faces = Vec::new();
+    for j in 0..ny - 1 {
+        for i in 0..nx - 1 {
+            faces.push([id(i, j), id(i, j + 1), id(i + 1, j)]);
+            faces.push([id(i + 1, j), id(i, j + 1), id(i + 1, j + 1)]);
+        }
+    }
+    Mesh {
+        positions,
+        faces,
+        ..Default::default()
+    }
+}
+
+/// Two disjoint meshes as one.
+pub fn union(a: &Mesh, b: &Mesh) -> Mesh {
+    let off = a.positions.len() as u32;
+    let mut m = a.clone();
+    m.positions.extend_from_slice(&b.positions);
+    m.faces.extend(b.faces.iter().map(|f| f.map(|i| i + off)));
+    m
+}
