@@ -1,0 +1,361 @@
+//! The CPU rasterizer: triangle id, perspective-correct barycentrics and depth per pixel.
+//!
+//! Conventions (shared by every consumer of a [`Raster`]):
+//! - Buffers are row-major `[H * W]`; pixel `(x, y)` is index `y * W + x`; coverage is tested
+//!   at pixel centres `(x + 0.5, y + 0.5)` in the camera's pixel coordinates
+//!   ([`ddc_core::Camera::project`]).
+//! - `tri_id[i]` is the index into `faces` of the nearest covering triangle, or [`BACKGROUND`].
+//! - `bary[i]` are the perspective-correct barycentrics of the hit point, ordered like the
+//!   face's corners (`point = Σ_k bary[k] · positions[face[k]]`), summing to 1; `[0; 3]` on
+//!   background.
+//! - `depth[i]` is the hit point's camera-space `z` in metres; `+inf` on background.
+//! - Back faces: by default both sides are rasterised ([`CullMode::None`]), which silhouettes
+//!   of open or self-intersecting meshes need; [`CullMode::Back`] culls faces whose
+//!   counter-clockwise normal points away from the camera.
+//! - Near plane: fragments nearer than [`RasterOptions::near`] are discarded; triangles
+//!   crossing the plane are rasterised exactly where they are in front of it (homogeneous
+//!   rasterization, see `setup.rs`), triangles wholly behind it are skipped.
+//! - Skipped silently (never a panic): faces with an index out of range or a non-finite
+//!   vertex, and faces with zero area seen from the camera.
+//! - Ties: a pixel exactly on an edge shared by two triangles belongs to exactly one of them;
+//!   equal depths go to the lower face index. The result is deterministic and independent of
+//!   the number of threads.
+//!
+//! Implementation: vertices go once through `K (R p + t)`, triangles are set up in parallel,
+//! binned (counting sort, face order kept) into bands of [`BAND_ROWS`] rows, and the bands
+//! are rasterised in parallel with rayon, each into its own disjoint slice of the output. The
+//! inner loop only tests coverage and inverse depth; barycentrics and depth are resolved
+//! once per pixel afterwards, for the winning triangle only.
+
+mod naive;
+mod setup;
+
+pub use naive::rasterize_naive;
+
+use crate::image::Mask;
+use ddc_core::Camera;
+use glam::{DVec3, Vec3};
+use rayon::prelude::*;
+use setup::TriSetup;
+
+/// `tri_id` of a pixel that no triangle covers.
+pub const BACKGROUND: u32 = u32::MAX;
+
+/// Rows per band of the parallel rasterizer: small enough for load balance on a few cores,
+/// large enough that most small triangles touch one band.
+pub const BAND_ROWS: u32 = 16;
+
+/// Which triangles to skip by orientation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum CullMode {
+    /// Rasterise both sides (the default: silhouettes must not depend on winding).
+    #[default]
+    None,
+    /// Skip faces whose counter-clockwise normal points away from the camera.
+    Back,
+    /// Skip faces whose counter-clockwise normal points towards the camera.
+    Front,
+}
+
+/// Options of [`rasterize`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RasterOptions {
+    /// Orientation culling; default [`CullMode::None`].
+    pub cull: CullMode,
+    /// Near plane in metres (camera z); fragments nearer are discarded. Default 1e-3;
+    /// values below 1e-6 (or non-finite) are raised to 1e-6.
+    pub near: f32,
+}
+
+impl Default for RasterOptions {
+    fn default() -> Self {
+        RasterOptions {
+            cull: CullMode::None,
+            near: 1e-3,
+        }
+    }
+}
+
+/// The nearest surface per pixel. All buffers are `[H * W]`, row-major.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Raster {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// Face index of the visible triangle, or [`BACKGROUND`]: `[H * W]`.
+    pub tri_id: Vec<u32>,
+    /// Perspective-correct barycentrics in the face's corner order, `[0; 3]` on background:
+    /// `[H * W]`.
+    pub bary: Vec<[f32; 3]>,
+    /// Camera-space depth `z` in metres, `+inf` on background: `[H * W]`.
+    pub depth: Vec<f32>,
+}
+
+/// One covered pixel of a [`Raster`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fragment {
+    /// Face index.
+    pub tri: u32,
+    /// Perspective-correct barycentrics in corner order.
+    pub bary: [f32; 3],
+    /// Camera depth in metres.
+    pub depth: f32,
+}
+
+impl Raster {
+    /// An all-background raster of `width × height`.
+    pub fn empty(width: u32, height: u32) -> Raster {
+        let n = width as usize * height as usize;
+        Raster {
+            width,
+            height,
+            tri_id: vec![BACKGROUND; n],
+            bary: vec![[0.0; 3]; n],
+            depth: vec![f32::INFINITY; n],
+        }
+    }
+
+    /// Coverage mask: `true` where a triangle is visible.
+    pub fn mask(&self) -> Mask {
+        Mask {
+            width: self.width,
+            height: self.height,
+            data: self.tri_id.iter().map(|&t| t != BACKGROUND).collect(),
+        }
+    }
+
+    /// The fragment at pixel `(x, y)`, or `None` on background or outside the image.
+    pub fn fragment(&self, x: u32, y: u32) -> Option<Fragment> {
+        if x >= self.width || y >= self.height {
+            return None;
+        }
+        let i = y as usize * self.width as usize + x as usize;
+        let tri = *self.tri_id.get(i)?;
+        (tri != BACKGROUND).then(|| Fragment {
+            tri,
+            bary: self.bary[i],
+            depth: self.depth[i],
+        })
+    }
+
+    /// Number of covered pixels.
+    pub fn covered_count(&self) -> usize {
+        self.tri_id.iter().filter(|&&t| t != BACKGROUND).count()
+    }
+
+    fn reset(&mut self, width: u32, height: u32) {
+        let n = width as usize * height as usize;
+        self.width = width;
+        self.height = height;
+        // Contents are overwritten band by band; only the lengths matter here.
+        self.tri_id.resize(n, BACKGROUND);
+        self.bary.resize(n, [0.0; 3]);
+        self.depth.resize(n, f32::INFINITY);
+    }
+}
+
+/// Rasterises `faces: [F]` over `positions: [N]` (world, metres) into `camera`'s image.
+/// See the module documentation for every convention. Allocates a new [`Raster`]; use a
+/// [`Rasterizer`] to reuse buffers across calls.
+pub fn rasterize(
+    camera: &Camera,
+    positions: &[Vec3],
+    faces: &[[u32; 3]],
+    opts: &RasterOptions,
+) -> Raster {
+    let mut out = Raster::default();
+    Rasterizer::default().rasterize_into(camera, positions, faces, opts, &mut out);
+    out
+}
+
+/// Reusable scratch buffers for repeated rasterization (no allocation after the first call
+/// of a given size).
+#[derive(Debug, Default)]
+pub struct Rasterizer {
+    hp: Vec<DVec3>,
+    setups: Vec<Option<TriSetup>>,
+    band_start: Vec<u32>,
+    bins: Vec<u32>,
+}
+
+/// `1 / near` after sanitising `near`.
+pub(crate) fn inv_near(opts: &RasterOptions) -> f64 {
+    let near = if opts.near.is_finite() && opts.near > 1e-6 {
+        opts.near
+    } else {
+        1e-6
+    };
+    1.0 / near as f64
+}
+
+/// Sign of `det K` (normally +1), which decides what "front-facing" means for `det M`.
+pub(crate) fn k_sign(camera: &Camera) -> f64 {
+    let (fx, fy, ..) = camera.focal_center();
+    if fx * fy < 0.0 {
+        -1.0
+    } else {
+        1.0
+    }
+}
+
+/// Options with the near plane sanitised, as the setup expects.
+pub(crate) fn sanitised(opts: &RasterOptions) -> RasterOptions {
+    RasterOptions {
+        near: (1.0 / inv_near(opts)) as f32,
+        ..*opts
+    }
+}
+
+impl Rasterizer {
+    /// Like [`rasterize`], writing into `out` (resized as needed) and reusing scratch memory.
+    pub fn rasterize_into(
+        &mut self,
+        camera: &Camera,
+        positions: &[Vec3],
+        faces: &[[u32; 3]],
+        opts: &RasterOptions,
+        out: &mut Raster,
+    ) {
+        let (w, h) = (camera.width, camera.height);
+        out.reset(w, h);
+        if w == 0 || h == 0 {
+            return;
+        }
+        let opts = sanitised(opts);
+        let inv_near = inv_near(&opts);
+        let ks = k_sign(camera);
+        setup::homogeneous(camera, positions, &mut self.hp);
+        let hp = &self.hp;
+        faces
+            .par_iter()
+            .with_min_len(512)
+            .map(|&f| setup::setup(hp, f, w, h, &opts, ks))
+            .collect_into_vec(&mut self.setups);
+        self.bin(h);
+
+        let band_px = (BAND_ROWS * w) as usize;
+        let (setups, band_start, bins) = (&self.setups, &self.band_start, &self.bins);
+        out.tri_id
+            .par_chunks_mut(band_px)
+            .zip(out.depth.par_chunks_mut(band_px))
+            .zip(out.bary.par_chunks_mut(band_px))
+            .enumerate()
+            .for_each(|(b, ((ids, depth), bary))| {
+                let list = &bins[band_start[b] as usize..band_start[b + 1] as usize];
+                let y0 = b as u32 * BAND_ROWS;
+                raster_band(setups, list, y0, w, inv_near, ids, depth);
+                resolve_band(setups, y0, w, ids, depth, bary);
+            });
+    }
+
+    /// Counting sort of the set-up faces into bands, keeping face order inside each band.
+    fn bin(&mut self, height: u32) {
+        let bands = height.div_ceil(BAND_ROWS) as usize;
+        self.band_start.clear();
+        self.band_start.resize(bands + 1, 0);
+        for t in self.setups.iter().flatten() {
+            for b in t.y0 / BAND_ROWS..=t.y1 / BAND_ROWS {
+                self.band_start[b as usize + 1] += 1;
+            }
+        }
+        for b in 0..bands {
+            self.band_start[b + 1] += self.band_start[b];
+        }
+        let total = self.band_start[bands] as usize;
+        self.bins.clear();
+        self.bins.resize(total, 0);
+        let mut fill: Vec<u32> = self.band_start[..bands].to_vec();
+        for (i, t) in self.setups.iter().enumerate() {
+            if let Some(t) = t {
+                for b in t.y0 / BAND_ROWS..=t.y1 / BAND_ROWS {
+                    let slot = &mut fill[b as usize];
+                    self.bins[*slot as usize] = i as u32;
+                    *slot += 1;
+                }
+            }
+        }
+    }
+}
+
+/// Coverage and depth test of the band starting at row `y0`; `depth` holds inverse depth
+/// (0 = empty) until [`resolve_band`].
+fn raster_band(
+    setups: &[Option<TriSetup>],
+    list: &[u32],
+    y0: u32,
+    w: u32,
+    inv_near: f64,
+    ids: &mut [u32],
+    izbuf: &mut [f32],
+) {
+    ids.fill(BACKGROUND);
+    izbuf.fill(0.0);
+    let rows = (ids.len() / w as usize) as u32;
+    let y_end = y0 + rows - 1;
+    for &f in list {
+        let Some(t) = &setups[f as usize] else {
+            continue;
+        };
+        let r = &t.rows;
+        for y in t.y0.max(y0)..=t.y1.min(y_end) {
+            let py = y as f64 + 0.5;
+            let row = [
+                r[0][1] * py + r[0][2],
+                r[1][1] * py + r[1][2],
+                r[2][1] * py + r[2][2],
+            ];
+            let base = ((y - y0) * w) as usize;
+            let (x0, x1) = (t.x0 as usize, t.x1 as usize);
+            let id_row = &mut ids[base + x0..=base + x1];
+            let iz_row = &mut izbuf[base + x0..=base + x1];
+            for (k, (id, iz)) in id_row.iter_mut().zip(iz_row.iter_mut()).enumerate() {
+                let px = (x0 + k) as f64 + 0.5;
+                let e = [
+                    r[0][0] * px + row[0],
+                    r[1][0] * px + row[1],
+                    r[2][0] * px + row[2],
+                ];
+                if let Some(z) = t.fragment(e, inv_near) {
+                    // Compared at f32 precision (0.2 µm at 3 m), exactly as the reference.
+                    let z = z as f32;
+                    if z > *iz {
+                        *iz = z;
+                        *id = f;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Turns inverse depth into depth and computes the winning triangle's barycentrics.
+fn resolve_band(
+    setups: &[Option<TriSetup>],
+    y0: u32,
+    w: u32,
+    ids: &[u32],
+    depth: &mut [f32],
+    bary: &mut [[f32; 3]],
+) {
+    for (i, ((&id, d), b)) in ids
+        .iter()
+        .zip(depth.iter_mut())
+        .zip(bary.iter_mut())
+        .enumerate()
+    {
+        match setups.get(id as usize).and_then(|t| t.as_ref()) {
+            Some(t) if id != BACKGROUND => {
+                let x = (i % w as usize) as f64 + 0.5;
+                let y = (y0 + (i / w as usize) as u32) as f64 + 0.5;
+                let e = t.edges(x, y);
+                *b = TriSetup::bary(e);
+                *d = (1.0 / ((e[0] + e[1] + e[2]) * t.inv_d)) as f32;
+            }
+            _ => {
+                *b = [0.0; 3];
+                *d = f32::INFINITY;
+            }
+        }
+    }
+}
