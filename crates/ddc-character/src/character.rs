@@ -124,6 +124,16 @@ impl Character {
         self.skeleton.dofs.len()
     }
 
+    /// Per-node rigidity `[K]` (mean s_i of the attached vertices; [`crate::rigidity`]).
+    pub fn node_rigidity(&self) -> Result<Vec<f32>> {
+        crate::rigidity::node_rigidity(&self.graph, &self.rigidity)
+    }
+
+    /// ARAP weights u_kl per graph edge `[E]` ([`crate::rigidity::edge_rigidity`]).
+    pub fn edge_rigidity(&self) -> Result<Vec<f32>> {
+        crate::rigidity::edge_rigidity(&self.graph, &self.rigidity)
+    }
+
     /// Per-bone skinning transforms S_b(θ) `[B]` for DOF values `dofs: [≤ D]`.
     pub fn skinning_pose(&self, dofs: &[f32]) -> Result<SkinningPose> {
         let mut buffers = PoseBuffers::new(self);
@@ -287,4 +297,20 @@ impl PoseBuffers {
             self.canonical.len(),
         )
     }
+}
+
+/// The all-in-one deformation function C (Eq. 1): `character` posed by `dofs: [≤ D]` with
+/// global translation `z`, deformed by `deformation` (A `[K]`, T `[K]`, D `[N]`) when given,
+/// skinned with `method`. Returns v `[N]`. For repeated frames use [`Character::pose_into`].
+pub fn pose_character(
+    character: &Character,
+    dofs: &[f32],
+    z: Vec3,
+    deformation: Option<&Deformation<'_>>,
+    method: Skinning,
+) -> Result<Vec<Vec3>> {
+    let mut buffers = PoseBuffers::new(character);
+    let mut out = vec![Vec3::ZERO; character.vertex_count()];
+    character.pose_into(dofs, z, deformation, method, &mut buffers, &mut out)?;
+    Ok(out)
 }

@@ -39,6 +39,12 @@ impl Adjacency {
         Ok(Self::from_lists_unchecked(lists))
     }
 
+    /// The vertex adjacency of a mesh (its face edges): the mesh-side input of [`crate::Rings`]
+    /// for DeltaNet.
+    pub fn from_mesh(mesh: &Mesh) -> Result<Adjacency> {
+        Self::from_edges(mesh.vertex_count(), &mesh.edges())
+    }
+
     /// From per-node neighbour lists `[N][*]` (e.g. [`Mesh::adjacency`]), made symmetric.
     pub fn from_lists(lists: &[Vec<u32>]) -> Result<Adjacency> {
         let edges: Vec<(u32, u32)> = lists

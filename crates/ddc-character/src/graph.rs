@@ -99,6 +99,11 @@ impl EmbeddedGraph {
         self.positions.len()
     }
 
+    /// N_n(k): node k's neighbours, ascending.
+    pub fn node_neighbors(&self, k: usize) -> &[u32] {
+        self.neighbors.neighbors(k)
+    }
+
     /// From a graph mesh (e.g. the decimated graph OBJ): its vertices are the nodes (rest
     /// positions as given), its face edges the graph edges.
     pub fn from_graph_mesh(template: &Mesh, graph: &Mesh) -> Result<EmbeddedGraph> {

@@ -27,7 +27,7 @@ pub mod rigidity;
 pub mod rings;
 pub mod skinning;
 
-pub use character::{Character, CharacterParts, PoseBuffers};
+pub use character::{pose_character, Character, CharacterParts, PoseBuffers};
 pub use deform::{embedded_deformation, euler_to_matrix, Deformation};
 pub use dualquat::DualQuat;
 pub use error::{CharacterError, Result};
