@@ -39,6 +39,17 @@ pub struct GraphParams {
     pub seed: u64,
 }
 
+impl GraphParams {
+    /// The paper's ratio of about one node per ten vertices (500 on 5,000), at most 500 and
+    /// at least 1.
+    pub fn for_vertex_count(n: usize) -> GraphParams {
+        GraphParams {
+            target_nodes: (n / 10).clamp(1, 500),
+            seed: 0,
+        }
+    }
+}
+
 impl Default for GraphParams {
     fn default() -> Self {
         GraphParams {

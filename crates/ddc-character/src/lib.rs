@@ -15,6 +15,7 @@
 //! | [`rigidity`] | s_i from segmentation labels, u_kl for ARAP (Eq. 9) |
 //! | [`deform`] | Euler angles, embedded deformation (Eq. 2) |
 //! | [`character`] | the [`Character`] bundle and its posing functions (Eq. 1) |
+//! | [`load`] | [`Character::load`] for `.character` and `.glb`/`.gltf` files |
 
 pub mod character;
 pub mod deform;
@@ -23,6 +24,7 @@ pub mod error;
 pub mod geodesic;
 pub mod graph;
 pub mod kinematics;
+pub mod load;
 pub mod rigidity;
 pub mod rings;
 pub mod skinning;
@@ -33,5 +35,6 @@ pub use dualquat::DualQuat;
 pub use error::{CharacterError, Result};
 pub use geodesic::Adjacency;
 pub use graph::{EmbeddedGraph, GraphParams, VertexWeights};
+pub use load::LoadOptions;
 pub use rings::Rings;
 pub use skinning::{SkinWeights, Skinning, SkinningPose};
