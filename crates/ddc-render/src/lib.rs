@@ -1,17 +1,38 @@
 //! Framework-free rendering: CPU rasterizer, distance transforms, boundary vertices,
 //! spherical-harmonics shading, and the image metrics (IoU, MSE, SSIM).
 //!
-//! Everything here works on plain slices and [`Image`]s; the differentiable versions in
-//! `ddc-learn` are tested against these.
+//! Everything here works on plain slices and [`Image`]s (row-major `[H * W]`, pixel
+//! centres at integer + 0.5); the differentiable versions in `ddc-learn` are tested against
+//! these. Main entry points:
+//! - [`rasterize`] → [`Raster`] (triangle id, perspective-correct barycentrics, depth);
+//! - [`shade()`] / [`render_rgb`] (SH-lit Lambertian, supersampled anti-aliasing);
+//! - [`boundary_vertices`], [`dt::contour_distance`] for the silhouette loss;
+//! - [`metrics::compare`], [`metrics::iou`], [`metrics::amviou`], [`metrics::mse`],
+//!   [`metrics::ssim`]; PNG I/O in [`io`]; [`bench::raster`].
 #![warn(missing_docs)]
 
+pub mod bench;
+pub mod boundary;
 pub mod camera;
+pub mod dt;
 pub mod error;
 pub mod image;
+pub mod interp;
+pub mod io;
+pub mod metrics;
 pub mod procedural;
 pub mod raster;
+pub mod sh;
+pub mod shade;
+pub mod texture;
 
+pub use boundary::{boundary_vertices, BoundaryOptions};
 pub use camera::{project_with_jacobian, supersampled, Projection};
 pub use error::RenderError;
 pub use image::{GrayImage, Image, Mask, RgbImage};
+pub use metrics::{compare, Comparison};
 pub use raster::{rasterize, CullMode, Fragment, Raster, RasterOptions, Rasterizer, BACKGROUND};
+pub use sh::{sh_basis, ShLighting};
+pub use shade::{
+    render_rgb, shade, Albedo, NormalSpace, RenderOptions, ShadeOptions, Shaded, Surface,
+};

@@ -309,23 +309,43 @@ fn raster_band(
             let (x0, x1) = (t.x0 as usize, t.x1 as usize);
             let id_row = &mut ids[base + x0..=base + x1];
             let iz_row = &mut izbuf[base + x0..=base + x1];
-            for (k, (id, iz)) in id_row.iter_mut().zip(iz_row.iter_mut()).enumerate() {
-                let px = (x0 + k) as f64 + 0.5;
-                let e = [
-                    r[0][0] * px + row[0],
-                    r[1][0] * px + row[1],
-                    r[2][0] * px + row[2],
-                ];
-                if let Some(z) = t.fragment(e, inv_near) {
-                    // Compared at f32 precision (0.2 µm at 3 m), exactly as the reference.
-                    let z = z as f32;
-                    if z > *iz {
-                        *iz = z;
-                        *id = f;
-                    }
-                }
-            }
+            span(t, row, x0 as f64 + 0.5, f, inv_near, id_row, iz_row);
         }
+    }
+}
+
+/// One row of one triangle, branch-free so that it vectorises: the same arithmetic as
+/// [`TriSetup::edges`] and [`TriSetup::fragment`] (so results match the reference bit for
+/// bit), with the depth compared at f32 precision (0.2 µm at 3 m).
+#[inline(always)]
+fn span(
+    t: &TriSetup,
+    row: [f64; 3],
+    px0: f64,
+    f: u32,
+    inv_near: f64,
+    ids: &mut [u32],
+    izs: &mut [f32],
+) {
+    let r = &t.rows;
+    let (a0, a1, a2) = (r[0][0], r[1][0], r[2][0]);
+    let (t0, t1, t2) = (t.tie[0], t.tie[1], t.tie[2]);
+    let mut px = px0;
+    for (id, iz) in ids.iter_mut().zip(izs.iter_mut()) {
+        let e0 = a0 * px + row[0];
+        let e1 = a1 * px + row[1];
+        let e2 = a2 * px + row[2];
+        let inside = ((e0 > 0.0) | (t0 & (e0 == 0.0)))
+            & ((e1 > 0.0) | (t1 & (e1 == 0.0)))
+            & ((e2 > 0.0) | (t2 & (e2 == 0.0)));
+        let z = (e0 + e1 + e2) * t.inv_d;
+        let z32 = z as f32;
+        let ok = inside & (z <= inv_near) & (z > 0.0) & (z32 > *iz);
+        // Select through bit masks: keeps the loop free of unpredictable branches.
+        let m = (ok as u32).wrapping_neg();
+        *iz = f32::from_bits((iz.to_bits() & !m) | (z32.to_bits() & m));
+        *id = (*id & !m) | (f & m);
+        px += 1.0;
     }
 }
 
@@ -338,24 +358,28 @@ fn resolve_band(
     depth: &mut [f32],
     bary: &mut [[f32; 3]],
 ) {
-    for (i, ((&id, d), b)) in ids
-        .iter()
-        .zip(depth.iter_mut())
-        .zip(bary.iter_mut())
+    let w = w as usize;
+    for (r, ((ids, depth), bary)) in ids
+        .chunks(w)
+        .zip(depth.chunks_mut(w))
+        .zip(bary.chunks_mut(w))
         .enumerate()
     {
-        match setups.get(id as usize).and_then(|t| t.as_ref()) {
-            Some(t) if id != BACKGROUND => {
-                let x = (i % w as usize) as f64 + 0.5;
-                let y = (y0 + (i / w as usize) as u32) as f64 + 0.5;
-                let e = t.edges(x, y);
-                *b = TriSetup::bary(e);
-                *d = (1.0 / ((e[0] + e[1] + e[2]) * t.inv_d)) as f32;
+        let y = (y0 as usize + r) as f64 + 0.5;
+        let mut x = 0.5;
+        for ((&id, d), b) in ids.iter().zip(depth.iter_mut()).zip(bary.iter_mut()) {
+            match setups.get(id as usize) {
+                Some(Some(t)) => {
+                    let e = t.edges(x, y);
+                    *b = TriSetup::bary(e);
+                    *d = (1.0 / ((e[0] + e[1] + e[2]) * t.inv_d)) as f32;
+                }
+                _ => {
+                    *b = [0.0; 3];
+                    *d = f32::INFINITY;
+                }
             }
-            _ => {
-                *b = [0.0; 3];
-                *d = f32::INFINITY;
-            }
+            x += 1.0;
         }
     }
 }

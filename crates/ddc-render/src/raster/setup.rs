@@ -161,6 +161,48 @@ fn bbox(p: [DVec3; 3], near: f64, width: u32, height: u32) -> Option<(u32, u32, 
         lo = lo.min(s);
         hi = hi.max(s);
     };
+    if p.iter().all(|q| q.z > near) {
+        // Common case: no clipping.
+        for q in p {
+            add(q);
+        }
+    } else {
+        clip_near(p, near, &mut add);
+    }
+    if !(lo.is_finite() && hi.is_finite()) {
+        return None;
+    }
+    const HAIR: f64 = 1e-3;
+    let (w, h) = (width as f64, height as f64);
+    // Clamp in float first so huge coordinates never overflow the integer conversion; after
+    // the clamp, truncation toward zero is floor/ceil for the signs that remain.
+    let fx0 = ceil_nonneg((lo.x - 0.5 - HAIR).clamp(0.0, w));
+    let fy0 = ceil_nonneg((lo.y - 0.5 - HAIR).clamp(0.0, h));
+    let fx1 = floor_ge_m1((hi.x - 0.5 + HAIR).clamp(-1.0, w - 1.0));
+    let fy1 = floor_ge_m1((hi.y - 0.5 + HAIR).clamp(-1.0, h - 1.0));
+    if fx1 < fx0 || fy1 < fy0 {
+        return None;
+    }
+    Some((fx0 as u32, fy0 as u32, fx1 as u32, fy1 as u32))
+}
+
+/// `ceil(v)` for `v ≥ 0`.
+fn ceil_nonneg(v: f64) -> i64 {
+    let t = v as i64;
+    t + ((t as f64) < v) as i64
+}
+
+/// `floor(v)` for `v ≥ −1`.
+fn floor_ge_m1(v: f64) -> i64 {
+    if v < 0.0 {
+        -1
+    } else {
+        v as i64
+    }
+}
+
+/// Feeds `add` the vertices of the triangle clipped to `z ≥ near`.
+fn clip_near(p: [DVec3; 3], near: f64, add: &mut impl FnMut(DVec3)) {
     for i in 0..3 {
         let (a, b) = (p[i], p[(i + 1) % 3]);
         if a.z > near {
@@ -173,18 +215,4 @@ fn bbox(p: [DVec3; 3], near: f64, width: u32, height: u32) -> Option<(u32, u32, 
             add(q);
         }
     }
-    if !(lo.is_finite() && hi.is_finite()) {
-        return None;
-    }
-    const HAIR: f64 = 1e-3;
-    let (w, h) = (width as f64, height as f64);
-    // Clamp in float first so huge coordinates never overflow the integer conversion.
-    let fx0 = (lo.x - 0.5 - HAIR).ceil().clamp(0.0, w);
-    let fy0 = (lo.y - 0.5 - HAIR).ceil().clamp(0.0, h);
-    let fx1 = (hi.x - 0.5 + HAIR).floor().clamp(-1.0, w - 1.0);
-    let fy1 = (hi.y - 0.5 + HAIR).floor().clamp(-1.0, h - 1.0);
-    if fx1 < fx0 || fy1 < fy0 {
-        return None;
-    }
-    Some((fx0 as u32, fy0 as u32, fx1 as u32, fy1 as u32))
 }
