@@ -44,7 +44,7 @@ pub fn read_obj_scaled(path: &Path, unit_scale: f32) -> Result<Mesh> {
     let mut any_normal = false;
     let mut has_color: Option<bool> = None;
     let mut face_uvs: Vec<Option<[u32; 3]>> = Vec::new();
-    let scale = f64::from(unit_scale);
+    let scale = decimal(unit_scale);
     while let Some(full) = r.next_line() {
         // Inline comments: everything after `#`.
         let text = full.text.split('#').next().unwrap_or("");
@@ -153,6 +153,12 @@ fn finite(l: &Line, v: f32, field: &str) -> Result<f32> {
             "value overflows f32 after scaling",
         ))
     }
+}
+
+/// `v` as the f64 of its shortest decimal form: 0.001f32 → 0.001, not 0.0010000000474…, so
+/// that millimetre values survive the round trip exactly.
+fn decimal(v: f32) -> f64 {
+    v.to_string().parse().unwrap_or(f64::from(v))
 }
 
 fn check_scale(path: &Path, unit_scale: f32) -> Result<()> {
@@ -264,8 +270,8 @@ pub fn write_obj_scaled(path: &Path, mesh: &Mesh, unit_scale: f32) -> Result<()>
         crate::atomic::write_atomic(&dir.join(&mtl_name), |w| w.write_all(mtl.as_bytes()))?;
         let _ = writeln!(s, "mtllib ./{mtl_name}");
     }
-    let inv = 1.0 / f64::from(unit_scale);
-    let unscale = |v: f32| ((f64::from(v) * inv) as f32).to_string();
+    let scale = decimal(unit_scale);
+    let unscale = |v: f32| ((f64::from(v) / scale) as f32).to_string();
     for (i, p) in mesh.positions.iter().enumerate() {
         let _ = write!(s, "v {} {} {}", unscale(p.x), unscale(p.y), unscale(p.z));
         if colors {
