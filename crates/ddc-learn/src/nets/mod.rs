@@ -1,0 +1,1 @@
+//! SAGCN networks (being written)
