@@ -20,6 +20,7 @@ use glam::{Affine3A, Mat3, Vec3};
 pub struct CharacterParts {
     /// Template mesh (metres, with uvs when the source has them): `[N]` vertices.
     pub mesh: Mesh,
+    /// Skeleton (metres, radians).
     pub skeleton: Skeleton,
     /// Skin over the template's vertices; bone→joint resolved here when `bone_joints` is empty.
     pub skin: Skin,
@@ -27,6 +28,7 @@ pub struct CharacterParts {
     pub rest_pose: Vec<f32>,
     /// The embedded graph; `None` samples one with `graph_params`.
     pub graph: Option<EmbeddedGraph>,
+    /// Graph sampling parameters, used when `graph` is `None`.
     pub graph_params: GraphParams,
     /// Human-parsing label per template vertex `[N]` (see [`crate::rigidity`]).
     pub segmentation: Option<Vec<u8>>,
@@ -39,7 +41,9 @@ pub struct CharacterParts {
 pub struct Character {
     /// Template in the canonical pose: v̂ `[N]`.
     pub mesh: Mesh,
+    /// Skeleton (metres, radians), validated.
     pub skeleton: Skeleton,
+    /// The skin as given (see `skin_weights` for the normalised CSR form).
     pub skin: Skin,
     /// The joint each skin bone follows: `[B]`.
     pub bone_joints: Vec<usize>,
@@ -50,6 +54,7 @@ pub struct Character {
     pub skin_weights: SkinWeights,
     /// Rest-pose DOF values `[D]`.
     pub rest_pose: Vec<f32>,
+    /// The embedded graph 𝒢.
     pub graph: EmbeddedGraph,
     /// Skin weights of each node's snapped vertex: `[K]`.
     pub node_skin: SkinWeights,
@@ -91,6 +96,7 @@ impl Character {
         let skin_weights = SkinWeights::from_skin(&skin)?;
         let graph = match graph {
             Some(g) => {
+                g.validate()?;
                 check_len("graph vertex weights", mesh.vertex_count(), g.weights.len())?;
                 g
             }

@@ -45,6 +45,7 @@ pub fn embedded_deformation_into(
     rotations: &mut [Mat3],
     out: &mut [Vec3],
 ) -> Result<()> {
+    graph.validate()?;
     let k = graph.node_count();
     check_len("template vertices", graph.weights.len(), template.len())?;
     check_len("node rotations A", k, deformation.rotations.len())?;

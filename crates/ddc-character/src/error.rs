@@ -16,7 +16,9 @@ pub enum CharacterError {
     Length {
         /// Which argument.
         what: &'static str,
+        /// The length it must have.
         expected: usize,
+        /// The length it has.
         got: usize,
     },
     /// An index (joint, bone, vertex, node) is out of range.
@@ -26,15 +28,20 @@ pub enum CharacterError {
         what: &'static str,
         /// Which element holds the bad index.
         index: usize,
+        /// The bad index.
         value: usize,
+        /// The exclusive upper bound it had to respect.
         bound: usize,
     },
     /// A value is well formed but unusable (non-finite weight, vertex without influences, a
     /// bone name that matches no joint, a parent after its child).
     #[error("{what} {index}: {message}")]
     Invalid {
+        /// What kind of element, e.g. `"joint"`.
         what: &'static str,
+        /// Which element.
         index: usize,
+        /// What is wrong with it.
         message: String,
     },
     /// The file extension is not one `Character::load` knows.
@@ -42,7 +49,12 @@ pub enum CharacterError {
     UnsupportedFile(String),
     /// The static texture exists but could not be decoded.
     #[error("texture `{path}`: {message}")]
-    Texture { path: String, message: String },
+    Texture {
+        /// The image file.
+        path: String,
+        /// The decoder's message.
+        message: String,
+    },
 }
 
 /// Result alias of this crate.
@@ -59,4 +71,26 @@ pub(crate) fn check_len(what: &'static str, expected: usize, got: usize) -> Resu
             got,
         })
     }
+}
+
+/// Checks CSR row offsets: `offsets[0] == 0`, non-decreasing, last == `nnz`, and the value
+/// array as long as the index array.
+pub(crate) fn check_csr(
+    what: &'static str,
+    offsets: &[u32],
+    nnz: usize,
+    values: usize,
+) -> Result<()> {
+    check_len(what, nnz, values)?;
+    let bad = offsets.first() != Some(&0)
+        || offsets.windows(2).any(|w| w[0] > w[1])
+        || offsets.last().map(|&o| o as usize) != Some(nnz);
+    if bad {
+        return Err(CharacterError::Invalid {
+            what,
+            index: 0,
+            message: "row offsets are not a valid CSR layout".into(),
+        });
+    }
+    Ok(())
 }

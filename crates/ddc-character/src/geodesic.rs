@@ -1,7 +1,7 @@
 //! Geodesic distances on a mesh, approximated by shortest paths along its edges (Dijkstra
 //! with Euclidean edge lengths).
 
-use crate::error::{CharacterError, Result};
+use crate::error::{check_csr, CharacterError, Result};
 use ddc_core::Mesh;
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
@@ -11,7 +11,9 @@ use std::collections::BinaryHeap;
 /// `offsets: [N+1]`, `indices: [nnz]`.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct Adjacency {
+    /// Row starts `[N+1]`.
     pub offsets: Vec<u32>,
+    /// Neighbour indices `[nnz]`.
     pub indices: Vec<u32>,
 }
 
@@ -70,6 +72,26 @@ impl Adjacency {
         adj
     }
 
+    /// Checks the CSR layout and that every index is < the node count.
+    pub fn validate(&self) -> Result<()> {
+        check_csr(
+            "adjacency",
+            &self.offsets,
+            self.indices.len(),
+            self.indices.len(),
+        )?;
+        let n = self.len();
+        match self.indices.iter().position(|&v| v as usize >= n) {
+            Some(e) => Err(CharacterError::IndexOutOfRange {
+                what: "adjacency entry",
+                index: e,
+                value: self.indices[e] as usize,
+                bound: n,
+            }),
+            None => Ok(()),
+        }
+    }
+
     /// Number of nodes.
     pub fn len(&self) -> usize {
         self.offsets.len().saturating_sub(1)
@@ -115,6 +137,7 @@ impl Adjacency {
 /// A mesh's vertex graph with edge lengths, and reusable Dijkstra state.
 #[derive(Debug, Clone)]
 pub struct EdgeGraph {
+    /// The vertex adjacency.
     pub adjacency: Adjacency,
     /// Euclidean length per CSR entry: `[nnz]`.
     pub lengths: Vec<f32>,

@@ -19,7 +19,7 @@
 //! the radius), normalised to Σ_k w_ik = 1. A vertex that no node reaches takes its
 //! geodesically nearest node (Euclidean nearest when its component has none) with weight 1.
 
-use crate::error::{CharacterError, Result};
+use crate::error::{check_csr, check_len, CharacterError, Result};
 use crate::geodesic::{Adjacency, EdgeGraph};
 use ddc_core::Mesh;
 use glam::Vec3;
@@ -64,8 +64,11 @@ impl Default for GraphParams {
 /// `offsets: [N+1]`, `nodes: [nnz]`, `weights: [nnz]`.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct VertexWeights {
+    /// Row starts `[N+1]`.
     pub offsets: Vec<u32>,
+    /// Node indices k `[nnz]`, ascending per row.
     pub nodes: Vec<u32>,
+    /// w_ik `[nnz]`, summing to 1 per row.
     pub weights: Vec<f32>,
 }
 
@@ -108,6 +111,48 @@ impl EmbeddedGraph {
     /// Number of nodes K.
     pub fn node_count(&self) -> usize {
         self.positions.len()
+    }
+
+    /// Checks the invariants evaluation relies on, so a graph built or edited by hand cannot
+    /// make [`crate::deform`] index out of range: `[K]` arrays of equal length, valid CSR
+    /// layouts, node indices < K, snapped vertices < N (= `weights.len()`). O(K + N + nnz).
+    pub fn validate(&self) -> Result<()> {
+        let k = self.positions.len();
+        check_len("graph snapped vertices", k, self.node_vertex.len())?;
+        check_len("graph radii", k, self.radius.len())?;
+        check_len("graph neighbour rows", k + 1, self.neighbors.offsets.len())?;
+        self.neighbors.validate()?;
+        let w = &self.weights;
+        check_csr(
+            "graph vertex weights",
+            &w.offsets,
+            w.nodes.len(),
+            w.weights.len(),
+        )?;
+        let n = w.len();
+        let bad = |what, v: &[u32], bound: usize| match v.iter().position(|&x| x as usize >= bound)
+        {
+            Some(i) => Err(CharacterError::IndexOutOfRange {
+                what,
+                index: i,
+                value: v[i] as usize,
+                bound,
+            }),
+            None => Ok(()),
+        };
+        bad("graph vertex weight entry", &w.nodes, k)?;
+        bad("graph node", &self.node_vertex, n)?;
+        for (e, &(a, b)) in self.edges.iter().enumerate() {
+            if a as usize >= k || b as usize >= k {
+                return Err(CharacterError::IndexOutOfRange {
+                    what: "graph edge",
+                    index: e,
+                    value: a.max(b) as usize,
+                    bound: k,
+                });
+            }
+        }
+        Ok(())
     }
 
     /// N_n(k): node k's neighbours, ascending.

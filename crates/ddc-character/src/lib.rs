@@ -17,6 +17,8 @@
 //! | [`character`] | the [`Character`] bundle and its posing functions (Eq. 1) |
 //! | [`load`] | [`Character::load`] for `.character` and `.glb`/`.gltf` files |
 
+#![warn(missing_docs)]
+
 pub mod character;
 pub mod deform;
 pub mod dualquat;

@@ -61,6 +61,7 @@ pub fn vertex_rigidity(labels: Option<&[u8]>, n: usize) -> Result<Vec<f32>> {
 
 /// Per node, the sum of s_i over its attached vertices (w_ik > 0) and their count.
 fn node_sums(graph: &EmbeddedGraph, s: &[f32]) -> Result<Vec<(f32, u32)>> {
+    graph.validate()?;
     check_len("vertex rigidity", graph.weights.len(), s.len())?;
     let mut sums = vec![(0.0f32, 0u32); graph.node_count()];
     for (i, &si) in s.iter().enumerate() {

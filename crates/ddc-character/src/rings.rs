@@ -17,9 +17,13 @@ use crate::geodesic::Adjacency;
 pub struct Rings {
     /// The R they were built with.
     pub r: u32,
+    /// Row starts `[N+1]`.
     pub offsets: Vec<u32>,
+    /// l ∈ N_R(k) `[nnz]`, ascending per row (k itself included).
     pub neighbors: Vec<u32>,
+    /// Inverse ring value r_kl = R − hops `[nnz]`.
     pub ring: Vec<u32>,
+    /// a_kl = r_kl / Σ_l r_kl `[nnz]`.
     pub weight: Vec<f32>,
 }
 
@@ -33,6 +37,7 @@ impl Rings {
                 message: "must be at least 1".into(),
             });
         }
+        adjacency.validate()?;
         let n = adjacency.len();
         let mut out = Rings {
             r,

@@ -12,7 +12,7 @@
 //! M_eg need for the posed graph nodes. Evaluation is parallel over points with rayon.
 
 use crate::dualquat::DualQuat;
-use crate::error::{check_len, CharacterError, Result};
+use crate::error::{check_csr, check_len, CharacterError, Result};
 use ddc_core::Skin;
 use glam::{Affine3A, Mat3A, Vec3, Vec3A};
 use rayon::prelude::*;
@@ -37,8 +37,11 @@ pub enum Skinning {
 /// reference).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct SkinWeights {
+    /// Row starts `[N+1]`.
     pub offsets: Vec<u32>,
+    /// Bone index per influence `[nnz]` (< `bone_count`).
     pub bones: Vec<u16>,
+    /// Normalised weight per influence `[nnz]`.
     pub weights: Vec<f32>,
     /// Number of bones the indices refer to.
     pub bone_count: usize,
@@ -101,6 +104,31 @@ impl SkinWeights {
         Ok(out)
     }
 
+    /// Checks the CSR invariants (monotone offsets ending at `nnz`, equal array lengths, bone
+    /// indices < `bone_count`), so evaluation never indexes out of range even when the public
+    /// fields were edited by hand. O(N + nnz), far below the cost of skinning.
+    pub fn validate(&self) -> Result<()> {
+        check_csr(
+            "skin weights",
+            &self.offsets,
+            self.bones.len(),
+            self.weights.len(),
+        )?;
+        match self
+            .bones
+            .iter()
+            .position(|&b| b as usize >= self.bone_count)
+        {
+            Some(e) => Err(CharacterError::IndexOutOfRange {
+                what: "skin weight entry",
+                index: e,
+                value: self.bones[e] as usize,
+                bound: self.bone_count,
+            }),
+            None => Ok(()),
+        }
+    }
+
     /// Number of points `N`.
     pub fn len(&self) -> usize {
         self.offsets.len().saturating_sub(1)
@@ -146,7 +174,9 @@ impl SkinWeights {
 /// The per-bone skinning transforms of one pose, as matrices and dual quaternions: `[B]`.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct SkinningPose {
+    /// S_b as affine matrices `[B]` (used by LBS).
     pub matrices: Vec<Affine3A>,
+    /// S_b as unit dual quaternions `[B]` (used by DQS).
     pub dual_quats: Vec<DualQuat>,
 }
 
@@ -238,7 +268,13 @@ pub fn point_transform(
 }
 
 fn check_inputs(weights: &SkinWeights, pose: &SkinningPose, n: usize) -> Result<()> {
+    weights.validate()?;
     check_len("skinning pose bones", weights.bone_count, pose.len())?;
+    check_len(
+        "skinning pose dual quaternions",
+        pose.len(),
+        pose.dual_quats.len(),
+    )?;
     check_len("skinned points", weights.len(), n)
 }
 

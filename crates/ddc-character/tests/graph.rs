@@ -273,3 +273,28 @@ fn rigidity_follows_labels_and_averages_on_nodes() {
     assert!(er[0] < nr[0] && er[0] > nr[1]);
     assert_eq!(vertex_rigidity(None, 3).unwrap(), vec![1.0; 3]);
 }
+
+#[test]
+fn hand_edited_graphs_are_rejected_not_indexed() {
+    let mesh = grid(6, 6, 0.1);
+    let g = sampled(&mesh, 4);
+    let zero = vec![Vec3::ZERO; g.node_count()];
+    let d = Deformation {
+        rotations: &zero,
+        translations: &zero,
+        displacements: &[],
+    };
+    let mut bad = g.clone();
+    bad.weights.nodes[0] = 99;
+    assert!(embedded_deformation(&mesh.positions, &bad, &d).is_err());
+    let mut bad = g.clone();
+    bad.weights.offsets.pop();
+    assert!(embedded_deformation(&mesh.positions, &bad, &d).is_err());
+    let mut bad = g.clone();
+    bad.neighbors.indices.push(0);
+    assert!(bad.validate().is_err());
+    assert!(node_rigidity(&bad, &vec![1.0; mesh.vertex_count()]).is_err());
+    let mut bad = g;
+    bad.node_vertex[0] = 1000;
+    assert!(bad.validate().is_err());
+}

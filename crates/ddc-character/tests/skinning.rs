@@ -151,3 +151,14 @@ fn bad_weights_are_errors() {
     let pose = SkinningPose::identity(3);
     assert!(skin_points(&w, &pose, Skinning::Dqs, &[Vec3::ZERO]).is_err());
 }
+
+#[test]
+fn hand_edited_weights_are_rejected_not_indexed() {
+    let mut w = SkinWeights::from_influences(&[vec![(0, 1.0)], vec![(1, 1.0)]], 2).unwrap();
+    let pose = SkinningPose::identity(2);
+    w.bones[1] = 7;
+    assert!(skin_points(&w, &pose, Skinning::Lbs, &[Vec3::ZERO; 2]).is_err());
+    w.bones[1] = 1;
+    w.offsets[1] = 5;
+    assert!(skin_points(&w, &pose, Skinning::Dqs, &[Vec3::ZERO; 2]).is_err());
+}
