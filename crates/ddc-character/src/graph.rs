@@ -360,9 +360,9 @@ fn build(
     let mut stamp = vec![u32::MAX; n];
     let mut settled: Vec<(u32, f32)> = Vec::new();
     for k in 0..k_count {
-        // Mark the neighbours' vertices (stamps are per node, so they need no reset); the
-        // Dijkstra from node k learns r_k once all are
-        // settled and then runs on until the distance passes r_k.
+        // Mark the neighbours' vertices (stamps are per node, so they need no reset). The
+        // Dijkstra from node k learns r_k once all of them are settled, then runs on until
+        // the distance reaches r_k: one search gives both the radius and the weights.
         let mut pending = 0usize;
         for &l in neighbors.neighbors(k) {
             let v = node_vertex[l as usize] as usize;

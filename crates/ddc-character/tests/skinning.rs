@@ -162,3 +162,43 @@ fn hand_edited_weights_are_rejected_not_indexed() {
     w.offsets[1] = 5;
     assert!(skin_points(&w, &pose, Skinning::Dqs, &[Vec3::ZERO; 2]).is_err());
 }
+
+#[test]
+fn dual_quaternion_algebra() {
+    let a =
+        Affine3A::from_rotation_translation(Quat::from_rotation_y(0.7), Vec3::new(1.0, 0.0, -2.0));
+    let b =
+        Affine3A::from_rotation_translation(Quat::from_rotation_x(-1.2), Vec3::new(0.0, 3.0, 0.5));
+    let (qa, qb) = (DualQuat::from_affine(&a), DualQuat::from_affine(&b));
+    let p = Vec3::new(0.3, -0.4, 2.0);
+    let ab = qa.compose(&qb);
+    let want = (a * b).transform_point3(p);
+    assert!(
+        ab.transform_point(p).distance(want) < 1e-5,
+        "compose: {:?} vs {want:?}",
+        ab.transform_point(p)
+    );
+    assert!(
+        qa.transform_vector(Vec3::X)
+            .distance(a.transform_vector3(Vec3::X))
+            < 1e-6
+    );
+    assert!(DualQuat::from_mat4(&qa.to_mat4())
+        .to_affine()
+        .abs_diff_eq(a, 1e-5));
+    // Blending a transform with itself (any weights, either sign) returns it.
+    let blended = DualQuat::blend([(qa, 0.3), (-qa, 0.7)]);
+    assert!(
+        blended.to_affine().abs_diff_eq(a, 1e-5),
+        "self blend {blended:?}"
+    );
+    // Normalising a scaled dual quaternion restores the unit one.
+    let n = (qa * 3.0).normalize();
+    assert!(n.to_affine().abs_diff_eq(a, 1e-5));
+    assert!(
+        n.real.dot(n.dual).abs() < 1e-6,
+        "real·dual = {}",
+        n.real.dot(n.dual)
+    );
+    assert_eq!(DualQuat::blend([]), DualQuat::IDENTITY);
+}
