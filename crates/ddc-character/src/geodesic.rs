@@ -1,7 +1,7 @@
 //! Geodesic distances on a mesh, approximated by shortest paths along its edges (Dijkstra
 //! with Euclidean edge lengths).
 
-use crate::error::{check_csr, CharacterError, Result};
+use crate::error::{check_csr, check_len, CharacterError, Result};
 use ddc_core::Mesh;
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
@@ -102,7 +102,7 @@ impl Adjacency {
         self.len() == 0
     }
 
-    /// Node i's neighbours (sorted).
+    /// Node i's neighbours (sorted). Panics when i ≥ `len()`, like slice indexing.
     pub fn neighbors(&self, i: usize) -> &[u32] {
         &self.indices[self.offsets[i] as usize..self.offsets[i + 1] as usize]
     }
@@ -200,9 +200,11 @@ impl EdgeGraph {
         (dist, label)
     }
 
-    /// Lowers `dist` with the distances from `source` (incremental farthest-point sampling):
-    /// only vertices that get closer are visited.
-    pub fn lower_distances(&self, source: u32, dist: &mut [f32]) {
+    /// Lowers `dist: [N]` with the distances from `source` (incremental farthest-point
+    /// sampling): only vertices that get closer are visited.
+    pub fn lower_distances(&self, source: u32, dist: &mut [f32]) -> Result<()> {
+        check_len("distance buffer", self.len(), dist.len())?;
+        self.check_source(source)?;
         let mut label: Vec<u32> = Vec::new();
         let mut heap = BinaryHeap::new();
         if let Some(d) = dist.get_mut(source as usize) {
@@ -210,6 +212,20 @@ impl EdgeGraph {
             heap.push(Entry(0.0, source));
         }
         self.relax(&mut heap, dist, &mut label);
+        Ok(())
+    }
+
+    fn check_source(&self, source: u32) -> Result<()> {
+        if (source as usize) < self.len() {
+            Ok(())
+        } else {
+            Err(CharacterError::IndexOutOfRange {
+                what: "Dijkstra source",
+                index: 0,
+                value: source as usize,
+                bound: self.len(),
+            })
+        }
     }
 
     /// Core loop; `label` is propagated when non-empty.
@@ -243,7 +259,9 @@ impl EdgeGraph {
         source: u32,
         scratch: &mut [f32],
         mut visit: impl FnMut(u32, f32) -> bool,
-    ) {
+    ) -> Result<()> {
+        check_len("Dijkstra scratch", self.len(), scratch.len())?;
+        self.check_source(source)?;
         let mut touched = vec![source];
         let mut heap = BinaryHeap::new();
         scratch[source as usize] = 0.0;
@@ -274,5 +292,6 @@ impl EdgeGraph {
         for t in touched {
             scratch[t as usize] = f32::INFINITY;
         }
+        Ok(())
     }
 }

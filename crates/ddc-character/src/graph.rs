@@ -83,7 +83,8 @@ impl VertexWeights {
         self.len() == 0
     }
 
-    /// Vertex i's `(nodes, weights)`: N_vn(i) and w_ik.
+    /// Vertex i's `(nodes, weights)`: N_vn(i) and w_ik. Panics when i ≥ `len()`, like slice
+    /// indexing.
     pub fn row(&self, i: usize) -> (&[u32], &[f32]) {
         let r = self.offsets[i] as usize..self.offsets[i + 1] as usize;
         (&self.nodes[r.clone()], &self.weights[r])
@@ -196,7 +197,7 @@ impl EmbeddedGraph {
     pub fn sample(template: &Mesh, params: &GraphParams) -> Result<EmbeddedGraph> {
         check_template(template)?;
         let eg = EdgeGraph::from_mesh(template)?;
-        let node_vertex = farthest_point_sample(&eg, params);
+        let node_vertex = farthest_point_sample(&eg, params)?;
         let sources: Vec<(u32, u32)> = node_vertex
             .iter()
             .enumerate()
@@ -260,7 +261,7 @@ fn splitmix(mut x: u64) -> u64 {
 }
 
 /// Farthest-point sampling by geodesic distance, per connected component.
-fn farthest_point_sample(eg: &EdgeGraph, params: &GraphParams) -> Vec<u32> {
+fn farthest_point_sample(eg: &EdgeGraph, params: &GraphParams) -> Result<Vec<u32>> {
     let n = eg.len();
     let (comp, count) = eg.adjacency.components();
     let mut members: Vec<Vec<u32>> = vec![Vec::new(); count];
@@ -296,7 +297,7 @@ fn farthest_point_sample(eg: &EdgeGraph, params: &GraphParams) -> Vec<u32> {
         let mut next = start;
         for _ in 0..k {
             nodes.push(next);
-            eg.lower_distances(next, &mut dist);
+            eg.lower_distances(next, &mut dist)?;
             // Ties go to the smallest vertex index: deterministic.
             let mut best = (-1.0f32, next);
             for &v in m {
@@ -307,7 +308,7 @@ fn farthest_point_sample(eg: &EdgeGraph, params: &GraphParams) -> Vec<u32> {
             next = best.1;
         }
     }
-    nodes
+    Ok(nodes)
 }
 
 /// Neighbours, radii and weights for nodes already snapped to template vertices.
@@ -394,7 +395,7 @@ fn build(
                 }
             }
             true
-        });
+        })?;
         // Unreachable neighbours (another component): fall back to what was reached.
         let r = r.unwrap_or_else(|| far_neighbour.unwrap_or(extent[k]).max(min_radius));
         radius[k] = r;

@@ -102,7 +102,8 @@ impl Rings {
         self.neighbors.len()
     }
 
-    /// Node k's row: `(neighbors, ring values r_kl, weights a_kl)`.
+    /// Node k's row: `(neighbors, ring values r_kl, weights a_kl)`. Panics when k ≥ `len()`,
+    /// like slice indexing.
     pub fn row(&self, k: usize) -> (&[u32], &[u32], &[f32]) {
         let r = self.offsets[k] as usize..self.offsets[k + 1] as usize;
         (

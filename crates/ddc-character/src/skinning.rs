@@ -139,7 +139,7 @@ impl SkinWeights {
         self.len() == 0
     }
 
-    /// Point i's `(bones, weights)`.
+    /// Point i's `(bones, weights)`. Panics when i ≥ `len()`, like slice indexing.
     pub fn influences(&self, i: usize) -> (&[u16], &[f32]) {
         let r = self.offsets[i] as usize..self.offsets[i + 1] as usize;
         (&self.bones[r.clone()], &self.weights[r])
