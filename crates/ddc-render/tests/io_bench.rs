@@ -1,0 +1,99 @@
+//! PNG I/O with typed errors and atomic writes; a small benchmark run.
+
+use ddc_core::ErrorKind;
+use ddc_render::bench::{raster, RasterBenchOptions};
+use ddc_render::io::{read_mask, read_rgb, write_gray_png, write_mask_png, write_rgb_png};
+use ddc_render::{GrayImage, Mask, RgbImage};
+
+#[test]
+fn png_round_trips() {
+    let dir = tempfile::tempdir().unwrap();
+    let img = RgbImage::from_fn(7, 5, |x, y| [x as f32 / 6.0, y as f32 / 4.0, 0.5]);
+    let p = dir.path().join("a.png");
+    write_rgb_png(&p, &img).unwrap();
+    let back = read_rgb(&p).unwrap();
+    assert_eq!(back.size(), (7, 5));
+    for (i, (a, b)) in img.data.iter().zip(&back.data).enumerate() {
+        for c in 0..3 {
+            assert!(
+                (a[c] - b[c]).abs() <= 0.5 / 255.0 + 1e-6,
+                "pixel {i} channel {c}: {} vs {}",
+                a[c],
+                b[c]
+            );
+        }
+    }
+    let m = Mask::from_fn(9, 4, |x, y| (x + y) % 3 == 0);
+    let pm = dir.path().join("m.png");
+    write_mask_png(&pm, &m).unwrap();
+    assert_eq!(read_mask(&pm).unwrap(), m);
+    // An RGB render read as a mask: any channel ≥ 128 is foreground.
+    let rgb = RgbImage::from_vec(3, 1, vec![[0.0; 3], [0.0, 0.6, 0.0], [0.4, 0.4, 0.4]]).unwrap();
+    write_rgb_png(&p, &rgb).unwrap();
+    assert_eq!(read_mask(&p).unwrap().data, vec![false, true, false]);
+    write_gray_png(
+        &dir.path().join("g.png"),
+        &GrayImage::from_vec(2, 1, vec![1.0, f32::INFINITY]).unwrap(),
+        2.0,
+    )
+    .unwrap();
+    // No temporary files remain.
+    let names: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(names.iter().all(|n| !n.ends_with(".tmp")), "{names:?}");
+}
+
+#[test]
+fn bad_files_are_typed_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = read_rgb(&dir.path().join("nope.png")).unwrap_err();
+    assert_eq!(missing.kind, ErrorKind::MissingFile);
+    let junk = dir.path().join("junk.png");
+    std::fs::write(&junk, b"\x89PNG\r\n\x1a\nthis is not a png").unwrap();
+    let e = read_rgb(&junk).unwrap_err();
+    assert!(
+        matches!(e.kind, ErrorKind::BadHeader | ErrorKind::Unsupported),
+        "{e}"
+    );
+    assert!(e.to_string().contains("junk.png"));
+    let text = dir.path().join("t.png");
+    std::fs::write(&text, b"hello").unwrap();
+    assert!(read_mask(&text).is_err());
+    // Writing into a missing folder fails cleanly; a buffer of the wrong length is refused.
+    let img = RgbImage::new(2, 2, [0.0; 3]);
+    assert!(write_rgb_png(&dir.path().join("no/such/dir/x.png"), &img).is_err());
+    let bad = RgbImage {
+        width: 3,
+        height: 3,
+        data: vec![[0.0; 3]; 4],
+    };
+    assert_eq!(
+        write_rgb_png(&dir.path().join("x.png"), &bad)
+            .unwrap_err()
+            .kind,
+        ErrorKind::CountMismatch
+    );
+    assert!(!dir.path().join("x.png").exists());
+}
+
+#[test]
+fn small_benchmark_runs_and_matches_the_reference() {
+    let r = raster(&RasterBenchOptions {
+        size: 64,
+        rings: 12,
+        segments: 16,
+        cameras: 3,
+        rounds: 2,
+        naive_rounds: 1,
+    });
+    assert!(r.matches_naive);
+    assert_eq!(r.triangles, 2 * 16 * 11);
+    assert!(r.views_per_s > 0.0 && r.naive_views_per_s > 0.0 && r.speedup > 0.0);
+    assert!(
+        r.coverage > 0.15 && r.coverage < 0.5,
+        "coverage {}",
+        r.coverage
+    );
+}
