@@ -1,0 +1,42 @@
+//! The studio's typed error.
+
+use std::path::PathBuf;
+
+/// What can go wrong while building or writing a synthetic capture.
+#[derive(Debug, thiserror::Error)]
+pub enum StudioError {
+    /// The output folder exists, is not empty, and `overwrite` was not given.
+    #[error("output folder {0} is not empty (pass overwrite to replace it)")]
+    NotEmpty(PathBuf),
+    /// A file-system operation failed.
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// A writer or reader of `ddc-formats` failed.
+    #[error(transparent)]
+    Format(#[from] ddc_core::InputError),
+    /// The character or motion handed to the studio is unusable (empty mesh, bad indices, …).
+    #[error("invalid input: {0}")]
+    Invalid(String),
+    /// Encoding an image failed.
+    #[error("image {path}: {message}")]
+    Image { path: PathBuf, message: String },
+    /// A manifest could not be serialised.
+    #[error("manifest: {0}")]
+    Manifest(String),
+}
+
+impl StudioError {
+    pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        StudioError::Io {
+            path: path.into(),
+            source,
+        }
+    }
+}
+
+/// Result alias of the studio.
+pub type Result<T> = std::result::Result<T, StudioError>;
