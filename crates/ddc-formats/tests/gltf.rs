@@ -85,6 +85,7 @@ fn summary(name: &str, c: &GltfCharacter) {
         bb.max,
         c.texture.as_ref().map(|t| t.dimensions())
     );
+    println!("  bind vs rest pose: {:.2e}", c.bind_vs_rest);
     for (n, m) in &c.clips {
         println!("  clip {n}: {} frames at {} fps", m.frame_count(), m.fps);
     }

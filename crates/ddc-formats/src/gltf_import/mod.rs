@@ -111,6 +111,10 @@ pub struct GltfCharacter {
     pub source_vertex_count: usize,
     /// Animations not imported, with the reason (e.g. animated scale → `Unsupported`).
     pub skipped_clips: Vec<InputError>,
+    /// Max element difference of `G_j(rest) · IBM_j` across skin joints: ~0 when the file's
+    /// rest node pose is its bind pose, and then posing the template through the skeleton
+    /// reproduces glTF's own skinning exactly; otherwise only vertices bound to one joint do.
+    pub bind_vs_rest: f32,
 }
 
 /// Double-precision TRS used internally.
@@ -430,6 +434,16 @@ fn import_inner(path: &Path, options: &ImportOptions) -> Result<GltfCharacter, I
         .zip(&ibm)
         .map(|(&j, m)| rest_globals[j] * *m)
         .collect();
+    let bind_vs_rest = skin_mats
+        .iter()
+        .map(|m| {
+            (*m - skin_mats[0])
+                .abs()
+                .to_cols_array()
+                .into_iter()
+                .fold(0.0, f64::max)
+        })
+        .fold(0.0, f64::max) as f32;
     let sm = mesh::read_mesh(path, &buffers, &gmesh, &skin_mats)?;
     let mut mesh = sm.mesh;
     let texture = sm.texture_image.and_then(|i| {
@@ -515,5 +529,6 @@ fn import_inner(path: &Path, options: &ImportOptions) -> Result<GltfCharacter, I
         joint_nodes: joints,
         source_vertex_count: sm.source_vertices,
         skipped_clips: skipped,
+        bind_vs_rest,
     })
 }
