@@ -173,7 +173,7 @@ struct Bin {
 impl Bin {
     /// Appends one buffer view and one accessor over it; returns the accessor index.
     fn push(&mut self, bytes: &[u8], comp: u32, count: usize, ty: &str, extra: &str) -> usize {
-        while self.bytes.len() % 4 != 0 {
+        while !self.bytes.len().is_multiple_of(4) {
             self.bytes.push(0);
         }
         let off = self.bytes.len();

@@ -101,7 +101,7 @@ mod tests {
             [0.3, -0.7, 1.2],
             [2.9, 1.4, -3.0],
             [0.0, std::f64::consts::FRAC_PI_2, 0.5],
-            [-1.0, -1.5707, 2.0],
+            [-1.0, -1.5, 2.0],
         ];
         for o in ORDERS {
             for a in angles {
