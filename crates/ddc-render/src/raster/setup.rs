@@ -15,7 +15,7 @@
 //! the tie rule below gives a pixel exactly on the edge to exactly one of the two.
 
 use super::{CullMode, RasterOptions};
-use glam::{DVec3, Vec3};
+use glam::{DVec2, DVec3, Vec3};
 
 /// Per-triangle constants of the inner loop.
 #[derive(Debug, Clone, Copy)]
@@ -27,6 +27,8 @@ pub(crate) struct TriSetup {
     pub tie: [bool; 3],
     /// `1 / |det M|`: `(e0 + e1 + e2) * inv_d` is the inverse camera depth of the hit point.
     pub inv_d: f64,
+    /// `1 / A_k` per edge (0 where `A_k = 0`), to narrow each row to the covered span.
+    pub inv_a: [f64; 3],
     /// Inclusive pixel bounding box, already clamped to the image.
     pub x0: u32,
     pub y0: u32,
@@ -70,18 +72,30 @@ impl TriSetup {
     }
 }
 
+/// A vertex in homogeneous pixel coordinates, with its projection (used only when the
+/// vertex is in front of the near plane) computed once per vertex rather than per face.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct HVert {
+    /// `K (R p + t)`.
+    pub h: DVec3,
+    /// `(h.x / h.z, h.y / h.z)`.
+    pub screen: DVec2,
+}
+
 /// Homogeneous pixel coordinates `K (R p + t)` of every vertex: `[N]`.
 /// Computed in f64: the edge values of grazing (nearly edge-on) triangles are small
 /// differences of large terms, and f32 would make their depths wrong by centimetres.
-pub(crate) fn homogeneous(camera: &ddc_core::Camera, positions: &[Vec3], out: &mut Vec<DVec3>) {
+pub(crate) fn homogeneous(camera: &ddc_core::Camera, positions: &[Vec3], out: &mut Vec<HVert>) {
     let k = camera.intrinsic.as_dmat3();
     let m = camera.extrinsic.as_dmat4();
     out.clear();
-    out.extend(
-        positions
-            .iter()
-            .map(|&p| k * m.transform_point3(p.as_dvec3())),
-    );
+    out.extend(positions.iter().map(|&p| {
+        let h = k * m.transform_point3(p.as_dvec3());
+        HVert {
+            h,
+            screen: DVec2::new(h.x / h.z, h.y / h.z),
+        }
+    }));
 }
 
 /// The tie rule: an antisymmetric predicate of the edge normal `(A, B)`, so that of two
@@ -94,16 +108,17 @@ fn tie_rule(a: f64, b: f64) -> bool {
 /// out of range, a non-finite coordinate, degenerate (zero area seen from the camera),
 /// culled, entirely nearer than the near plane or outside the image.
 pub(crate) fn setup(
-    hp: &[DVec3],
+    hp: &[HVert],
     face: [u32; 3],
     width: u32,
     height: u32,
     opts: &RasterOptions,
     k_sign: f64,
 ) -> Option<TriSetup> {
-    let pa = *hp.get(face[0] as usize)?;
-    let pb = *hp.get(face[1] as usize)?;
-    let pc = *hp.get(face[2] as usize)?;
+    let va = *hp.get(face[0] as usize)?;
+    let vb = *hp.get(face[1] as usize)?;
+    let vc = *hp.get(face[2] as usize)?;
+    let (pa, pb, pc) = (va.h, vb.h, vc.h);
     if !(pa.is_finite() && pb.is_finite() && pc.is_finite()) {
         return None;
     }
@@ -127,7 +142,7 @@ pub(crate) fn setup(
         CullMode::Front if front => return None,
         _ => {}
     }
-    let (x0, y0, x1, y1) = bbox([pa, pb, pc], near, width, height)?;
+    let (x0, y0, x1, y1) = bbox([va, vb, vc], near, width, height)?;
     let s = det.signum();
     let rows = [
         [ra.x * s, ra.y * s, ra.z * s],
@@ -139,10 +154,12 @@ pub(crate) fn setup(
     if !inv_d.is_finite() {
         return None;
     }
+    let inv_a = rows.map(|r| if r[0] != 0.0 { 1.0 / r[0] } else { 0.0 });
     Some(TriSetup {
         rows,
         tie,
         inv_d,
+        inv_a,
         x0,
         y0,
         x1,
@@ -153,21 +170,21 @@ pub(crate) fn setup(
 /// Inclusive pixel range whose centres may be covered: the screen bounds of the triangle
 /// clipped to `z ≥ near` (clipping is linear in homogeneous pixel space because `P.z` is
 /// the camera depth), widened by a hair so the exact edge test alone decides at the borders.
-fn bbox(p: [DVec3; 3], near: f64, width: u32, height: u32) -> Option<(u32, u32, u32, u32)> {
+fn bbox(v: [HVert; 3], near: f64, width: u32, height: u32) -> Option<(u32, u32, u32, u32)> {
     let mut lo = glam::DVec2::splat(f64::INFINITY);
     let mut hi = glam::DVec2::splat(f64::NEG_INFINITY);
-    let mut add = |q: DVec3| {
-        let s = glam::DVec2::new(q.x / q.z, q.y / q.z);
-        lo = lo.min(s);
-        hi = hi.max(s);
-    };
-    if p.iter().all(|q| q.z > near) {
-        // Common case: no clipping.
-        for q in p {
-            add(q);
+    if v.iter().all(|q| q.h.z > near) {
+        // Common case: no clipping, projections precomputed.
+        for q in v {
+            lo = lo.min(q.screen);
+            hi = hi.max(q.screen);
         }
     } else {
-        clip_near(p, near, &mut add);
+        clip_near(v.map(|q| q.h), near, &mut |q: DVec3| {
+            let s = DVec2::new(q.x / q.z, q.y / q.z);
+            lo = lo.min(s);
+            hi = hi.max(s);
+        });
     }
     if !(lo.is_finite() && hi.is_finite()) {
         return None;
@@ -186,14 +203,14 @@ fn bbox(p: [DVec3; 3], near: f64, width: u32, height: u32) -> Option<(u32, u32, 
     Some((fx0 as u32, fy0 as u32, fx1 as u32, fy1 as u32))
 }
 
-/// `ceil(v)` for `v ≥ 0`.
-fn ceil_nonneg(v: f64) -> i64 {
+/// `ceil(v)` for `v ≥ 0` (a cast: `f64::ceil` is a library call on baseline x86-64).
+pub(crate) fn ceil_nonneg(v: f64) -> i64 {
     let t = v as i64;
     t + ((t as f64) < v) as i64
 }
 
 /// `floor(v)` for `v ≥ −1`.
-fn floor_ge_m1(v: f64) -> i64 {
+pub(crate) fn floor_ge_m1(v: f64) -> i64 {
     if v < 0.0 {
         -1
     } else {

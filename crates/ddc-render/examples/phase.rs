@@ -1,0 +1,29 @@
+//! Single-threaded rasterizer loop for profiling.
+fn main() {
+    use ddc_render::*;
+    let mesh = procedural::uv_sphere(0.9, 58, 96);
+    let cams = procedural::orbit_cameras(4, 512, 512, 0.938, glam::Vec3::ZERO, 3.0, 0.6);
+    let n: usize = std::env::args()
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(50);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let mut rz = Rasterizer::default();
+        let mut out = Raster::default();
+        for _ in 0..n {
+            for c in &cams {
+                rz.rasterize_into(
+                    c,
+                    &mesh.positions,
+                    &mesh.faces,
+                    &RasterOptions::default(),
+                    &mut out,
+                );
+            }
+        }
+    });
+}
