@@ -161,6 +161,10 @@ enum Fault {
     AnimCountMismatch,
     TimesNotIncreasing,
     MissingBuffer,
+    /// Not a fault: the Z-up root also scales by 0.01 (a centimetre rig).
+    CentimetreRoot,
+    NonUniformRoot,
+    AnimatedScale,
 }
 
 #[derive(Default)]
@@ -302,7 +306,7 @@ fn tiny(dir: &Path, fault: Fault) -> Tiny {
     };
     let json = format!(
         r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[0]}}],
-"nodes":[{{"name":"ZUp","rotation":[-{s},0,0,{s}],"children":[1,2]}},{{"name":"body","mesh":0,"skin":0}},
+"nodes":[{{"name":"ZUp","rotation":[-{s},0,0,{s}]{root_scale},"children":[1,2]}},{{"name":"body","mesh":0,"skin":0}},
 {{"name":"A","translation":[0,0,1],"children":[3]}},{{"name":"B","translation":[0,0,1]}}],
 "meshes":[{{"primitives":[{{"attributes":{{{prim0_attrs}}},"material":0}},
 {{"attributes":{{"POSITION":{prim1_pos},"TEXCOORD_0":{uv1},"JOINTS_0":{pj1},"WEIGHTS_0":{w1}}},"indices":{indices},"material":0}}]}}],
@@ -310,12 +314,22 @@ fn tiny(dir: &Path, fault: Fault) -> Tiny {
 "materials":[{{"pbrMetallicRoughness":{{"baseColorTexture":{{"index":0}}}}}}],
 "textures":[{{"source":0}}],"images":[{{"uri":"tex.png"}}],
 "animations":[{{"name":"wave","samplers":[{{"input":{times},"output":{rot},"interpolation":"STEP"}},{{"input":{times},"output":{anim_out},"interpolation":"LINEAR"}}],
-"channels":[{{"sampler":0,"target":{{"node":3,"path":"rotation"}}}},{{"sampler":1,"target":{{"node":2,"path":"translation"}}}}]}}],
+"channels":[{{"sampler":0,"target":{{"node":3,"path":"rotation"}}}},{{"sampler":1,"target":{{"node":2,"path":"{a_path}"}}}}]}}],
 "accessors":[{}],"bufferViews":[{}],"buffers":[{{"byteLength":{},"uri":"{uri}"}}]}}"#,
         b.accessors.join(","),
         b.views.join(","),
         b.bytes.len(),
         s = FRAC_1_SQRT_2,
+        root_scale = match fault {
+            Fault::CentimetreRoot => r#","scale":[0.01,0.01,0.01]"#,
+            Fault::NonUniformRoot => r#","scale":[1,2,1]"#,
+            _ => "",
+        },
+        a_path = if fault == Fault::AnimatedScale {
+            "scale"
+        } else {
+            "translation"
+        },
     );
     let path = dir.join("tiny.gltf");
     std::fs::write(&path, json).unwrap();
@@ -463,6 +477,13 @@ fn malformed_gltf_gives_typed_errors() {
         }
     }
     let dir = tempfile::tempdir().unwrap();
+    let e = import(tiny(dir.path(), Fault::NonUniformRoot).path).unwrap_err();
+    assert_eq!(
+        e.kind,
+        ErrorKind::Unsupported,
+        "non-uniform root scale: {e}"
+    );
+    let dir = tempfile::tempdir().unwrap();
     let e = import(dir.path().join("none.glb")).unwrap_err();
     assert_eq!(e.kind, ErrorKind::MissingFile, "{e}");
     let bad = dir.path().join("bad.gltf");
@@ -477,4 +498,42 @@ fn malformed_gltf_gives_typed_errors() {
         matches!(e.kind, ErrorKind::BadHeader | ErrorKind::Syntax),
         "{e}"
     );
+}
+
+#[test]
+fn tiny_gltf_centimetre_root_is_baked_and_animated_scale_skips_the_clip() {
+    let dir = tempfile::tempdir().unwrap();
+    let cm = import_with(
+        &tiny(dir.path(), Fault::CentimetreRoot).path,
+        &ImportOptions { fps: Some(4.0) },
+    )
+    .unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let m = import_with(
+        &tiny(dir.path(), Fault::None).path,
+        &ImportOptions { fps: Some(4.0) },
+    )
+    .unwrap();
+    for (i, (a, b)) in cm.mesh.positions.iter().zip(&m.mesh.positions).enumerate() {
+        assert!(close(*a, *b * 0.01), "vertex {i}: {a} vs 0.01 × {b}");
+    }
+    let tx = cm.skeleton.dof_index("A_tx").unwrap();
+    let (cf, mf) = (&cm.clips[0].1.frames, &m.clips[0].1.frames);
+    assert!(
+        (cf[4][tx] - 0.01 * mf[4][tx]).abs() < 1e-7,
+        "A_tx {} vs {}",
+        cf[4][tx],
+        mf[4][tx]
+    );
+    let (dp, dr) = fk_vs_direct(&cm);
+    println!("centimetre root: FK vs direct {dp:.2e} m, {dr:.2e} rad");
+
+    let dir = tempfile::tempdir().unwrap();
+    let s = import(tiny(dir.path(), Fault::AnimatedScale).path).unwrap();
+    assert!(s.clips.is_empty(), "the scale clip is skipped");
+    assert_eq!(s.skipped_clips.len(), 1);
+    let e = &s.skipped_clips[0];
+    println!("skipped: {e}");
+    assert_eq!(e.kind, ErrorKind::Unsupported, "{e}");
+    assert!(matches!(e.location, Location::Accessor(_)), "{e}");
 }

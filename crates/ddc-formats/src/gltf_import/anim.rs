@@ -244,3 +244,69 @@ fn native_fps(tracks: &[Track]) -> Option<f64> {
     }
     (on_grid && (10.0..=240.0).contains(&fps)).then_some(fps)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn track(
+        target: Target,
+        interp: Interpolation,
+        times: Vec<f64>,
+        values: Vec<[f64; 4]>,
+    ) -> Track {
+        Track {
+            node: 0,
+            target,
+            interp,
+            times,
+            values,
+            output_accessor: 0,
+        }
+    }
+
+    #[test]
+    fn cubic_spline_follows_the_hermite_basis() {
+        // Keys at t = 0 and 2: values 0 → 1, out-tangent of key 0 is 1, all others 0.
+        let v = |x: f64| [x, 0.0, 0.0, 0.0];
+        let t = track(
+            Target::Translation,
+            Interpolation::CubicSpline,
+            vec![0.0, 2.0],
+            vec![v(0.0), v(0.0), v(1.0), v(0.0), v(1.0), v(0.0)],
+        );
+        // s = 0.5: h00 = h01 = 0.5, h10·dt = (0.125 − 0.5 + 0.5)·2 = 0.25.
+        assert!(
+            (t.sample(1.0)[0] - 0.75).abs() < 1e-12,
+            "{:?}",
+            t.sample(1.0)
+        );
+        assert_eq!(t.sample(-1.0)[0], 0.0);
+        assert_eq!(t.sample(5.0)[0], 1.0);
+    }
+
+    #[test]
+    fn linear_rotation_slerps_the_short_way() {
+        let q = DQuat::from_rotation_z(std::f64::consts::FRAC_PI_2);
+        for sign in [1.0, -1.0] {
+            let key1 = [q.x * sign, q.y * sign, q.z * sign, q.w * sign];
+            let t = track(
+                Target::Rotation,
+                Interpolation::Linear,
+                vec![0.0, 1.0],
+                vec![[0.0, 0.0, 0.0, 1.0], key1],
+            );
+            let r = t.sample(0.5);
+            let got = DQuat::from_xyzw(r[0], r[1], r[2], r[3]);
+            let want = DQuat::from_rotation_z(std::f64::consts::FRAC_PI_4);
+            assert!(got.dot(want).abs() > 1.0 - 1e-12, "sign {sign}: {got:?}");
+        }
+        let step = track(
+            Target::Rotation,
+            Interpolation::Step,
+            vec![0.0, 1.0],
+            vec![[0.0, 0.0, 0.0, 1.0], [q.x, q.y, q.z, q.w]],
+        );
+        assert_eq!(step.sample(0.999)[3], 1.0);
+    }
+}

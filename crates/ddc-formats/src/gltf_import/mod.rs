@@ -63,8 +63,11 @@ pub struct ImportOptions {
 /// A node's local translation, rotation and scale (glTF units).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Trs {
+    /// Translation in the parent node's frame.
     pub translation: Vec3,
+    /// Unit rotation quaternion.
     pub rotation: Quat,
+    /// Per-axis scale.
     pub scale: Vec3,
 }
 
@@ -80,6 +83,7 @@ impl Trs {
 pub struct GltfNode {
     /// The node's name (or `node<index>`).
     pub name: String,
+    /// Parent node index; `None` for scene roots.
     pub parent: Option<usize>,
     /// Local TRS at rest (as the file states it).
     pub rest: Trs,
@@ -92,6 +96,7 @@ pub struct GltfNode {
 pub struct GltfCharacter {
     /// Template at the rest pose, world metres.
     pub mesh: Mesh,
+    /// The converted joint model (see the module docs).
     pub skeleton: Skeleton,
     /// `bones[b]` is the (renamed) skin joint node, `bone_joints[b]` its last model joint.
     pub skin: Skin,
