@@ -56,6 +56,9 @@ pub(crate) fn bone_safe_name(name: &str) -> String {
     name.replace('_', "-").replace(char::is_whitespace, "-")
 }
 
+/// Deepest joint nesting accepted (the parser recurses per level).
+const MAX_DEPTH: usize = 1000;
+
 /// One channel of a node.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Channel {
@@ -179,6 +182,16 @@ impl Builder {
         parent_node: Option<usize>,
     ) -> Result<(), InputError> {
         let node = self.node_names.len();
+        let depth = std::iter::successors(parent_node, |&p| self.node_parents[p]).count();
+        if depth > MAX_DEPTH {
+            let line = t.toks.get(t.pos).map_or(t.last_line, |x| x.0);
+            return Err(syntax(
+                t.file,
+                line,
+                "JOINT",
+                format!("nesting deeper than {MAX_DEPTH}"),
+            ));
+        }
         self.node_names.push(name.to_string());
         self.node_parents.push(parent_node);
         self.joint_of_node.push(usize::MAX);
@@ -478,7 +491,8 @@ fn read_frames(
     b: &Builder,
 ) -> Result<Motion, InputError> {
     let nd = b.skel.dofs.len();
-    let mut out = Vec::with_capacity(frames);
+    // The declared count is untrusted: never reserve more than the file has lines.
+    let mut out = Vec::with_capacity(frames.min(lines.len()));
     let mut i = start;
     while out.len() < frames {
         let Some(line) = lines.get(i) else {

@@ -189,6 +189,19 @@ fn malformed_bvh_gives_typed_errors() {
     let e = err_of(&HAND_WRITTEN.replace("Frame Time: 0.04", "Frame Time: 0"));
     assert_eq!(e.kind, ErrorKind::InvalidValue, "frame time: {e}");
 
+    // An absurd declared frame count must not reserve memory for it.
+    let e = err_of(&HAND_WRITTEN.replace("Frames: 2", "Frames: 99999999999999"));
+    assert_eq!(e.kind, ErrorKind::Truncated, "huge frame count: {e}");
+
+    let mut deep = String::from("HIERARCHY\nROOT R\n{\nOFFSET 0 0 0\nCHANNELS 1 Xrotation\n");
+    for _ in 0..1500 {
+        deep.push_str("JOINT J\n{\nOFFSET 0 1 0\nCHANNELS 1 Xrotation\n");
+    }
+    deep.push_str(&"}\n".repeat(1501));
+    deep.push_str("MOTION\nFrames: 0\nFrame Time: 0.01\n");
+    let e = err_of(&deep);
+    assert_eq!(e.kind, ErrorKind::Syntax, "deep nesting: {e}");
+
     let e = read_bvh(data("cmu_mocap_bvh/no_such.bvh"), 1.0).unwrap_err();
     assert_eq!(e.kind, ErrorKind::MissingFile, "{e}");
 }

@@ -261,6 +261,7 @@ fn tiny(dir: &Path, fault: Fault) -> Tiny {
         .collect();
     let pj1 = b.push(&j1, 5123, 3, "VEC4", "");
     let w1 = b.f32s(&[1., 0., 0., 0.].repeat(3), "VEC4", 4, "");
+    let col1 = b.f32s(&[1., 0., 0., 1.].repeat(3), "VEC4", 4, "");
     let idx: Vec<u16> = if fault == Fault::IndexOutOfRange {
         vec![0, 1, 7]
     } else {
@@ -309,7 +310,7 @@ fn tiny(dir: &Path, fault: Fault) -> Tiny {
 "nodes":[{{"name":"ZUp","rotation":[-{s},0,0,{s}]{root_scale},"children":[1,2]}},{{"name":"body","mesh":0,"skin":0}},
 {{"name":"A","translation":[0,0,1],"children":[3]}},{{"name":"B","translation":[0,0,1]}}],
 "meshes":[{{"primitives":[{{"attributes":{{{prim0_attrs}}},"material":0}},
-{{"attributes":{{"POSITION":{prim1_pos},"TEXCOORD_0":{uv1},"JOINTS_0":{pj1},"WEIGHTS_0":{w1}}},"indices":{indices},"material":0}}]}}],
+{{"attributes":{{"POSITION":{prim1_pos},"TEXCOORD_0":{uv1},"JOINTS_0":{pj1},"WEIGHTS_0":{w1},"COLOR_0":{col1}}},"indices":{indices},"material":0}}]}}],
 "skins":[{{"joints":[2,3],"inverseBindMatrices":{ibm}}}],
 "materials":[{{"pbrMetallicRoughness":{{"baseColorTexture":{{"index":0}}}}}}],
 "textures":[{{"source":0}}],"images":[{{"uri":"tex.png"}}],
@@ -390,6 +391,8 @@ fn tiny_gltf_mesh_skin_and_z_up_root() {
     let bones: Vec<u16> = c.skin.influences.iter().map(|v| v[0].0).collect();
     assert_eq!(bones, [0, 0, 0, 1]);
     assert_eq!(c.skin.bones, ["A", "B"]);
+    // COLOR_0 only on primitive 1: primitive 0's vertices (and the welded corners) are white.
+    assert_eq!(c.mesh.colors, [Vec3::ONE, Vec3::ONE, Vec3::ONE, Vec3::X]);
     let a_joint = c.skin.bone_joints[0];
     let g = fk(&c.skeleton, &c.rest.frames[0]);
     assert!(

@@ -2,7 +2,7 @@
 
 use super::access::{acc_err, decode, Decoded, FLOAT_OR_NORM};
 use ddc_core::{ErrorKind, InputError, Location, Mesh};
-use glam::{DMat3, DMat4, DVec3, Vec2};
+use glam::{DMat3, DMat4, DVec3, Vec2, Vec3};
 use gltf::accessor::{DataType, Dimensions};
 use gltf::mesh::{Mode, Semantic};
 use std::collections::HashMap;
@@ -25,6 +25,8 @@ struct Primitive {
     positions: Decoded,
     normals: Option<Decoded>,
     uvs: Option<Decoded>,
+    /// COLOR_0 (RGB or RGBA, linear).
+    colors: Option<Decoded>,
     /// Per vertex `(joint, weight)` pairs, sorted by weight, normalised.
     influences: Vec<Vec<(u16, f32)>>,
     triangles: Vec<[usize; 3]>,
@@ -231,6 +233,19 @@ fn read_primitive(
         Dimensions::Vec2,
         n,
     )?;
+    let color_dims = match prim.get(&Semantic::Colors(0)).map(|a| a.dimensions()) {
+        Some(Dimensions::Vec4) => Dimensions::Vec4,
+        _ => Dimensions::Vec3,
+    };
+    let colors = optional(
+        file,
+        buffers,
+        prim,
+        Semantic::Colors(0),
+        FLOAT_OR_NORM,
+        color_dims,
+        n,
+    )?;
     let influences = read_influences(file, buffers, prim, n, joint_count)?;
     let (index_acc, indices): (usize, Vec<usize>) = match prim.indices() {
         Some(ia) => {
@@ -272,6 +287,7 @@ fn read_primitive(
         positions,
         normals,
         uvs,
+        colors,
         influences,
         triangles,
     })
@@ -303,6 +319,8 @@ pub(crate) fn read_mesh(
     });
     let any_uvs = prims.iter().any(|p| p.uvs.is_some());
     let all_normals = prims.iter().all(|p| p.normals.is_some());
+    let any_colors = prims.iter().any(|p| p.colors.is_some());
+    let mut colors = Vec::new();
     let (mut bind_pos, mut bind_nrm, mut infl) = (Vec::new(), Vec::new(), Vec::new());
     let (mut faces, mut face_uvs, mut uvs) = (Vec::new(), Vec::new(), Vec::new());
     let mut weld: HashMap<[u64; 3], u32> = HashMap::new();
@@ -320,6 +338,13 @@ pub(crate) fn read_mesh(
                 bind_pos.push(DVec3::from_slice(pos));
                 bind_nrm.push(DVec3::ZERO);
                 infl.push(p.influences[v].clone());
+                if any_colors {
+                    // Primitives without COLOR_0 are white, as the glTF default material is.
+                    let c = p.colors.as_ref().map_or(Vec3::ONE, |d| {
+                        Vec3::new(d.get(v)[0] as f32, d.get(v)[1] as f32, d.get(v)[2] as f32)
+                    });
+                    colors.push(c);
+                }
                 bind_pos.len() as u32 - 1
             });
             bind_nrm[id as usize] += nrm;
@@ -367,6 +392,7 @@ pub(crate) fn read_mesh(
         normals,
         uvs,
         face_uvs,
+        colors,
         ..Mesh::default()
     };
     if !all_normals {

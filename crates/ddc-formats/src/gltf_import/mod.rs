@@ -28,7 +28,7 @@
 //! are welded (the first duplicate's weights kept, normals averaged), uvs stay per face corner
 //! with v flipped to the bottom-left origin. Influences: JOINTS/WEIGHTS sets 0 and 1, largest
 //! first, at most 6, renormalised. `Skin.inverse_bind` stays empty: bind transforms come from
-//! the rest pose. The base-colour texture of the first textured primitive is decoded (always
+//! the rest pose. COLOR_0 becomes `Mesh.colors` (linear RGB). The base-colour texture of the first textured primitive is decoded (always
 //! from TEXCOORD_0; texture transforms are ignored).
 //!
 //! # Clips
@@ -305,27 +305,28 @@ fn globals64(scene: &Scene64, locals: &[Trs64]) -> Vec<DMat4> {
 /// before children: the reference the joint-model conversion is tested against.
 pub fn node_globals(nodes: &[GltfNode], locals: &[Trs]) -> Vec<Mat4> {
     let mut g: Vec<Option<Mat4>> = vec![None; nodes.len()];
-    fn visit(
-        i: usize,
-        nodes: &[GltfNode],
-        locals: &[Trs],
-        g: &mut Vec<Option<Mat4>>,
-        depth: usize,
-    ) -> Mat4 {
-        if let Some(m) = g[i] {
-            return m;
+    for i in 0..nodes.len() {
+        // Walk up to the first computed ancestor (at most `nodes.len()` steps, so a cyclic
+        // input cannot loop), then compose back down.
+        let mut chain = vec![i];
+        while let Some(p) = nodes[*chain.last().unwrap_or(&i)].parent {
+            if p >= nodes.len() || g[p].is_some() || chain.len() > nodes.len() {
+                break;
+            }
+            chain.push(p);
         }
-        let parent = match nodes[i].parent {
-            Some(p) if depth < nodes.len() => visit(p, nodes, locals, g, depth + 1),
-            _ => Mat4::IDENTITY,
-        };
-        let m = parent * locals.get(i).map_or(Mat4::IDENTITY, Trs::matrix);
-        g[i] = Some(m);
-        m
+        for &n in chain.iter().rev() {
+            if g[n].is_some() {
+                continue;
+            }
+            let parent = nodes[n]
+                .parent
+                .and_then(|p| g.get(p).copied().flatten())
+                .unwrap_or(Mat4::IDENTITY);
+            g[n] = Some(parent * locals.get(n).map_or(Mat4::IDENTITY, Trs::matrix));
+        }
     }
-    (0..nodes.len())
-        .map(|i| visit(i, nodes, locals, &mut g, 0))
-        .collect()
+    g.into_iter().map(|m| m.unwrap_or(Mat4::IDENTITY)).collect()
 }
 
 fn import_inner(path: &Path, options: &ImportOptions) -> Result<GltfCharacter, InputError> {
