@@ -7,8 +7,11 @@ pub mod body;
 pub mod cameras;
 pub mod character;
 pub mod cloth;
+pub mod dataset;
 pub mod dynamics;
 pub mod error;
+pub mod gt;
+pub mod manifest;
 pub mod motions;
 pub mod preset;
 pub mod render;
@@ -19,5 +22,6 @@ pub mod tube;
 pub mod weights;
 
 pub use character::{procedural_character, Character};
+pub use dataset::{synth, synth_character, FilmOptions, NamedMotion, Progress, Stage, SynthReport};
 pub use error::{Result, StudioError};
 pub use preset::{Preset, PresetParams};

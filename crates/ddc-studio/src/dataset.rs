@@ -1,0 +1,431 @@
+//! Writing a capture to disk: the Skeletool character, calibration and motions, images and
+//! masks per camera and frame, `capture.toml`, and the separate `groundTruth/` folder.
+
+use crate::cameras::{dome, lights};
+use crate::character::{procedural_character, Character};
+use crate::cloth::{Cloth, ClothParams};
+use crate::dynamics::{mean_p95, simulate, GroundTruth};
+use crate::manifest::{CaptureManifest, GroundTruthManifest, GroundTruthMotion, ManifestMotion};
+use crate::motions::{generate, library, MotionKind, FPS};
+use crate::preset::Preset;
+use crate::render::{film, float_texture, fold_occlusion, Scene};
+use crate::rig::build_rig;
+use crate::{gt, Result, StudioError};
+use ddc_core::Motion;
+use ddc_formats::skeletool::{write_calibration, write_character, write_motion, CharacterFiles};
+use rayon::prelude::*;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// A motion to film.
+#[derive(Debug, Clone)]
+pub struct NamedMotion {
+    pub name: String,
+    pub motion: Motion,
+    /// Held out for testing.
+    pub test: bool,
+    pub kind: Option<MotionKind>,
+    pub speed: Option<f32>,
+}
+
+/// How to film a character.
+#[derive(Debug, Clone)]
+pub struct FilmOptions {
+    pub seed: u64,
+    /// Cameras in the dome, test cameras included.
+    pub cameras: usize,
+    pub test_cameras: usize,
+    /// Square image side, pixels.
+    pub image: u32,
+    /// Supersampling factor of the RGB images.
+    pub supersample: u32,
+    pub cloth: ClothParams,
+    /// Replace the files of an earlier capture in a non-empty `out_dir`.
+    pub overwrite: bool,
+    /// Recorded in `capture.toml`.
+    pub preset: String,
+}
+
+/// Which part of the work a progress report is about.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stage {
+    Simulate,
+    Render,
+}
+
+/// Progress: `done` of `total` units of `stage` (motions, or frames).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Progress {
+    pub stage: Stage,
+    pub done: usize,
+    pub total: usize,
+}
+
+/// What a synth run wrote and measured.
+#[derive(Debug, Clone)]
+pub struct SynthReport {
+    pub out_dir: PathBuf,
+    pub vertices: usize,
+    pub faces: usize,
+    pub dofs: usize,
+    pub cameras: usize,
+    pub train_cameras: Vec<usize>,
+    pub test_cameras: Vec<usize>,
+    pub frames: usize,
+    /// RGB images written (masks are as many).
+    pub images: usize,
+    /// Per motion, as in `groundTruth/ground_truth.toml`.
+    pub motions: Vec<GroundTruthMotion>,
+    /// Garment deviation from skinning pooled over the test motions: mean, 95th percentile (m).
+    pub test_deviation: (f32, f32),
+}
+
+/// Files and folders a capture consists of (removed first when overwriting).
+const OUTPUTS: [&str; 7] = [
+    "character",
+    "cameras.calibration",
+    "motions",
+    "images",
+    "foregroundSegmentation",
+    "groundTruth",
+    "capture.toml",
+];
+
+/// Writes the synthetic capture of `preset` with `seed` to `out_dir` (see the crate docs for
+/// the layout). Same preset and seed give byte-identical files.
+pub fn synth(
+    preset: Preset,
+    seed: u64,
+    out_dir: &Path,
+    overwrite: bool,
+    progress: &(dyn Fn(Progress) + Sync),
+) -> Result<SynthReport> {
+    prepare(out_dir, overwrite)?;
+    let p = preset.params();
+    let ch = procedural_character(preset, seed);
+    let rig = build_rig();
+    let (train, test) = library(preset);
+    let motions: Vec<NamedMotion> = train
+        .iter()
+        .map(|s| (s, false))
+        .chain(test.iter().map(|s| (s, true)))
+        .map(|(s, t)| NamedMotion {
+            name: s.name.clone(),
+            motion: generate(&rig, s, seed),
+            test: t,
+            kind: Some(s.kind),
+            speed: Some(s.speed),
+        })
+        .collect();
+    let opts = FilmOptions {
+        seed,
+        cameras: p.cameras,
+        test_cameras: p.test_cameras,
+        image: p.image,
+        supersample: if p.image <= 64 { 3 } else { 2 },
+        cloth: ClothParams {
+            substeps: p.substeps,
+            ..ClothParams::default()
+        },
+        overwrite: true,
+        preset: preset.name().into(),
+    };
+    film_capture(&ch, &motions, out_dir, &opts, progress)
+}
+
+/// Films any rigged character doing `motions` into `out_dir`. Ground truth is skinning (plus
+/// the character's correctives) unless its segmentation marks a garment, which is then
+/// simulated as cloth.
+pub fn synth_character(
+    character: &Character,
+    motions: &[NamedMotion],
+    out_dir: &Path,
+    options: &FilmOptions,
+    progress: &(dyn Fn(Progress) + Sync),
+) -> Result<SynthReport> {
+    prepare(out_dir, options.overwrite)?;
+    film_capture(character, motions, out_dir, options, progress)
+}
+
+fn prepare(out_dir: &Path, overwrite: bool) -> Result<()> {
+    if out_dir.exists() {
+        let mut entries = std::fs::read_dir(out_dir).map_err(|e| StudioError::io(out_dir, e))?;
+        if entries.next().is_some() {
+            if !overwrite {
+                return Err(StudioError::NotEmpty(out_dir.to_path_buf()));
+            }
+            for name in OUTPUTS {
+                let p = out_dir.join(name);
+                let r = if p.is_dir() {
+                    std::fs::remove_dir_all(&p)
+                } else if p.exists() {
+                    std::fs::remove_file(&p)
+                } else {
+                    Ok(())
+                };
+                r.map_err(|e| StudioError::io(&p, e))?;
+            }
+        }
+    }
+    std::fs::create_dir_all(out_dir).map_err(|e| StudioError::io(out_dir, e))
+}
+
+fn mkdir(p: &Path) -> Result<()> {
+    std::fs::create_dir_all(p).map_err(|e| StudioError::io(p, e))
+}
+
+/// Encodes 8-bit pixels `raw` (`w × h`, `color` layout) as PNG; the encoder is deterministic.
+fn write_png(
+    path: &Path,
+    raw: &[u8],
+    w: u32,
+    h: u32,
+    color: image::ExtendedColorType,
+) -> Result<()> {
+    let mut bytes = Vec::new();
+    let enc = image::codecs::png::PngEncoder::new(&mut bytes);
+    image::ImageEncoder::write_image(enc, raw, w, h, color).map_err(|e| StudioError::Image {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    std::fs::write(path, bytes).map_err(|e| StudioError::io(path, e))
+}
+
+fn write_rgb(path: &Path, img: &image::RgbImage) -> Result<()> {
+    write_png(
+        path,
+        img.as_raw(),
+        img.width(),
+        img.height(),
+        image::ExtendedColorType::Rgb8,
+    )
+}
+
+fn write_gray(path: &Path, img: &image::GrayImage) -> Result<()> {
+    write_png(
+        path,
+        img.as_raw(),
+        img.width(),
+        img.height(),
+        image::ExtendedColorType::L8,
+    )
+}
+
+fn film_capture(
+    ch: &Character,
+    motions: &[NamedMotion],
+    out: &Path,
+    o: &FilmOptions,
+    progress: &(dyn Fn(Progress) + Sync),
+) -> Result<SynthReport> {
+    if motions.is_empty() {
+        return Err(StudioError::Invalid("no motions to film".into()));
+    }
+    let dofs = ch.skeleton.dofs.len();
+    for m in motions {
+        if m.motion.frames.is_empty() || m.motion.frames.iter().any(|f| f.len() != dofs) {
+            return Err(StudioError::Invalid(format!(
+                "motion {} needs {dofs} DOFs per frame",
+                m.name
+            )));
+        }
+        if m.name.is_empty() || m.name.contains(['/', '\\']) || m.name.starts_with('.') {
+            return Err(StudioError::Invalid(format!(
+                "bad motion name {:?}",
+                m.name
+            )));
+        }
+    }
+    // Character folder.
+    let cdir = out.join("character");
+    mkdir(&cdir)?;
+    let tex_path = cdir.join("actor.png");
+    write_rgb(&tex_path, &ch.texture)?;
+    let mut mesh = ch.mesh.clone();
+    mesh.texture_path = Some(tex_path);
+    let rest_pose = Motion {
+        fps: FPS,
+        frame_ids: vec![0],
+        frames: vec![vec![0.0; dofs]],
+        dof_names: Vec::new(),
+    };
+    write_character(
+        &cdir,
+        "actor",
+        &CharacterFiles {
+            skeleton: ch.skeleton.clone(),
+            mesh,
+            skin: ch.skin.clone(),
+            pose: Some(rest_pose),
+            segmentation: Some(ch.segmentation.clone()),
+            ..CharacterFiles::default()
+        },
+    )?;
+    // Cameras.
+    let (cams, test_cams) = dome(o.cameras, o.test_cameras, o.image, o.seed);
+    let light = lights(cams.len(), o.seed);
+    write_calibration(&out.join("cameras.calibration"), &cams)?;
+    let train_cams: Vec<usize> = (0..cams.len()).filter(|c| !test_cams.contains(c)).collect();
+    // Motions and ground truth (motions are independent: simulated in parallel).
+    mkdir(&out.join("motions"))?;
+    let gdir = out.join("groundTruth");
+    mkdir(&gdir)?;
+    let mut first = Vec::with_capacity(motions.len());
+    let mut total = 0usize;
+    for m in motions {
+        first.push(total);
+        total += m.motion.frames.len();
+    }
+    let done = AtomicUsize::new(0);
+    let gts: Vec<GroundTruth> = motions
+        .par_iter()
+        .map(|m| {
+            let g = simulate(ch, &m.motion, &o.cloth);
+            let d = done.fetch_add(1, Ordering::Relaxed) + 1;
+            progress(Progress {
+                stage: Stage::Simulate,
+                done: d,
+                total: motions.len(),
+            });
+            g
+        })
+        .collect();
+    let garment = ch.garment();
+    let mut reports = Vec::new();
+    let mut test_dev = Vec::new();
+    let mut mm = Vec::new();
+    for ((m, g), &f0) in motions.iter().zip(&gts).zip(&first) {
+        let mut motion = m.motion.clone();
+        motion.frame_ids = (f0 as i64..(f0 + motion.frames.len()) as i64).collect();
+        let file = format!("motions/{}.motion", m.name);
+        write_motion(&out.join(&file), &motion)?;
+        let gfile = format!("groundTruth/{}.gtmesh", m.name);
+        let bytes = gt::encode(&g.frames, f0 as u32);
+        std::fs::write(out.join(&gfile), bytes)
+            .map_err(|e| StudioError::io(out.join(&gfile), e))?;
+        let dev = g.garment_deviations(&garment);
+        let (mean, p95) = mean_p95(&dev);
+        if m.test {
+            test_dev.extend(dev);
+        }
+        let split = if m.test { "test" } else { "train" }.to_string();
+        reports.push(GroundTruthMotion {
+            name: m.name.clone(),
+            split: split.clone(),
+            file: gfile,
+            first_frame: f0,
+            frame_count: motion.frames.len(),
+            garment_deviation_mean: mean,
+            garment_deviation_p95: p95,
+            stretch_residual_mean: g.stretch_residual.iter().map(|x| x.0).fold(0.0, f32::max),
+            stretch_residual_max: g.stretch_residual.iter().map(|x| x.1).fold(0.0, f32::max),
+            max_penetration: g.max_penetration.iter().copied().fold(0.0, f32::max),
+        });
+        mm.push(ManifestMotion {
+            name: m.name.clone(),
+            split,
+            file,
+            first_frame: f0,
+            frame_count: motion.frames.len(),
+            kind: m.kind,
+            speed: m.speed,
+        });
+    }
+    // Images and masks, one task per frame.
+    for c in &cams {
+        mkdir(&out.join("images").join(&c.name))?;
+        mkdir(&out.join("foregroundSegmentation").join(&c.name))?;
+    }
+    let texture = float_texture(&ch.texture);
+    let adj = ch.mesh.adjacency();
+    let frames: Vec<(usize, &Vec<glam::Vec3>)> = gts
+        .iter()
+        .zip(&first)
+        .flat_map(|(g, &f0)| g.frames.iter().enumerate().map(move |(k, p)| (f0 + k, p)))
+        .collect();
+    let done = AtomicUsize::new(0);
+    frames.par_iter().try_for_each(|&(f, pos)| -> Result<()> {
+        let normals = ch.mesh.vertex_normals(pos);
+        let occlusion = fold_occlusion(&adj, pos, &normals, &garment);
+        let scene = Scene {
+            mesh: &ch.mesh,
+            positions: pos,
+            normals: &normals,
+            occlusion: &occlusion,
+            texture: &texture,
+        };
+        for (c, cam) in cams.iter().enumerate() {
+            let (rgb, mask) = film(cam, &scene, &light[c], o.supersample);
+            let name = format!("image_c_{}_f_{f}.png", cam.name);
+            write_rgb(&out.join("images").join(&cam.name).join(&name), &rgb)?;
+            write_gray(
+                &out.join("foregroundSegmentation")
+                    .join(&cam.name)
+                    .join(&name),
+                &mask,
+            )?;
+        }
+        let d = done.fetch_add(1, Ordering::Relaxed) + 1;
+        progress(Progress {
+            stage: Stage::Render,
+            done: d,
+            total: frames.len(),
+        });
+        Ok(())
+    })?;
+    // Manifests.
+    let cloth = Cloth::new(&ch.cloth_rest, &ch.mesh.faces, &garment);
+    let gman = GroundTruthManifest {
+        format: "ddc-groundtruth-1".into(),
+        vertices: ch.mesh.positions.len(),
+        garment_vertices: (0..garment.len() as u32)
+            .filter(|&i| garment[i as usize])
+            .collect(),
+        pinned_vertices: cloth
+            .vertex
+            .iter()
+            .zip(&cloth.pinned)
+            .filter(|x| *x.1)
+            .map(|x| *x.0)
+            .collect(),
+        cloth: o.cloth,
+        capsules: ch.capsules.clone(),
+        motions: reports.clone(),
+    };
+    write_toml(&gdir.join("ground_truth.toml"), &gman)?;
+    let manifest = CaptureManifest {
+        format: "ddc-capture-1".into(),
+        preset: o.preset.clone(),
+        seed: o.seed,
+        fps: FPS,
+        character: "character/actor.character".into(),
+        calibration: "cameras.calibration".into(),
+        images: "images".into(),
+        masks: "foregroundSegmentation".into(),
+        image_width: o.image,
+        image_height: o.image,
+        frames: total,
+        train_cameras: train_cams.clone(),
+        test_cameras: test_cams.clone(),
+        motions: mm,
+    };
+    write_toml(&out.join("capture.toml"), &manifest)?;
+    Ok(SynthReport {
+        out_dir: out.to_path_buf(),
+        vertices: ch.mesh.positions.len(),
+        faces: ch.mesh.faces.len(),
+        dofs,
+        cameras: cams.len(),
+        train_cameras: train_cams,
+        test_cameras: test_cams,
+        frames: total,
+        images: total * cams.len(),
+        motions: reports,
+        test_deviation: mean_p95(&test_dev),
+    })
+}
+
+fn write_toml<T: serde::Serialize>(path: &Path, v: &T) -> Result<()> {
+    let s = toml::to_string(v).map_err(|e| StudioError::Manifest(e.to_string()))?;
+    std::fs::write(path, s).map_err(|e| StudioError::io(path, e))
+}
