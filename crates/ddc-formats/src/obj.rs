@@ -295,8 +295,8 @@ pub fn write_obj_scaled(path: &Path, mesh: &Mesh, unit_scale: f32) -> Result<()>
     }
     for (f, face) in mesh.faces.iter().enumerate() {
         s.push('f');
-        for c in 0..3 {
-            let v = face[c] + 1;
+        for (c, &v) in face.iter().enumerate() {
+            let v = v + 1;
             let _ = match (uvs, normals) {
                 (true, true) => write!(s, " {v}/{}/{v}", mesh.face_uvs[f][c] + 1),
                 (true, false) => write!(s, " {v}/{}", mesh.face_uvs[f][c] + 1),

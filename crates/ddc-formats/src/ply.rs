@@ -518,9 +518,9 @@ fn read_ascii(
                         msg,
                     ));
                 };
-                last = n;
                 let l = Line::new(path, n, t);
                 if !l.is_empty() {
+                    last = n;
                     break l;
                 }
             };

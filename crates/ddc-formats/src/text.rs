@@ -184,8 +184,8 @@ impl<'a> LineReader<'a> {
         for (i, raw) in self.lines.by_ref() {
             let text = raw.strip_suffix('\r').unwrap_or(raw);
             let line = Line::new(self.file, i + 1, text);
-            self.last = line.number;
             if !line.is_empty() {
+                self.last = line.number;
                 return Some(line);
             }
         }
@@ -202,8 +202,8 @@ impl<'a> LineReader<'a> {
         self.peeked.as_ref()
     }
 
-    /// The next non-blank line, or [`ErrorKind::Truncated`] (at the line after the last one
-    /// read) naming `field`, the thing that was expected.
+    /// The next non-blank line, or [`ErrorKind::Truncated`] (at the line after the last
+    /// non-blank one) naming `field`, the thing that was expected.
     pub fn expect_line(&mut self, field: &str) -> Result<Line<'a>> {
         match self.next_line() {
             Some(l) => Ok(l),
@@ -211,12 +211,12 @@ impl<'a> LineReader<'a> {
         }
     }
 
-    /// Number of the last line consumed (0 before the first).
+    /// Number of the last non-blank line consumed (0 before the first).
     pub fn line_number(&self) -> usize {
         self.last
     }
 
-    /// A [`ErrorKind::Truncated`] error one line past the last line read.
+    /// A [`ErrorKind::Truncated`] error one line past the last non-blank line read.
     pub fn eof_error(&self, field: &str, message: impl Into<String>) -> InputError {
         InputError::at_line(
             ErrorKind::Truncated,
@@ -309,7 +309,7 @@ mod tests {
         let e = r.expect_line("c").unwrap_err();
         assert_eq!(
             (e.kind, e.location.clone()),
-            (ErrorKind::Truncated, ddc_core::Location::Line(6))
+            (ErrorKind::Truncated, ddc_core::Location::Line(5))
         );
     }
 

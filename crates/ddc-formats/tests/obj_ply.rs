@@ -20,15 +20,38 @@ fn close3(a: Vec3, b: Vec3, tol: f32, what: &str) {
 /// A closed octahedron with normals, colours and per-corner uvs (seams included).
 fn octahedron() -> Mesh {
     let positions = vec![Vec3::X, -Vec3::X, Vec3::Y, -Vec3::Y, Vec3::Z, -Vec3::Z];
-    let faces = vec![[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4], [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5]];
-    let colors = (0..6).map(|i| Vec3::new(i as f32 / 5.0, 1.0 - i as f32 / 5.0, 0.2)).collect();
+    let faces = vec![
+        [0, 2, 4],
+        [2, 1, 4],
+        [1, 3, 4],
+        [3, 0, 4],
+        [2, 0, 5],
+        [1, 2, 5],
+        [3, 1, 5],
+        [0, 3, 5],
+    ];
+    let colors = (0..6)
+        .map(|i| Vec3::new(i as f32 / 5.0, 1.0 - i as f32 / 5.0, 0.2))
+        .collect();
     let uvs = (0..24).map(|k| Vec2::new(k as f32 / 24.0, 0.5)).collect();
     let face_uvs = (0..8).map(|f| [3 * f, 3 * f + 1, 3 * f + 2]).collect();
-    Mesh { normals: positions.clone(), positions, faces, colors, uvs, face_uvs, texture_path: None }
+    Mesh {
+        normals: positions.clone(),
+        positions,
+        faces,
+        colors,
+        uvs,
+        face_uvs,
+        texture_path: None,
+    }
 }
 
 fn corner_uvs(m: &Mesh) -> Vec<Vec2> {
-    m.face_uvs.iter().flatten().map(|&t| m.uvs[t as usize]).collect()
+    m.face_uvs
+        .iter()
+        .flatten()
+        .map(|&t| m.uvs[t as usize])
+        .collect()
 }
 
 #[test]
@@ -56,7 +79,10 @@ fn obj_units_scale_both_ways() {
     let raw = read_obj(&p).unwrap();
     assert_eq!(raw.positions[0], Vec3::new(1000.0, 0.0, 0.0));
     let e = read_obj_scaled(&p, 0.0).unwrap_err();
-    assert_eq!((e.kind, e.field.as_str()), (ErrorKind::InvalidValue, "unit_scale"));
+    assert_eq!(
+        (e.kind, e.field.as_str()),
+        (ErrorKind::InvalidValue, "unit_scale")
+    );
 }
 
 #[test]
@@ -67,8 +93,23 @@ fn obj_corner_forms_negative_indices_and_polygons() {
                 f 1/1/1 2/2/1 3/3/1 4/4/1\r\nf -5/-4/-1 -2/-1/-1 -1/-2/-1\r\nf 1//1 2//1 5//2\r\nf 2 3 5 4 1\r\nl 1 2\r\n";
     let m = read_obj(&put(dir.path(), "a.obj", text.as_bytes())).unwrap();
     // Quad → 2 fans, triangle, triangle, pentagon → 3 fans.
-    assert_eq!(m.faces, vec![[0, 1, 2], [0, 2, 3], [0, 3, 4], [0, 1, 4], [1, 2, 4], [1, 4, 3], [1, 3, 0]]);
-    assert_eq!(m.face_uvs.len(), m.faces.len(), "faces without uvs get the dummy uv");
+    assert_eq!(
+        m.faces,
+        vec![
+            [0, 1, 2],
+            [0, 2, 3],
+            [0, 3, 4],
+            [0, 1, 4],
+            [1, 2, 4],
+            [1, 4, 3],
+            [1, 3, 0]
+        ]
+    );
+    assert_eq!(
+        m.face_uvs.len(),
+        m.faces.len(),
+        "faces without uvs get the dummy uv"
+    );
     assert_eq!(m.face_uvs[0], [0, 1, 2]);
     assert_eq!(m.face_uvs[2], [0, 3, 2], "negative uv indices");
     assert_eq!(m.face_uvs[3], [4, 4, 4]);
@@ -83,7 +124,11 @@ fn obj_corner_forms_negative_indices_and_polygons() {
 #[test]
 fn obj_mtl_texture_resolved_relative_to_obj() {
     let dir = tempfile::tempdir().unwrap();
-    put(dir.path(), "actor.obj.mtl", b"newmtl m\nKd 1 1 1\nmap_Kd -s 1 1 1 actor.png\n");
+    put(
+        dir.path(),
+        "actor.obj.mtl",
+        b"newmtl m\nKd 1 1 1\nmap_Kd -s 1 1 1 actor.png\n",
+    );
     let text = "mtllib ./actor.obj.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/1 3/1\n";
     let m = read_obj(&put(dir.path(), "actor.obj", text.as_bytes())).unwrap();
     assert_eq!(m.texture_path, Some(dir.path().join("./actor.png")));
@@ -97,7 +142,11 @@ fn ply_round_trip_both_encodings() {
         let p = dir.path().join(format!("{enc:?}.ply"));
         write_ply(&p, &m, enc).unwrap();
         let back = read_ply(&p).unwrap();
-        assert_eq!((&back.positions, &back.faces, &back.normals), (&m.positions, &m.faces, &m.normals), "{enc:?}");
+        assert_eq!(
+            (&back.positions, &back.faces, &back.normals),
+            (&m.positions, &m.faces, &m.normals),
+            "{enc:?}"
+        );
         for (i, (a, b)) in back.colors.iter().zip(&m.colors).enumerate() {
             close3(*a, *b, 0.5 / 255.0, &format!("{enc:?} colour {i}"));
         }
@@ -105,7 +154,11 @@ fn ply_round_trip_both_encodings() {
         assert_eq!(corner_uvs(&back), corner_uvs(&m), "{enc:?} uvs per corner");
     }
     // A bare mesh writes and reads without optional properties.
-    let bare = Mesh { positions: m.positions.clone(), faces: m.faces.clone(), ..Mesh::default() };
+    let bare = Mesh {
+        positions: m.positions.clone(),
+        faces: m.faces.clone(),
+        ..Mesh::default()
+    };
     let p = dir.path().join("bare.ply");
     write_ply(&p, &bare, PlyEncoding::BinaryLittleEndian).unwrap();
     assert_eq!(read_ply(&p).unwrap(), bare);
@@ -119,23 +172,39 @@ property double x\r\nproperty double y\r\nproperty double z\r\nproperty ushort r
 property ushort blue\r\nproperty float quality\r\nproperty float s\r\nproperty float t\r\nelement face 1\r\n\
 property int flags\r\nproperty list int uint vertex_index\r\nelement edge 1\r\nproperty list uchar short vertex\r\nend_header\r\n"
         .to_vec();
-    let pts = [[0.0f64, 0.0, 0.0], [1.5, 0.0, 0.0], [1.5, 2.5, 0.0], [0.0, 2.5, -1.0]];
+    let pts = [
+        [0.0f64, 0.0, 0.0],
+        [1.5, 0.0, 0.0],
+        [1.5, 2.5, 0.0],
+        [0.0, 2.5, -1.0],
+    ];
     for (i, p) in pts.iter().enumerate() {
         p.iter().for_each(|v| b.extend_from_slice(&v.to_le_bytes()));
-        [65535u16, 0, 32768].iter().for_each(|v| b.extend_from_slice(&v.to_le_bytes()));
+        [65535u16, 0, 32768]
+            .iter()
+            .for_each(|v| b.extend_from_slice(&v.to_le_bytes()));
         b.extend_from_slice(&7.0f32.to_le_bytes());
         b.extend_from_slice(&(i as f32 * 0.25).to_le_bytes());
         b.extend_from_slice(&0.5f32.to_le_bytes());
     }
     b.extend_from_slice(&9i32.to_le_bytes());
     b.extend_from_slice(&4i32.to_le_bytes());
-    [0u32, 1, 2, 3].iter().for_each(|v| b.extend_from_slice(&v.to_le_bytes()));
+    [0u32, 1, 2, 3]
+        .iter()
+        .for_each(|v| b.extend_from_slice(&v.to_le_bytes()));
     b.push(2);
-    [0i16, 1].iter().for_each(|v| b.extend_from_slice(&v.to_le_bytes()));
+    [0i16, 1]
+        .iter()
+        .for_each(|v| b.extend_from_slice(&v.to_le_bytes()));
     let m = read_ply(&put(dir.path(), "q.ply", &b)).unwrap();
     assert_eq!(m.positions[2], Vec3::new(1.5, 2.5, 0.0));
     assert_eq!(m.faces, vec![[0, 1, 2], [0, 2, 3]]);
-    close3(m.colors[0], Vec3::new(1.0, 0.0, 32768.0 / 65535.0), 1e-6, "ushort colour");
+    close3(
+        m.colors[0],
+        Vec3::new(1.0, 0.0, 32768.0 / 65535.0),
+        1e-6,
+        "ushort colour",
+    );
     assert_eq!(m.face_uvs, m.faces, "per-vertex uvs indexed like the faces");
     assert_eq!(m.uvs[3], Vec2::new(0.75, 0.5));
 }
@@ -152,7 +221,14 @@ fn ply_ascii_crlf_polygon_and_big_endian() {
     assert_eq!(m.colors[1], Vec3::Y);
     let be = text.replace("ascii", "binary_big_endian");
     let e = read_ply(&put(dir.path(), "b.ply", be.as_bytes())).unwrap_err();
-    assert_eq!((e.kind, e.location, e.field.as_str()), (ErrorKind::Unsupported, ddc_core::Location::Line(2), "format"));
+    assert_eq!(
+        (e.kind, e.location, e.field.as_str()),
+        (
+            ErrorKind::Unsupported,
+            ddc_core::Location::Line(2),
+            "format"
+        )
+    );
 }
 
 #[test]
@@ -164,6 +240,9 @@ fn obj_to_ply_to_obj_keeps_geometry() {
     let o = dir.path().join("x.obj");
     write_obj(&o, &read_ply(&p).unwrap()).unwrap();
     let back = read_obj(&o).unwrap();
-    assert_eq!((&back.positions, &back.faces, &back.normals), (&m.positions, &m.faces, &m.normals));
+    assert_eq!(
+        (&back.positions, &back.faces, &back.normals),
+        (&m.positions, &m.faces, &m.normals)
+    );
     assert_eq!(corner_uvs(&read_obj(&o).unwrap()), corner_uvs(&m));
 }

@@ -8,7 +8,10 @@ use std::path::{Path, PathBuf};
 
 fn close(a: f32, b: f32, tol: f32, what: &str) {
     let d = (a - b).abs();
-    assert!(d <= tol * (1.0 + a.abs().max(b.abs())), "{what}: {a} vs {b} (diff {d})");
+    assert!(
+        d <= tol * (1.0 + a.abs().max(b.abs())),
+        "{what}: {a} vs {b} (diff {d})"
+    );
 }
 
 fn close3(a: Vec3, b: Vec3, tol: f32, what: &str) {
@@ -36,18 +39,31 @@ fn skeleton_107() -> String {
         d.push(format!("root_t{a} 1\n  nolimits\n  Root_t{a} 1000"));
         parent = format!("Root_t{a}");
     }
-    for (a, ax, w) in [("y", "0 1 0", "3"), ("z", "0 0 1", "1"), ("x", "1 0 0", "1")] {
+    for (a, ax, w) in [
+        ("y", "0 1 0", "3"),
+        ("z", "0 0 1", "1"),
+        ("x", "1 0 0", "1"),
+    ] {
         j.push(format!("Root_r{a} revolute {parent} 0 0 0 {ax} 1"));
-        d.push(format!("root_r{a} 1\n  limits -3.1416 3.1416\n  Root_r{a} {w}"));
+        d.push(format!(
+            "root_r{a} 1\n  limits -3.1416 3.1416\n  Root_r{a} {w}"
+        ));
         parent = format!("Root_r{a}");
     }
     for k in 0..5 {
-        j.push(format!("spine_{k}_ry revolute {parent} 0 {} -2.5 0 1 0 1", 100 + k));
+        j.push(format!(
+            "spine_{k}_ry revolute {parent} 0 {} -2.5 0 1 0 1",
+            100 + k
+        ));
         parent = format!("spine_{k}_ry");
     }
     d.push("spine_twist 5\n  limits -0.5 0.5\n  spine_0_ry 0\n  spine_1_ry .1\n  spine_2_ry .6\n  spine_3_ry .2\n  spine_4_ry .1".into());
     for k in 0..86 {
-        let p = if k == 0 { parent.clone() } else { format!("g_{}_rx", k - 1) };
+        let p = if k == 0 {
+            parent.clone()
+        } else {
+            format!("g_{}_rx", k - 1)
+        };
         j.push(format!("g_{k}_rx revolute {p} 1.5 -20 {k} 1 0 0 1"));
         d.push(format!("g_{k} 1\n  nolimits\n  g_{k}_rx 1"));
     }
@@ -73,14 +89,22 @@ fn skeleton_107() -> String {
 fn assert_skeletons_close(a: &Skeleton, b: &Skeleton) {
     assert_eq!(a.joints.len(), b.joints.len(), "joint count");
     for (i, (x, y)) in a.joints.iter().zip(&b.joints).enumerate() {
-        assert_eq!((&x.name, x.kind, x.parent), (&y.name, y.kind, y.parent), "joint {i}");
+        assert_eq!(
+            (&x.name, x.kind, x.parent),
+            (&y.name, y.kind, y.parent),
+            "joint {i}"
+        );
         close3(x.offset, y.offset, 1e-6, &format!("joint {i} offset"));
         close3(x.axis, y.axis, 1e-6, &format!("joint {i} axis"));
         close(x.scale, y.scale, 1e-6, &format!("joint {i} scale"));
     }
     assert_eq!(a.markers.len(), b.markers.len(), "marker count");
     for (i, (x, y)) in a.markers.iter().zip(&b.markers).enumerate() {
-        assert_eq!((&x.name, x.joint, x.orientation), (&y.name, y.joint, y.orientation), "marker {i}");
+        assert_eq!(
+            (&x.name, x.joint, x.orientation),
+            (&y.name, y.joint, y.orientation),
+            "marker {i}"
+        );
         close3(x.offset, y.offset, 1e-6, &format!("marker {i} offset"));
         close(x.size, y.size, 1e-6, &format!("marker {i} size"));
         close3(x.color, y.color, 1e-6, &format!("marker {i} color"));
@@ -88,7 +112,11 @@ fn assert_skeletons_close(a: &Skeleton, b: &Skeleton) {
     assert_eq!(a.scaling_joints, b.scaling_joints);
     assert_eq!(a.dofs.len(), b.dofs.len(), "dof count");
     for (i, (x, y)) in a.dofs.iter().zip(&b.dofs).enumerate() {
-        assert_eq!((&x.name, x.limits, x.joints.len()), (&y.name, y.limits, y.joints.len()), "dof {i}");
+        assert_eq!(
+            (&x.name, x.limits, x.joints.len()),
+            (&y.name, y.limits, y.joints.len()),
+            "dof {i}"
+        );
         for (k, (p, q)) in x.joints.iter().zip(&y.joints).enumerate() {
             assert_eq!(p.0, q.0, "dof {i} joint {k}");
             close(p.1, q.1, 1e-6, &format!("dof {i} weight {k}"));
@@ -108,16 +136,28 @@ fn skeleton_107_dofs_units_and_round_trip() {
     let twist: Vec<f32> = sk.dofs[6].joints.iter().map(|j| j.1).collect();
     assert_eq!(twist, vec![0.0, 0.1, 0.6, 0.2, 0.1]);
     assert_eq!(sk.dofs[6].limits, Some((-0.5, 0.5)));
-    assert_eq!(sk.dofs[100].joints[0].1, 0.01, "scale DOF weight 10 mm → 0.01 m");
+    assert_eq!(
+        sk.dofs[100].joints[0].1, 0.01,
+        "scale DOF weight 10 mm → 0.01 m"
+    );
     // Offsets mm → m.
-    close3(sk.joints[8].offset, Vec3::new(0.0, 0.102, -0.0025), 1e-7, "spine_2 offset");
+    close3(
+        sk.joints[8].offset,
+        Vec3::new(0.0, 0.102, -0.0025),
+        1e-7,
+        "spine_2 offset",
+    );
     assert_eq!(sk.joints[8].kind, JointKind::Revolute);
     assert_eq!(sk.joints[8].parent, Some(7));
     let m = &sk.markers[0];
     close3(m.offset, Vec3::new(0.01, 0.02, 0.03), 1e-7, "marker offset");
     close(m.size, 0.015, 1e-7, "marker size");
     assert_eq!(m.color, Vec3::new(1.0, 0.0, 0.5));
-    assert_eq!(sk.markers[1].orientation, Some([1.0, 0.0, 0.0, 0.0]), "quaternion normalised");
+    assert_eq!(
+        sk.markers[1].orientation,
+        Some([1.0, 0.0, 0.0, 0.0]),
+        "quaternion normalised"
+    );
     assert_eq!(sk.scaling_joints[0].joints, vec![13, 14]);
     // θ for a motion value of 1.5 m on root_tx is 1.5 m; spine twist 0.5 rad spreads.
     let mut values = vec![0.0; 107];
@@ -131,14 +171,24 @@ fn skeleton_107_dofs_units_and_round_trip() {
     write_skeleton(&q, &sk).unwrap();
     let back = read_skeleton(&q).unwrap();
     assert_skeletons_close(&sk, &back);
-    assert!(std::fs::read_to_string(&q).unwrap().contains("Root_tx 1000\n"), "weights written back in mm");
+    assert!(
+        std::fs::read_to_string(&q)
+            .unwrap()
+            .contains("Root_tx 1000\n"),
+        "weights written back in mm"
+    );
 }
 
 #[test]
 fn skeleton_crlf_reads_like_lf() {
     let dir = tempfile::tempdir().unwrap();
     let lf = read_skeleton(&put(dir.path(), "lf.skeleton", &skeleton_107())).unwrap();
-    let crlf = read_skeleton(&put(dir.path(), "crlf.skeleton", &skeleton_107().replace('\n', "\r\n"))).unwrap();
+    let crlf = read_skeleton(&put(
+        dir.path(),
+        "crlf.skeleton",
+        &skeleton_107().replace('\n', "\r\n"),
+    ))
+    .unwrap();
     assert_eq!(lf, crlf);
 }
 
@@ -151,14 +201,23 @@ fn prismatic_axis_length_moves_into_weight() {
     let sk = read_skeleton(&put(dir.path(), "a.skeleton", text)).unwrap();
     assert_eq!(sk.joints[0].axis, Vec3::Z);
     assert_eq!(sk.joints[1].axis, Vec3::Y);
-    assert_eq!(sk.dofs[0].joints, vec![(0, 2.0)], "|axis| 2 folded into the weight");
-    assert_eq!(sk.dofs[1].joints, vec![(1, 0.5)], "revolute axes are just normalised");
+    assert_eq!(
+        sk.dofs[0].joints,
+        vec![(0, 2.0)],
+        "|axis| 2 folded into the weight"
+    );
+    assert_eq!(
+        sk.dofs[1].joints,
+        vec![(1, 0.5)],
+        "revolute axes are just normalised"
+    );
 }
 
 #[test]
 fn motion_round_trip_crlf_and_gaps() {
     let dir = tempfile::tempdir().unwrap();
-    let text = "Skeletool Motion File V1.0\r\n0 0.5 -1.25 3\r\n1 0.1 0.2 0.3\r\n\r\n5 1e-3 0 -0\r\n";
+    let text =
+        "Skeletool Motion File V1.0\r\n0 0.5 -1.25 3\r\n1 0.1 0.2 0.3\r\n\r\n5 1e-3 0 -0\r\n";
     let m = read_motion(&put(dir.path(), "a.motion", text)).unwrap();
     assert_eq!(m.frame_ids, vec![0, 1, 5]);
     assert_eq!(m.frames[0], vec![0.5, -1.25, 3.0]);
@@ -174,7 +233,9 @@ fn motion_windows_round_trip() {
     let w = MotionWindows {
         fps: SKELETOOL_FPS,
         row_ids: vec![[0, 1, 2], [1, 2, 3], [2, 3, 4]],
-        windows: (0..3).map(|t| [0, 1, 2].map(|k| vec![t as f32, k as f32 * 0.25, -0.125])).collect(),
+        windows: (0..3)
+            .map(|t| [0, 1, 2].map(|k| vec![t as f32, k as f32 * 0.25, -0.125]))
+            .collect(),
     };
     let p = dir.path().join("n.motion");
     write_motion_windows(&p, &w).unwrap();
@@ -185,7 +246,10 @@ fn motion_windows_round_trip() {
     // Rows labelled all with t are fine too.
     let text = "Skeletool Motion File V1.0\n7 1 2\n7 3 4\n7 5 6\n";
     let same = read_motion_windows(&put(dir.path(), "s.motion", text)).unwrap();
-    assert_eq!(same.windows[0], [vec![1.0, 2.0], vec![3.0, 4.0], vec![5.0, 6.0]]);
+    assert_eq!(
+        same.windows[0],
+        [vec![1.0, 2.0], vec![3.0, 4.0], vec![5.0, 6.0]]
+    );
 }
 
 #[test]
@@ -195,7 +259,11 @@ fn skin_round_trip_and_bone_rule() {
                 0 0 1\r\n1 1 0.25 0 0.75\r\n2 2 0.5 1 0.5\r\n";
     let skin = read_skin(&put(dir.path(), "a.skin", text)).unwrap();
     assert_eq!(skin.bones, vec!["Spine4", "Head", "Spine40"]);
-    assert_eq!(skin.influences[1], vec![(1, 0.25), (0, 0.75)], "file order kept (sign reference first)");
+    assert_eq!(
+        skin.influences[1],
+        vec![(1, 0.25), (0, 0.75)],
+        "file order kept (sign reference first)"
+    );
     let q = dir.path().join("b.skin");
     write_skin(&q, &skin).unwrap();
     assert_eq!(read_skin(&q).unwrap(), skin);
@@ -207,8 +275,14 @@ fn skin_round_trip_and_bone_rule() {
     let sk = read_skeleton(&put(dir.path(), "a.skeleton", sk_text)).unwrap();
     // Spine4 → the last `Spine4_*` (not Spine40_rx nor Spine4x_ry); Head has no `_`.
     assert_eq!(resolve_bones(&skin, &sk).unwrap(), vec![1, 3, 2]);
-    let bad = Skin { bones: vec!["Neck".into()], ..Skin::default() };
-    assert_eq!(resolve_bones(&bad, &sk).unwrap_err().kind, ddc_core::ErrorKind::UnknownName);
+    let bad = Skin {
+        bones: vec!["Neck".into()],
+        ..Skin::default()
+    };
+    assert_eq!(
+        resolve_bones(&bad, &sk).unwrap_err().kind,
+        ddc_core::ErrorKind::UnknownName
+    );
 }
 
 const CALIB: &str = "Skeletool Camera Calibration File V1.0\n\
@@ -224,13 +298,24 @@ fn calibration_units_and_round_trip() {
     let cams = read_calibration(&put(dir.path(), "a.calibration", CALIB)).unwrap();
     assert_eq!(cams.len(), 2);
     let c = &cams[0];
-    assert_eq!((c.name.as_str(), c.width, c.height, c.sensor), ("0", 1285, 940, [14.1864, 10.3776]));
-    assert_eq!(c.focal_center(), (766.3206, 765.7619, 635.1871, 448.8466, 0.0));
+    assert_eq!(
+        (c.name.as_str(), c.width, c.height, c.sensor),
+        ("0", 1285, 940, [14.1864, 10.3776])
+    );
+    assert_eq!(
+        c.focal_center(),
+        (766.3206, 765.7619, 635.1871, 448.8466, 0.0)
+    );
     // Row-major extrinsic: row 0 is (R00 R01 R02 tx); translation mm → m.
     close(c.extrinsic.x_axis.x, -0.453446, 1e-7, "R00");
     close(c.extrinsic.y_axis.x, -0.3859819, 1e-7, "R01");
     close(c.extrinsic.x_axis.y, 0.6526945, 1e-7, "R10");
-    close3(c.extrinsic.w_axis.truncate(), Vec3::new(0.7038229, 0.150761, 4.868044), 1e-6, "t");
+    close3(
+        c.extrinsic.w_axis.truncate(),
+        Vec3::new(0.7038229, 0.150761, 4.868044),
+        1e-6,
+        "t",
+    );
     // Camera 1 sits 3 m behind the origin along -z; the origin projects to the principal point.
     let p = cams[1].project(Vec3::ZERO);
     close3(p, Vec3::new(320.0, 240.0, 3.0), 1e-6, "projection");
@@ -239,12 +324,26 @@ fn calibration_units_and_round_trip() {
     write_calibration(&q, &cams).unwrap();
     let back = read_calibration(&q).unwrap();
     for (a, b) in cams.iter().zip(&back) {
-        assert_eq!((&a.name, a.width, a.height, a.sensor, a.intrinsic), (&b.name, b.width, b.height, b.sensor, b.intrinsic));
-        for (k, (x, y)) in a.extrinsic.to_cols_array().iter().zip(b.extrinsic.to_cols_array()).enumerate() {
+        assert_eq!(
+            (&a.name, a.width, a.height, a.sensor, a.intrinsic),
+            (&b.name, b.width, b.height, b.sensor, b.intrinsic)
+        );
+        for (k, (x, y)) in a
+            .extrinsic
+            .to_cols_array()
+            .iter()
+            .zip(b.extrinsic.to_cols_array())
+            .enumerate()
+        {
             close(*x, y, 1e-6, &format!("extrinsic element {k}"));
         }
     }
-    let crlf = read_calibration(&put(dir.path(), "c.calibration", &CALIB.replace('\n', "\r\n"))).unwrap();
+    let crlf = read_calibration(&put(
+        dir.path(),
+        "c.calibration",
+        &CALIB.replace('\n', "\r\n"),
+    ))
+    .unwrap();
     assert_eq!(crlf, cams);
 }
 
@@ -266,21 +365,47 @@ fn small_character(dir: &Path) -> CharacterFiles {
                    tx 1\n nolimits\n Root_tx 1000\nry 1\n limits -1 1\n Head_ry 1\n";
     let skeleton = ddc_formats::skeletool::parse_skeleton(Path::new("mem"), sk_text).unwrap();
     let mesh = Mesh {
-        positions: vec![Vec3::new(0.0, 0.5, 0.0), Vec3::new(0.1, 0.9, 0.0), Vec3::new(0.0, 0.9, 0.1), Vec3::new(0.25, 1.0, -0.125)],
+        positions: vec![
+            Vec3::new(0.0, 0.5, 0.0),
+            Vec3::new(0.1, 0.9, 0.0),
+            Vec3::new(0.0, 0.9, 0.1),
+            Vec3::new(0.25, 1.0, -0.125),
+        ],
         faces: vec![[0, 1, 2], [0, 2, 3]],
         colors: vec![Vec3::new(1.0, 0.5, 0.25); 4],
-        uvs: vec![Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0), Vec2::new(0.5, 1.0)],
+        uvs: vec![
+            Vec2::new(0.0, 0.0),
+            Vec2::new(1.0, 0.0),
+            Vec2::new(0.5, 1.0),
+        ],
         face_uvs: vec![[0, 1, 2], [2, 1, 0]],
         texture_path: Some(dir.join("tex.png")),
         ..Mesh::default()
     };
     let skin = Skin {
         bones: vec!["Spine".into(), "Head".into()],
-        influences: vec![vec![(0, 1.0)], vec![(1, 0.5), (0, 0.5)], vec![(1, 1.0)], vec![(1, 1.0)]],
+        influences: vec![
+            vec![(0, 1.0)],
+            vec![(1, 0.5), (0, 0.5)],
+            vec![(1, 1.0)],
+            vec![(1, 1.0)],
+        ],
         ..Skin::default()
     };
-    let pose = Motion { fps: SKELETOOL_FPS, frame_ids: vec![0], frames: vec![vec![0.25, -0.5]], dof_names: vec![] };
-    CharacterFiles { skeleton, mesh, skin, pose: Some(pose), segmentation: Some(vec![0, 2, 13, 20]), ..Default::default() }
+    let pose = Motion {
+        fps: SKELETOOL_FPS,
+        frame_ids: vec![0],
+        frames: vec![vec![0.25, -0.5]],
+        dof_names: vec![],
+    };
+    CharacterFiles {
+        skeleton,
+        mesh,
+        skin,
+        pose: Some(pose),
+        segmentation: Some(vec![0, 2, 13, 20]),
+        ..Default::default()
+    }
 }
 
 #[test]
@@ -288,18 +413,41 @@ fn character_round_trip_in_millimetres() {
     let dir = tempfile::tempdir().unwrap();
     let c = small_character(dir.path());
     write_character(dir.path(), "actor", &c).unwrap();
-    for f in ["actor.character", "actor.skeleton", "actor.obj", "actor.obj.mtl", "actor.skin", "actor.motion", "segmentation.txt"] {
+    for f in [
+        "actor.character",
+        "actor.skeleton",
+        "actor.obj",
+        "actor.obj.mtl",
+        "actor.skin",
+        "actor.motion",
+        "segmentation.txt",
+    ] {
         assert!(dir.path().join(f).is_file(), "{f} written");
     }
     let obj = std::fs::read_to_string(dir.path().join("actor.obj")).unwrap();
-    assert!(obj.contains("v 250 1000 -125 "), "OBJ in millimetres:\n{obj}");
+    assert!(
+        obj.contains("v 250 1000 -125 "),
+        "OBJ in millimetres:\n{obj}"
+    );
     let back = read_character(&dir.path().join("actor.character")).unwrap();
     assert_skeletons_close(&back.skeleton, &c.skeleton);
-    for (i, (a, b)) in back.mesh.positions.iter().zip(&c.mesh.positions).enumerate() {
+    for (i, (a, b)) in back
+        .mesh
+        .positions
+        .iter()
+        .zip(&c.mesh.positions)
+        .enumerate()
+    {
         close3(*a, *b, 1e-6, &format!("vertex {i}"));
     }
-    assert_eq!((&back.mesh.faces, &back.mesh.colors), (&c.mesh.faces, &c.mesh.colors));
-    assert_eq!((&back.mesh.uvs, &back.mesh.face_uvs), (&c.mesh.uvs, &c.mesh.face_uvs));
+    assert_eq!(
+        (&back.mesh.faces, &back.mesh.colors),
+        (&c.mesh.faces, &c.mesh.colors)
+    );
+    assert_eq!(
+        (&back.mesh.uvs, &back.mesh.face_uvs),
+        (&c.mesh.uvs, &c.mesh.face_uvs)
+    );
     assert_eq!(back.mesh.texture_path, c.mesh.texture_path);
     assert_eq!(back.skin.influences, c.skin.influences);
     assert_eq!(back.skin.bone_joints, vec![1, 2], "bones resolved on read");
@@ -313,7 +461,16 @@ fn character_with_crlf_subfolders_and_no_pose() {
     let dir = tempfile::tempdir().unwrap();
     let c = small_character(dir.path());
     let sub = dir.path().join("parts");
-    write_character(&sub, "x", &CharacterFiles { pose: None, segmentation: None, ..c.clone() }).unwrap();
+    write_character(
+        &sub,
+        "x",
+        &CharacterFiles {
+            pose: None,
+            segmentation: None,
+            ..c.clone()
+        },
+    )
+    .unwrap();
     let text = "skeletool character file v0.3\r\nskeleton\r\n  parts/x.skeleton\r\nmesh\r\n  parts\\x.obj\r\n\
                 skin\r\n  ./parts/x.skin\r\n";
     let back = read_character(&put(dir.path(), "y.character", text)).unwrap();
@@ -326,15 +483,40 @@ fn character_with_crlf_subfolders_and_no_pose() {
 fn writers_reject_inconsistent_data() {
     let dir = tempfile::tempdir().unwrap();
     let kind = ddc_core::ErrorKind::InvalidValue;
-    let m = Motion { frames: vec![vec![1.0], vec![1.0, 2.0]], ..Motion::default() };
-    assert_eq!(write_motion(&dir.path().join("m"), &m).unwrap_err().kind, kind);
-    let s = Skin { bones: vec!["a".into()], influences: vec![vec![(3, 1.0)]], ..Skin::default() };
-    assert_eq!(write_skin(&dir.path().join("s"), &s).unwrap_err().kind, kind);
-    assert_eq!(write_segmentation(&dir.path().join("g"), &[21]).unwrap_err().kind, kind);
+    let m = Motion {
+        frames: vec![vec![1.0], vec![1.0, 2.0]],
+        ..Motion::default()
+    };
+    assert_eq!(
+        write_motion(&dir.path().join("m"), &m).unwrap_err().kind,
+        kind
+    );
+    let s = Skin {
+        bones: vec!["a".into()],
+        influences: vec![vec![(3, 1.0)]],
+        ..Skin::default()
+    };
+    assert_eq!(
+        write_skin(&dir.path().join("s"), &s).unwrap_err().kind,
+        kind
+    );
+    assert_eq!(
+        write_segmentation(&dir.path().join("g"), &[21])
+            .unwrap_err()
+            .kind,
+        kind
+    );
     let mut sk = small_character(dir.path()).skeleton;
     sk.joints[0].parent = Some(2);
-    assert_eq!(write_skeleton(&dir.path().join("k"), &sk).unwrap_err().kind, kind);
-    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "nothing half-written");
+    assert_eq!(
+        write_skeleton(&dir.path().join("k"), &sk).unwrap_err().kind,
+        kind
+    );
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        0,
+        "nothing half-written"
+    );
     let cam = Camera {
         name: "c".into(),
         sensor: [1.0, 1.0],
