@@ -1,0 +1,3 @@
+pub mod inspect;
+pub mod motion_arg;
+pub mod pose;
