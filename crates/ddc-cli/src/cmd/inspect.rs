@@ -49,8 +49,14 @@ impl Summary {
         m.insert("frames".into(), json!(self.frames));
         m.insert("fps".into(), json!(self.fps));
         m.insert("cameras".into(), json!(self.cameras));
-        m.insert("bbox_min".into(), self.bbox.map_or(Value::Null, |b| v3(b.min)));
-        m.insert("bbox_max".into(), self.bbox.map_or(Value::Null, |b| v3(b.max)));
+        m.insert(
+            "bbox_min".into(),
+            self.bbox.map_or(Value::Null, |b| v3(b.min)),
+        );
+        m.insert(
+            "bbox_max".into(),
+            self.bbox.map_or(Value::Null, |b| v3(b.max)),
+        );
         m
     }
 }

@@ -31,7 +31,10 @@ pub fn read_motion(spec: &str, bvh_scale: f32) -> Result<Motion> {
                 Some((_, m)) => m.clone(),
                 None => {
                     let names: Vec<&str> = g.clips.iter().map(|(n, _)| n.as_str()).collect();
-                    bail!("{file}: no clip {:?}; clips: {names:?}", clip.unwrap_or("0"))
+                    bail!(
+                        "{file}: no clip {:?}; clips: {names:?}",
+                        clip.unwrap_or("0")
+                    )
                 }
             }
         }
@@ -43,7 +46,10 @@ pub fn read_motion(spec: &str, bvh_scale: f32) -> Result<Motion> {
 /// its DOFs and every character DOF is among them, else by position (counts must agree).
 pub fn frame_dofs(character: &Character, motion: &Motion, frame: usize) -> Result<Vec<f32>> {
     let values = motion.frames.get(frame).with_context(|| {
-        format!("frame {frame} out of range: the motion has {} frames", motion.frame_count())
+        format!(
+            "frame {frame} out of range: the motion has {} frames",
+            motion.frame_count()
+        )
     })?;
     let dofs = &character.skeleton.dofs;
     if !motion.dof_names.is_empty() {
