@@ -105,6 +105,38 @@ fn interpolated_positions_project_back_to_the_pixel_centre() {
 }
 
 #[test]
+fn uv_raster_covers_the_layout_and_interpolates_uvs() {
+    let mesh = uv_sphere(1.0, 10, 12);
+    let r = ddc_render::raster::rasterize_uv(&mesh.face_uvs, &mesh.uvs, 32, 40);
+    let uv = interpolate_uvs(&r, &mesh.face_uvs, &mesh.uvs);
+    for y in 0..40u32 {
+        for x in 0..32u32 {
+            let i = (y * 32 + x) as usize;
+            // Between the pole caps (one ring = 4 texel rows) the layout fills the square.
+            if (4..36).contains(&y) {
+                assert_ne!(r.tri_id[i], u32::MAX, "texel ({x},{y}) uncovered");
+            } else if r.tri_id[i] == u32::MAX {
+                continue;
+            }
+            let got = uv.data[i];
+            let want = Vec2::new((x as f32 + 0.5) / 32.0, 1.0 - (y as f32 + 0.5) / 40.0);
+            assert!(
+                (got - want).length() < 1e-5,
+                "texel ({x},{y}): uv {got} vs {want}"
+            );
+        }
+    }
+    // Normals in uv space: unit length everywhere.
+    let n = interpolate_normals(&r, &mesh.faces, &mesh.normals);
+    let covered = r.mask();
+    assert!(n
+        .data
+        .iter()
+        .zip(&covered.data)
+        .all(|(v, &m)| !m || (v.length() - 1.0).abs() < 1e-5));
+}
+
+#[test]
 fn identity_lighting_shows_the_albedo() {
     let mesh = uv_sphere(1.0, 12, 16);
     let cam = look_at(

@@ -29,8 +29,10 @@
 
 mod naive;
 mod setup;
+mod uv;
 
 pub use naive::rasterize_naive;
+pub use uv::rasterize_uv;
 
 use crate::image::Mask;
 use ddc_core::Camera;
@@ -144,7 +146,7 @@ impl Raster {
         self.tri_id.iter().filter(|&&t| t != BACKGROUND).count()
     }
 
-    fn reset(&mut self, width: u32, height: u32) {
+    pub(crate) fn reset(&mut self, width: u32, height: u32) {
         let n = width as usize * height as usize;
         self.width = width;
         self.height = height;
@@ -222,10 +224,25 @@ impl Rasterizer {
         if w == 0 || h == 0 {
             return;
         }
+        setup::homogeneous(camera, positions, &mut self.hp);
+        self.run(faces, opts, k_sign(camera), out);
+    }
+
+    /// Rasterises `faces` over the homogeneous vertices already in `self.hp` into `out`
+    /// (already reset to its size).
+    pub(crate) fn run(
+        &mut self,
+        faces: &[[u32; 3]],
+        opts: &RasterOptions,
+        ks: f64,
+        out: &mut Raster,
+    ) {
+        let (w, h) = (out.width, out.height);
+        if w == 0 || h == 0 {
+            return;
+        }
         let opts = sanitised(opts);
         let inv_near = inv_near(&opts);
-        let ks = k_sign(camera);
-        setup::homogeneous(camera, positions, &mut self.hp);
         let hp = &self.hp;
         faces
             .par_iter()
@@ -322,25 +339,28 @@ fn raster_band(
 #[inline(always)]
 fn row_span(t: &TriSetup, row: [f64; 3]) -> Option<(usize, usize)> {
     let (mut lo, mut hi) = (t.x0 as f64, t.x1 as f64);
-    for k in 0..3 {
+    for (k, &r) in row.iter().enumerate() {
         let a = t.rows[k][0];
         // Pixel x has centre x + 0.5; the edge crosses zero at pixel coordinate −r/A − 0.5.
-        let cross = -row[k] * t.inv_a[k] - 0.5;
+        let cross = -r * t.inv_a[k] - 0.5;
         if a > 0.0 {
             lo = lo.max(cross - 1.0);
         } else if a < 0.0 {
             hi = hi.min(cross + 1.0);
-        } else if row[k] < 0.0 {
+        } else if r < 0.0 {
             return None; // constant along the row and negative: nothing covered
         }
     }
     // lo ≥ x0 ≥ 0 and hi ≤ x1 here, so casts are exact floor/ceil; NaN fails the test.
-    if !(lo <= hi) {
+    if lo
+        .partial_cmp(&hi)
+        .is_none_or(|o| o == std::cmp::Ordering::Greater)
+    {
         return None;
     }
     let xs = setup::ceil_nonneg(lo) as usize;
     let xe = setup::floor_ge_m1(hi.max(-1.0));
-    (xe >= 0 && xs <= xe as usize).then(|| (xs, xe as usize))
+    (xe >= 0 && xs <= xe as usize).then_some((xs, xe as usize))
 }
 
 /// One row of one triangle, branch-free so that it vectorises: the same arithmetic as
