@@ -30,8 +30,11 @@ pub use boundary::{boundary_vertices, BoundaryOptions};
 pub use camera::{project_with_jacobian, supersampled, Projection};
 pub use error::RenderError;
 pub use image::{GrayImage, Image, Mask, RgbImage};
-pub use metrics::{compare, Comparison};
-pub use raster::{rasterize, CullMode, Fragment, Raster, RasterOptions, Rasterizer, BACKGROUND};
+pub use metrics::{compare, compare_files, CompareError, Comparison};
+pub use raster::{
+    rasterize, rasterize_uv, CoveredPixels, CullMode, Fragment, Raster, RasterOptions, Rasterizer,
+    BACKGROUND,
+};
 pub use sh::{sh_basis, ShLighting};
 pub use shade::{
     render_rgb, shade, Albedo, NormalSpace, RenderOptions, ShadeOptions, Shaded, Surface,

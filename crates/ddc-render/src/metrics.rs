@@ -224,3 +224,27 @@ pub fn compare(a: &RgbImage, b: &RgbImage, mask: Option<&Mask>) -> Result<Compar
     };
     Ok(Comparison { iou, mse, ssim })
 }
+
+/// Why [`compare_files`] failed: a file could not be read, or the images do not fit.
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum CompareError {
+    /// Reading an image or the mask failed.
+    #[error(transparent)]
+    Input(#[from] ddc_core::InputError),
+    /// The images (or the mask) disagree in size, or are too small for SSIM.
+    #[error(transparent)]
+    Render(#[from] RenderError),
+}
+
+/// `ddc compare A.png B.png [--mask M.png]`: reads the images with [`crate::io::read_rgb`]
+/// and the mask with [`crate::io::read_mask`], then runs [`compare`].
+pub fn compare_files(
+    a: &std::path::Path,
+    b: &std::path::Path,
+    mask: Option<&std::path::Path>,
+) -> Result<Comparison, CompareError> {
+    let ia = crate::io::read_rgb(a)?;
+    let ib = crate::io::read_rgb(b)?;
+    let m = mask.map(crate::io::read_mask).transpose()?;
+    Ok(compare(&ia, &ib, m.as_ref())?)
+}

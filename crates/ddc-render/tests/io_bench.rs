@@ -79,6 +79,37 @@ fn bad_files_are_typed_errors() {
 }
 
 #[test]
+fn compare_files_reads_and_reports() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = RgbImage::from_fn(
+        16,
+        16,
+        |x, _| if x < 8 { [0.5, 0.5, 0.5] } else { [0.0; 3] },
+    );
+    let (pa, pb, pm) = (
+        dir.path().join("a.png"),
+        dir.path().join("b.png"),
+        dir.path().join("m.png"),
+    );
+    write_rgb_png(&pa, &a).unwrap();
+    write_rgb_png(&pb, &a).unwrap();
+    write_mask_png(&pm, &Mask::new(16, 16, true)).unwrap();
+    let c = ddc_render::compare_files(&pa, &pb, Some(&pm)).unwrap();
+    assert_eq!((c.iou, c.mse, c.ssim), (1.0, 0.0, 1.0));
+    let missing = ddc_render::compare_files(&pa, &dir.path().join("x.png"), None).unwrap_err();
+    assert!(
+        matches!(missing, ddc_render::CompareError::Input(ref e) if e.kind == ErrorKind::MissingFile),
+        "{missing}"
+    );
+    write_mask_png(&pm, &Mask::new(4, 4, true)).unwrap();
+    let size = ddc_render::compare_files(&pa, &pb, Some(&pm)).unwrap_err();
+    assert!(
+        matches!(size, ddc_render::CompareError::Render(_)),
+        "{size}"
+    );
+}
+
+#[test]
 fn small_benchmark_runs_and_matches_the_reference() {
     let r = raster(&RasterBenchOptions {
         size: 64,

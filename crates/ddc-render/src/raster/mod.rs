@@ -105,6 +105,17 @@ pub struct Fragment {
     pub depth: f32,
 }
 
+/// The covered pixels of a [`Raster`] as three parallel lists of length `P`.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct CoveredPixels {
+    /// Pixel indices `y * W + x`: `[P]`, ascending.
+    pub pixel: Vec<u32>,
+    /// Face index per covered pixel: `[P]`.
+    pub tri: Vec<u32>,
+    /// Perspective-correct barycentrics per covered pixel: `[P]`.
+    pub bary: Vec<[f32; 3]>,
+}
+
 impl Raster {
     /// An all-background raster of `width × height`.
     pub fn empty(width: u32, height: u32) -> Raster {
@@ -139,6 +150,20 @@ impl Raster {
             bary: self.bary[i],
             depth: self.depth[i],
         })
+    }
+
+    /// The covered pixels as parallel lists, in row-major order — the layout a
+    /// gather-based (differentiable) shader wants: `(pixel index y·W + x, face, bary)`.
+    pub fn covered_pixels(&self) -> CoveredPixels {
+        let mut out = CoveredPixels::default();
+        for (i, (&t, &b)) in self.tri_id.iter().zip(&self.bary).enumerate() {
+            if t != BACKGROUND {
+                out.pixel.push(i as u32);
+                out.tri.push(t);
+                out.bary.push(b);
+            }
+        }
+        out
     }
 
     /// Number of covered pixels.
