@@ -585,6 +585,13 @@ fn character_errors() {
         Location::File,
         "frame",
     );
+    put(d, "a.motion", b"Skeletool Motion File V1.0\n");
+    expect(
+        read_character(&d.join("a.character")),
+        ErrorKind::Truncated,
+        Location::File,
+        "frame",
+    );
 }
 
 fn write_valid_character(d: &Path) {

@@ -59,7 +59,8 @@ pub struct CharacterPaths {
 ///
 /// Errors: [`ErrorKind::BadHeader`]; [`ErrorKind::MissingFile`] at the line naming a file that
 /// does not exist (field: its keyword); [`ErrorKind::Truncated`] when `skeleton`, `mesh` or
-/// `skin` is not named; [`ErrorKind::InvalidValue`] for a keyword given twice;
+/// `skin` is not named, or the pose file holds no frame; [`ErrorKind::InvalidValue`] for a
+/// keyword given twice;
 /// [`ErrorKind::UnknownName`] in the `.skin` for a bone no joint matches;
 /// [`ErrorKind::CountMismatch`] when skin, segmentation or pose disagree with the mesh's vertex
 /// count or the skeleton's DOF count; and any error of the part readers.
@@ -136,6 +137,10 @@ pub fn read_character(path: &Path) -> Result<CharacterFiles> {
     let pose = match &paths.pose {
         Some(p) => {
             let m = read_motion(p)?;
+            if m.frames.is_empty() {
+                let msg = "the rest-pose file holds no frame";
+                return Err(InputError::new(ErrorKind::Truncated, p, Location::File, "frame", msg));
+            }
             let d = skeleton.dofs.len();
             if let Some((k, f)) = m.frames.iter().enumerate().find(|(_, f)| f.len() != d) {
                 let msg = format!(
