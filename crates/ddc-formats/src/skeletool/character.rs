@@ -139,7 +139,13 @@ pub fn read_character(path: &Path) -> Result<CharacterFiles> {
             let m = read_motion(p)?;
             if m.frames.is_empty() {
                 let msg = "the rest-pose file holds no frame";
-                return Err(InputError::new(ErrorKind::Truncated, p, Location::File, "frame", msg));
+                return Err(InputError::new(
+                    ErrorKind::Truncated,
+                    p,
+                    Location::File,
+                    "frame",
+                    msg,
+                ));
             }
             let d = skeleton.dofs.len();
             if let Some((k, f)) = m.frames.iter().enumerate().find(|(_, f)| f.len() != d) {
