@@ -403,18 +403,17 @@ fn span(
 ) {
     let r = &t.rows;
     let (a0, a1, a2) = (r[0][0], r[1][0], r[2][0]);
-    let (t0, t1, t2) = (t.tie[0], t.tie[1], t.tie[2]);
+    let (t0, t1, t2) = (t.thr[0], t.thr[1], t.thr[2]);
     let mut px = px0;
     for (id, iz) in ids.iter_mut().zip(izs.iter_mut()) {
         let e0 = a0 * px + row[0];
         let e1 = a1 * px + row[1];
         let e2 = a2 * px + row[2];
-        let inside = ((e0 > 0.0) | (t0 & (e0 == 0.0)))
-            & ((e1 > 0.0) | (t1 & (e1 == 0.0)))
-            & ((e2 > 0.0) | (t2 & (e2 == 0.0)));
+        let inside = (e0 > t0) & (e1 > t1) & (e2 > t2);
         let z = (e0 + e1 + e2) * t.inv_d;
         let z32 = z as f32;
-        let ok = inside & (z <= inv_near) & (z > 0.0) & (z32 > *iz);
+        // `z32 > *iz ≥ 0` implies the `z > 0` of `TriSetup::fragment`.
+        let ok = inside & (z <= inv_near) & (z32 > *iz);
         // Select through bit masks: keeps the loop free of unpredictable branches.
         let m = (ok as u32).wrapping_neg();
         *iz = f32::from_bits((iz.to_bits() & !m) | (z32.to_bits() & m));

@@ -23,8 +23,10 @@ pub(crate) struct TriSetup {
     /// Edge rows `(A, B, C)`, sign-normalised so that covered pixels have `A x + B y + C > 0`.
     /// Row `k` is the (unnormalised) barycentric weight of corner `k`.
     pub rows: [[f64; 3]; 3],
-    /// Tie rule per edge: whether a pixel with the edge value exactly 0 is covered.
-    pub tie: [bool; 3],
+    /// Tie rule per edge as a threshold: covered iff `e > thr`, where `thr` is 0 (a zero
+    /// edge value is outside) or `−f64::from_bits(1)`, the negative number nearest 0 (so
+    /// `e > thr` ⇔ `e ≥ 0`: a zero edge value is inside). One compare instead of three.
+    pub thr: [f64; 3],
     /// `1 / |det M|`: `(e0 + e1 + e2) * inv_d` is the inverse camera depth of the hit point.
     pub inv_d: f64,
     /// `1 / A_k` per edge (0 where `A_k = 0`), to narrow each row to the covered span.
@@ -53,9 +55,7 @@ impl TriSetup {
     /// nearer than the near plane (`inv_near = 1 / near`), else `None`.
     #[inline(always)]
     pub fn fragment(&self, e: [f64; 3], inv_near: f64) -> Option<f64> {
-        let inside = ((e[0] > 0.0) | (self.tie[0] & (e[0] == 0.0)))
-            & ((e[1] > 0.0) | (self.tie[1] & (e[1] == 0.0)))
-            & ((e[2] > 0.0) | (self.tie[2] & (e[2] == 0.0)));
+        let inside = (e[0] > self.thr[0]) & (e[1] > self.thr[1]) & (e[2] > self.thr[2]);
         let iz = (e[0] + e[1] + e[2]) * self.inv_d;
         if inside && iz <= inv_near && iz > 0.0 {
             Some(iz)
@@ -149,7 +149,13 @@ pub(crate) fn setup(
         [rb.x * s, rb.y * s, rb.z * s],
         [rc.x * s, rc.y * s, rc.z * s],
     ];
-    let tie = rows.map(|r| tie_rule(r[0], r[1]));
+    let thr = rows.map(|r| {
+        if tie_rule(r[0], r[1]) {
+            -f64::from_bits(1)
+        } else {
+            0.0
+        }
+    });
     let inv_d = 1.0 / (det * s);
     if !inv_d.is_finite() {
         return None;
@@ -157,7 +163,7 @@ pub(crate) fn setup(
     let inv_a = rows.map(|r| if r[0] != 0.0 { 1.0 / r[0] } else { 0.0 });
     Some(TriSetup {
         rows,
-        tie,
+        thr,
         inv_d,
         inv_a,
         x0,
