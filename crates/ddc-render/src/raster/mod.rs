@@ -333,6 +333,9 @@ fn raster_band(
 ) {
     ids.fill(BACKGROUND);
     izbuf.fill(0.0);
+    // Pixel-centre x coordinates as a table: a loaded value instead of a floating-point
+    // induction variable, which keeps the span loop vectorisable.
+    let pxs: Vec<f64> = (0..w).map(|x| x as f64 + 0.5).collect();
     let rows = (ids.len() / w as usize) as u32;
     let y_end = y0 + rows - 1;
     for &f in list {
@@ -353,7 +356,7 @@ fn raster_band(
             };
             let id_row = &mut ids[base + x0..=base + x1];
             let iz_row = &mut izbuf[base + x0..=base + x1];
-            span(t, row, x0 as f64 + 0.5, f, inv_near, id_row, iz_row);
+            span(t, row, &pxs[x0..=x1], f, inv_near, id_row, iz_row);
         }
     }
 }
@@ -395,7 +398,7 @@ fn row_span(t: &TriSetup, row: [f64; 3]) -> Option<(usize, usize)> {
 fn span(
     t: &TriSetup,
     row: [f64; 3],
-    px0: f64,
+    pxs: &[f64],
     f: u32,
     inv_near: f64,
     ids: &mut [u32],
@@ -404,8 +407,7 @@ fn span(
     let r = &t.rows;
     let (a0, a1, a2) = (r[0][0], r[1][0], r[2][0]);
     let (t0, t1, t2) = (t.thr[0], t.thr[1], t.thr[2]);
-    let mut px = px0;
-    for (id, iz) in ids.iter_mut().zip(izs.iter_mut()) {
+    for ((id, iz), &px) in ids.iter_mut().zip(izs.iter_mut()).zip(pxs) {
         let e0 = a0 * px + row[0];
         let e1 = a1 * px + row[1];
         let e2 = a2 * px + row[2];
@@ -418,7 +420,6 @@ fn span(
         let m = (ok as u32).wrapping_neg();
         *iz = f32::from_bits((iz.to_bits() & !m) | (z32.to_bits() & m));
         *id = (*id & !m) | (f & m);
-        px += 1.0;
     }
 }
 
