@@ -164,6 +164,45 @@ impl Image<[f32; 3]> {
         })
     }
 
+    /// From interleaved 8-bit RGB `bytes: [H * W * 3]` (values / 255).
+    pub fn from_rgb8(width: u32, height: u32, bytes: &[u8]) -> Result<RgbImage, RenderError> {
+        let expected = width as usize * height as usize;
+        if bytes.len() != expected * 3 {
+            return Err(RenderError::DataLength {
+                width,
+                height,
+                expected,
+                got: bytes.len() / 3,
+            });
+        }
+        let f = |v: u8| v as f32 / 255.0;
+        let data = bytes
+            .chunks_exact(3)
+            .map(|p| [f(p[0]), f(p[1]), f(p[2])])
+            .collect();
+        Ok(Image {
+            width,
+            height,
+            data,
+        })
+    }
+
+    /// Interleaved 8-bit RGB `[H * W * 3]`: `round(clamp(v, 0, 1) · 255)`, NaN → 0.
+    pub fn to_rgb8(&self) -> Vec<u8> {
+        self.data
+            .iter()
+            .flat_map(|p| {
+                p.map(|v| {
+                    if v.is_nan() {
+                        0
+                    } else {
+                        (v.clamp(0.0, 1.0) * 255.0).round() as u8
+                    }
+                })
+            })
+            .collect()
+    }
+
     /// Foreground = any channel differs from pure black (`> 0`).
     pub fn non_black(&self) -> Mask {
         self.map(|p| p.iter().any(|&c| c > 0.0))

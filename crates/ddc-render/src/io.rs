@@ -69,7 +69,7 @@ pub fn read_mask(path: &Path) -> Result<Mask, InputError> {
 /// writes 0), atomically.
 pub fn write_rgb_png(path: &Path, img: &RgbImage) -> Result<(), InputError> {
     check_len(path, img.data.len(), img.pixel_count())?;
-    let bytes: Vec<u8> = img.data.iter().flat_map(|p| p.map(to_u8)).collect();
+    let bytes = img.to_rgb8();
     write_png(
         path,
         &bytes,

@@ -48,6 +48,31 @@ pub struct Surface<'a> {
     pub albedo: Albedo<'a>,
 }
 
+impl<'a> Surface<'a> {
+    /// The surface of `mesh` with its own normals (`mesh.normals`, which must be filled —
+    /// e.g. with [`ddc_core::Mesh::vertex_normals`]) and the best albedo it has: `texture`
+    /// at the mesh's uvs when both exist, else its vertex colours, else mid grey.
+    pub fn of_mesh(mesh: &'a ddc_core::Mesh, texture: Option<&'a RgbImage>) -> Surface<'a> {
+        let albedo = match texture {
+            Some(texture) if mesh.has_uvs() => Albedo::Texture {
+                uvs: &mesh.uvs,
+                face_uvs: &mesh.face_uvs,
+                texture,
+            },
+            _ if mesh.colors.len() == mesh.positions.len() && !mesh.colors.is_empty() => {
+                Albedo::Vertex(&mesh.colors)
+            }
+            _ => Albedo::Constant([0.5; 3]),
+        };
+        Surface {
+            positions: &mesh.positions,
+            faces: &mesh.faces,
+            normals: &mesh.normals,
+            albedo,
+        }
+    }
+}
+
 /// The frame the SH lighting is expressed in.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum NormalSpace {

@@ -23,6 +23,8 @@ fn png_round_trips() {
             );
         }
     }
+    assert_eq!(RgbImage::from_rgb8(7, 5, &back.to_rgb8()).unwrap(), back);
+    assert!(RgbImage::from_rgb8(2, 2, &[0; 11]).is_err());
     let m = Mask::from_fn(9, 4, |x, y| (x + y) % 3 == 0);
     let pm = dir.path().join("m.png");
     write_mask_png(&pm, &m).unwrap();

@@ -361,16 +361,8 @@ fn golden_render() -> Shaded {
         Vec3::ZERO,
         Vec3::Y,
     );
-    let s = Surface {
-        positions: &mesh.positions,
-        faces: &mesh.faces,
-        normals: &mesh.normals,
-        albedo: Albedo::Texture {
-            uvs: &mesh.uvs,
-            face_uvs: &mesh.face_uvs,
-            texture: &tex,
-        },
-    };
+    let s = Surface::of_mesh(&mesh, Some(&tex));
+    assert!(matches!(s.albedo, Albedo::Texture { .. }));
     let opts = RenderOptions {
         supersample: 3,
         ..Default::default()
