@@ -16,7 +16,8 @@
 //! DOFs zero, an offset is the rest-position difference to the parent node in world metres,
 //! and for a posed frame the model joint's global transform is `(R_n·R_n⁰⁻¹, p_n)` where
 //! `(R_n, p_n)` is the node's glTF world rotation and position and `R_n⁰` its rest rotation.
-//! Skinning with `G(pose)·G(rest)⁻¹` therefore equals glTF's own skinning. Non-joint ancestors
+//! Skinning with `G(pose)·G(rest)⁻¹` therefore equals glTF's own skinning when the file's rest
+//! node pose is its bind pose ([`GltfCharacter::bind_vs_rest`] ≈ 0). Non-joint ancestors
 //! that no clip animates (e.g. a Z-up `matrix` root, a 0.01 scale) produce no joints: their
 //! transform is folded into the offsets and the template. Node names get `_` replaced by `-`
 //! (and duplicates a `-<index>` suffix) so the Skeletool bone rule resolves `skin.bones`.
@@ -28,8 +29,9 @@
 //! are welded (the first duplicate's weights kept, normals averaged), uvs stay per face corner
 //! with v flipped to the bottom-left origin. Influences: JOINTS/WEIGHTS sets 0 and 1, largest
 //! first, at most 6, renormalised. `Skin.inverse_bind` stays empty: bind transforms come from
-//! the rest pose. COLOR_0 becomes `Mesh.colors` (linear RGB). The base-colour texture of the first textured primitive is decoded (always
-//! from TEXCOORD_0; texture transforms are ignored).
+//! the rest pose. COLOR_0 becomes `Mesh.colors` (linear RGB). The base-colour texture of the
+//! first textured primitive is decoded (always from TEXCOORD_0; texture transforms are
+//! ignored).
 //!
 //! # Clips
 //! Each animation is sampled from its first to its last key at [`ImportOptions::fps`], by
