@@ -236,19 +236,11 @@ pub fn build_template(p: &PresetParams) -> Template {
 
     // Arms: swept from the hole boundary along the arm direction.
     let hole_loop = |cols: (usize, usize)| {
-        let mut lp = Vec::new();
-        for j in cols.0..cols.1 {
-            lp.push(rings[r0][j]);
-        }
-        for r in r0..r1 {
-            lp.push(rings[r][cols.1]);
-        }
-        for j in (cols.0 + 1..=cols.1).rev() {
-            lp.push(rings[r1][j]);
-        }
-        for r in (r0 + 1..=r1).rev() {
-            lp.push(rings[r][cols.0]);
-        }
+        // Bottom edge, right edge, top edge (reversed), left edge (reversed).
+        let mut lp: Vec<u32> = rings[r0][cols.0..cols.1].to_vec();
+        lp.extend(rings[r0..r1].iter().map(|ring| ring[cols.1]));
+        lp.extend(rings[r1][cols.0 + 1..=cols.1].iter().rev());
+        lp.extend(rings[r0 + 1..=r1].iter().rev().map(|ring| ring[cols.0]));
         lp
     };
     let mut sleeve_v = 0.3;
@@ -298,12 +290,24 @@ pub fn build_template(p: &PresetParams) -> Template {
             let f = s.sqrt();
             Knot {
                 c: Vec3::new(0.0, WAIST_Y - (WAIST_Y - HEM_Y) * s, 0.0),
-                ra: rzw + (0.25 - rzw) * f,
-                rb: rxw + (0.28 - rxw) * f,
+                ra: rzw + (0.29 - rzw) * f,
+                rb: rxw + (0.32 - rxw) * f,
             }
         })
         .collect();
-    b.sweep(&rings[waist_ring], &path, Vec3::Z, 0, Part::Skirt);
+    let skirt = b.sweep(&rings[waist_ring], &path, Vec3::Z, 0, Part::Skirt);
+    // Godets: radial flutes growing towards the hem give the skirt spare fabric, so it can
+    // fold while hanging and flare when the body turns.
+    let pleats = (m / 4).max(3) as f32;
+    for ring in skirt.iter().skip(1) {
+        for &i in ring {
+            let i = i as usize;
+            let (p, s) = (b.pos[i], b.vparam[i].y);
+            let phi = p.x.atan2(p.z);
+            let k = 1.0 + 0.12 * s * (pleats * phi).cos();
+            b.pos[i] = Vec3::new(p.x * k, p.y, p.z * k);
+        }
+    }
 
     compact(b, shoe_v, sleeve_v)
 }

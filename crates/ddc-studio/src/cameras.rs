@@ -69,7 +69,7 @@ pub fn dome(count: usize, test: usize, size: u32, seed: u64) -> (Vec<Camera>, Ve
                 eye,
                 target,
                 size,
-                46f32.to_radians(),
+                40f32.to_radians(),
             ));
             k += 1;
         }

@@ -194,6 +194,9 @@ impl Cloth {
         }
     }
 
+    // Particles index several parallel arrays (x, v, prev, pinned, vertex): index loops are
+    // the clearest form here.
+    #[allow(clippy::needless_range_loop)]
     /// Advances one frame of `dt` seconds: pinned particles move linearly from `body0` to
     /// `body1` (template-indexed body positions), capsules from `caps0` to `caps1`.
     pub fn step(
@@ -248,6 +251,7 @@ impl Cloth {
         }
     }
 
+    #[allow(clippy::needless_range_loop)]
     fn collide(&mut self, caps: &[PosedCapsule], prev: &[Vec3], p: &ClothParams) {
         for k in 0..self.x.len() {
             if self.pinned[k] {

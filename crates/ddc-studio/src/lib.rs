@@ -1,7 +1,30 @@
 //! The synthetic capture studio: a procedural character with a loose skirt, a motion library,
 //! cloth-simulated 3D ground truth, a calibrated camera dome with per-camera lighting, and a
-//! dataset writer producing a DynaCap-style capture (Skeletool files, images, masks) plus a
-//! separate `groundTruth/` folder that only evaluation reads.
+//! dataset writer producing a DynaCap-style capture plus a separate `groundTruth/` folder that
+//! only evaluation reads.
+//!
+//! Entry points: [`synth`] (the studio's own character and motions for a [`Preset`]) and
+//! [`synth_character`] (any rigged [`Character`], any motions).
+//!
+//! # Capture layout
+//! ```text
+//! out/
+//!   capture.toml                      manifest (manifest::CaptureManifest): fps, preset, seed,
+//!                                     train/test motions with global frame ranges, cameras
+//!   cameras.calibration               Skeletool calibration (mm), cameras named 0 … C−1
+//!   character/actor.character         Skeletool character: .skeleton, .obj (mm, uvs, colours,
+//!             actor.{skeleton,obj,obj.mtl,skin,motion,png}, segmentation.txt (LIP labels)
+//!   motions/<name>.motion             DOFs per frame, frame ids = global frame indices
+//!   images/<c>/image_c_<c>_f_<f>.png  8-bit RGB, anti-aliased
+//!   foregroundSegmentation/<c>/image_c_<c>_f_<f>.png   8-bit mask (0 / 255)
+//!   groundTruth/ground_truth.toml     cloth parameters, capsules, garment/pinned vertices,
+//!                                     per-motion deviation and residual statistics
+//!   groundTruth/<name>.gtmesh         per-frame positions of every template vertex (gt.rs)
+//! ```
+//! Segmentation ids are LIP human-parsing labels: see [`body::labels`].
+//!
+//! Everything is plain f32 and sequential where order matters (cloth), so the same preset and
+//! seed give byte-identical files; rayon parallelises only independent motions and frames.
 
 pub mod body;
 pub mod cameras;

@@ -144,7 +144,7 @@ pub fn generate(rig: &Rig, spec: &MotionSpec, seed: u64) -> Motion {
         match spec.kind {
             MotionKind::Walk | MotionKind::Run => {
                 let run = spec.kind == MotionKind::Run;
-                let radius = if run { 1.1 } else { 0.9 };
+                let radius = if run { 0.9 } else { 0.75 };
                 let ang = dir * dist / radius;
                 p.set("Root_tx", -radius * ang.cos() * dir);
                 p.set("Root_tz", dir * radius * ang.sin());

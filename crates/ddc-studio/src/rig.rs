@@ -87,6 +87,9 @@ impl Rig {
     }
 }
 
+/// `(dof name, kind, axis, limits)` of one joint of a chain.
+type AxisSpec<'a> = (&'a str, JointKind, Vec3, Option<(f32, f32)>);
+
 struct Builder {
     joints: Vec<Joint>,
     /// World position of each joint in the template pose.
@@ -104,7 +107,7 @@ impl Builder {
         parent: Option<usize>,
         pos: Vec3,
         end: Vec3,
-        axes: &[(&str, JointKind, Vec3, Option<(f32, f32)>)],
+        axes: &[AxisSpec],
     ) -> usize {
         let mut parent = parent;
         let mut at = parent.map_or(Vec3::ZERO, |p| self.world[p]);

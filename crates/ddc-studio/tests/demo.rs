@@ -1,0 +1,48 @@
+//! The demo preset end to end (minutes in debug, ~20 s in release): `cargo test --release -p
+//! ddc-studio --test demo -- --ignored --nocapture`.
+
+use ddc_studio::*;
+
+#[test]
+#[ignore]
+fn demo_synth_time_sizes_and_deviation() {
+    let dir = tempfile::tempdir().unwrap();
+    let t0 = std::time::Instant::now();
+    let r = synth(Preset::Demo, 1, dir.path(), false, &|_| {}).unwrap();
+    let secs = t0.elapsed().as_secs_f32();
+    let mut bytes = 0u64;
+    let mut files = 0usize;
+    let mut stack = vec![dir.path().to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let e = e.unwrap();
+            if e.file_type().unwrap().is_dir() {
+                stack.push(e.path());
+            } else {
+                files += 1;
+                bytes += e.metadata().unwrap().len();
+            }
+        }
+    }
+    println!(
+        "demo synth: {secs:.1} s, {} vertices, {} cameras, {} frames, {files} files, {:.1} MB",
+        r.vertices,
+        r.cameras,
+        r.frames,
+        bytes as f64 / 1e6
+    );
+    for m in &r.motions {
+        println!(
+            "  {:5} {:14} deviation mean {:.4} m p95 {:.4} m, stretch residual mean {:.4} max {:.3}",
+            m.split,
+            m.name,
+            m.garment_deviation_mean,
+            m.garment_deviation_p95,
+            m.stretch_residual_mean,
+            m.stretch_residual_max
+        );
+    }
+    println!("test motions pooled: {:?}", r.test_deviation);
+    assert!(secs < 180.0);
+    assert!(r.test_deviation.0 >= 0.03 && r.test_deviation.1 >= 0.08);
+}
