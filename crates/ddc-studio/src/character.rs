@@ -46,13 +46,16 @@ pub struct Character {
 impl Character {
     /// Wraps a rigged character: checks the shapes, derives capsules from the skin (one per
     /// bone, radius from the vertices it dominates) and uses no correctives. Vertices whose
-    /// label is a garment (12 skirt, 6 dress) are simulated as cloth by the studio.
+    /// label is a garment (12 skirt, 6 dress) are simulated as cloth by the studio; a
+    /// segmentation of the wrong length counts as all background (0). `rest_pose: [D]` is the
+    /// DOF vector the template is modelled in (zeros when `None`).
     pub fn from_parts(
         mesh: Mesh,
         skeleton: Skeleton,
         skin: Skin,
         segmentation: Vec<u8>,
         texture: image::RgbImage,
+        rest_pose: Option<&[f32]>,
     ) -> Result<Character> {
         let n = mesh.positions.len();
         if n == 0 || mesh.faces.is_empty() {
@@ -97,7 +100,12 @@ impl Character {
         } else {
             vec![0; n]
         };
-        let rest = global_transforms(&skeleton, &vec![0.0; skeleton.dofs.len()]);
+        let zeros = vec![0.0; skeleton.dofs.len()];
+        let rest_pose = rest_pose.unwrap_or(&zeros);
+        if rest_pose.iter().any(|v| !v.is_finite()) {
+            return Err(StudioError::Invalid("rest pose is not finite".into()));
+        }
+        let rest = global_transforms(&skeleton, rest_pose);
         let capsules = capsules_from_skin(&mesh.positions, &skin, &rest, &segmentation);
         Ok(Character {
             cloth_rest: mesh.positions.clone(),

@@ -249,3 +249,96 @@ fn formats_readers_load_the_capture_and_masks_match_ground_truth() {
     }
     assert!(checked > 0);
 }
+
+#[test]
+fn pipeline_loads_the_character_and_poses_it_like_the_studio() {
+    let dir = tempfile::tempdir().unwrap();
+    synth(Preset::Tiny, 4, dir.path(), false, &|_| {}).unwrap();
+    let loaded =
+        ddc_character::Character::load(dir.path().join("character/actor.character")).unwrap();
+    let ours = procedural_character(Preset::Tiny, 4);
+    assert_eq!(loaded.vertex_count(), ours.mesh.positions.len());
+    let k = loaded.graph.node_count();
+    println!("tiny: {} vertices, {k} graph nodes", loaded.vertex_count());
+    assert!(k <= 40, "{k} nodes");
+    let rig = build_rig();
+    let (train, _) = library(Preset::Tiny);
+    let m = generate(&rig, &train[0], 4);
+    let dofs = &m.frames[m.frames.len() - 1];
+    let theirs = loaded.pose(dofs, ddc_character::Skinning::Lbs).unwrap();
+    let mine = lbs(
+        &ours.mesh.positions,
+        &ours.skin.influences,
+        &ours.bone_transforms(dofs),
+    );
+    let worst = theirs
+        .iter()
+        .zip(&mine)
+        .map(|(a, b)| a.distance(*b))
+        .fold(0.0, f32::max);
+    assert!(worst < 1e-3, "LBS differs by {worst} m");
+}
+
+#[test]
+fn synth_character_without_garment_films_pure_skinning() {
+    let ours = procedural_character(Preset::Tiny, 5);
+    // Relabel the skirt as upper clothes: no garment, so ground truth is skinning alone.
+    let seg: Vec<u8> = ours
+        .segmentation
+        .iter()
+        .map(|&l| if l == 12 { 5 } else { l })
+        .collect();
+    let ch = Character::from_parts(
+        ours.mesh.clone(),
+        ours.skeleton.clone(),
+        ours.skin.clone(),
+        seg,
+        ours.texture.clone(),
+        None,
+    )
+    .unwrap();
+    let rig = build_rig();
+    let spec = MotionSpec::new("wave", MotionKind::ArmSwing, 0.8, 0.8);
+    let motion = generate(&rig, &spec, 5);
+    let dir = tempfile::tempdir().unwrap();
+    let opts = FilmOptions {
+        seed: 5,
+        cameras: 3,
+        test_cameras: 1,
+        image: 48,
+        supersample: 2,
+        cloth: ClothParams::default(),
+        overwrite: false,
+        preset: "custom".into(),
+    };
+    let nm = NamedMotion {
+        name: "wave".into(),
+        motion: motion.clone(),
+        test: false,
+        kind: None,
+        speed: None,
+    };
+    let r = synth_character(&ch, &[nm], dir.path(), &opts, &|_| {}).unwrap();
+    assert_eq!(r.images, motion.frames.len() * 3);
+    let g = gt::read(&dir.path().join("groundTruth/wave.gtmesh")).unwrap();
+    for (f, dofs) in motion.frames.iter().enumerate() {
+        let want = lbs(
+            &ch.mesh.positions,
+            &ch.skin.influences,
+            &ch.bone_transforms(dofs),
+        );
+        assert_eq!(g.frames[f], want);
+    }
+    // Bad input is refused, not a panic.
+    let mut bad = ours.skin.clone();
+    bad.influences.pop();
+    assert!(Character::from_parts(
+        ours.mesh.clone(),
+        ours.skeleton.clone(),
+        bad,
+        vec![],
+        ours.texture.clone(),
+        None
+    )
+    .is_err());
+}
