@@ -21,6 +21,13 @@
 //!   equal depths go to the lower face index. The result is deterministic and independent of
 //!   the number of threads.
 //!
+//! Barycentrics as a function of the vertices (for re-evaluating them differentiably with
+//! the triangle ids held fixed, as the paper does): with `P_k = K (R v_k + t)` the
+//! homogeneous pixel coordinates of the face's corners and `p̃ = (x + 0.5, y + 0.5, 1)`,
+//! `e_a = (P_b × P_c) · p̃`, `e_b = (P_c × P_a) · p̃`, `e_c = (P_a × P_b) · p̃`,
+//! `bary_k = e_k / (e_a + e_b + e_c)` and `depth = det[P_a P_b P_c] / (e_a + e_b + e_c)`.
+//! This is exactly the ray–plane intersection, so it is perspective-correct by construction.
+//!
 //! Implementation: vertices go once through `K (R p + t)`, triangles are set up in parallel,
 //! binned (counting sort, face order kept) into bands of [`BAND_ROWS`] rows, and the bands
 //! are rasterised in parallel with rayon, each into its own disjoint slice of the output. The
