@@ -481,3 +481,53 @@ fn result_does_not_depend_on_thread_count() {
     });
     assert_eq!(many, one);
 }
+
+#[test]
+fn documented_barycentric_formula_reproduces_the_raster() {
+    // The formula in the module docs, evaluated independently in f64.
+    let mesh = uv_sphere(1.0, 10, 14);
+    let cam = look_at(
+        "c",
+        40,
+        30,
+        0.9,
+        Vec3::new(0.7, 0.3, 2.6),
+        Vec3::ZERO,
+        Vec3::Y,
+    );
+    let r = rasterize(
+        &cam,
+        &mesh.positions,
+        &mesh.faces,
+        &RasterOptions::default(),
+    );
+    let k = cam.intrinsic.as_dmat3();
+    let m = cam.extrinsic.as_dmat4();
+    for y in 0..30u32 {
+        for x in 0..40u32 {
+            let i = (y * 40 + x) as usize;
+            let Some(f) = mesh.faces.get(r.tri_id[i] as usize) else {
+                continue;
+            };
+            let [pa, pb, pc] =
+                f.map(|v| k * m.transform_point3(mesh.positions[v as usize].as_dvec3()));
+            let p = DVec3::new(x as f64 + 0.5, y as f64 + 0.5, 1.0);
+            let e = [
+                pb.cross(pc).dot(p),
+                pc.cross(pa).dot(p),
+                pa.cross(pb).dot(p),
+            ];
+            let sum = e[0] + e[1] + e[2];
+            for (c, &ec) in e.iter().enumerate() {
+                let d = (ec / sum - r.bary[i][c] as f64).abs();
+                assert!(d < 1e-5, "pixel ({x},{y}) bary[{c}] diff {d}");
+            }
+            let depth = pa.dot(pb.cross(pc)) / sum;
+            assert!(
+                (depth - r.depth[i] as f64).abs() < 1e-5,
+                "pixel ({x},{y}) depth {depth} vs {}",
+                r.depth[i]
+            );
+        }
+    }
+}
