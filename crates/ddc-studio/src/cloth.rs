@@ -36,9 +36,9 @@ impl Default for ClothParams {
             stretch_compliance: 1e-8,
             bend_compliance: 2e-5,
             substeps: 10,
-            iterations: 2,
+            iterations: 4,
             collision_margin: 0.01,
-            friction: 0.2,
+            friction: 0.05,
         }
     }
 }

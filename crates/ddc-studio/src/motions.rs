@@ -236,7 +236,7 @@ pub fn generate(rig: &Rig, spec: &MotionSpec, seed: u64) -> Motion {
                 // Kicks alternate legs: left on even half-cycles, right on odd ones.
                 let left = s >= 0.0;
                 let pulse = s.abs().powi(2);
-                let hip = a * 1.5 * pulse;
+                let hip = a * 1.25 * pulse;
                 let knee = a * 1.3 * (1.0 - pulse) * (2.0 * phase).sin().abs();
                 if left {
                     p.both("Hip_flex", hip, -0.1 * a);
