@@ -34,6 +34,7 @@
 //! inner loop only tests coverage and inverse depth; barycentrics and depth are resolved
 //! once per pixel afterwards, for the winning triangle only.
 
+mod band;
 mod naive;
 mod setup;
 mod uv;
@@ -293,8 +294,8 @@ impl Rasterizer {
             .for_each(|(b, ((ids, depth), bary))| {
                 let list = &bins[band_start[b] as usize..band_start[b + 1] as usize];
                 let y0 = b as u32 * BAND_ROWS;
-                raster_band(setups, list, y0, w, inv_near, ids, depth);
-                resolve_band(setups, y0, w, ids, depth, bary);
+                band::raster_band(setups, list, y0, w, inv_near, ids, depth);
+                band::resolve_band(setups, y0, w, ids, depth, bary);
             });
     }
 
@@ -323,144 +324,6 @@ impl Rasterizer {
                     *slot += 1;
                 }
             }
-        }
-    }
-}
-
-/// Coverage and depth test of the band starting at row `y0`; `depth` holds inverse depth
-/// (0 = empty) until [`resolve_band`].
-fn raster_band(
-    setups: &[Option<TriSetup>],
-    list: &[u32],
-    y0: u32,
-    w: u32,
-    inv_near: f64,
-    ids: &mut [u32],
-    izbuf: &mut [f32],
-) {
-    ids.fill(BACKGROUND);
-    izbuf.fill(0.0);
-    // Pixel-centre x coordinates as a table: a loaded value instead of a floating-point
-    // induction variable, which keeps the span loop vectorisable.
-    let pxs: Vec<f64> = (0..w).map(|x| x as f64 + 0.5).collect();
-    let rows = (ids.len() / w as usize) as u32;
-    let y_end = y0 + rows - 1;
-    for &f in list {
-        let Some(t) = &setups[f as usize] else {
-            continue;
-        };
-        let r = &t.rows;
-        for y in t.y0.max(y0)..=t.y1.min(y_end) {
-            let py = y as f64 + 0.5;
-            let row = [
-                r[0][1] * py + r[0][2],
-                r[1][1] * py + r[1][2],
-                r[2][1] * py + r[2][2],
-            ];
-            let base = ((y - y0) * w) as usize;
-            let Some((x0, x1)) = row_span(t, row) else {
-                continue;
-            };
-            let id_row = &mut ids[base + x0..=base + x1];
-            let iz_row = &mut izbuf[base + x0..=base + x1];
-            span(t, row, &pxs[x0..=x1], f, inv_near, id_row, iz_row);
-        }
-    }
-}
-
-/// The part of the bounding box's row that can be covered: each edge `A x + r > 0` bounds
-/// `x` on one side at `−r / A`. Widened by a pixel against rounding; the exact test in
-/// [`span`] decides, so this only skips pixels, never changes a result.
-#[inline(always)]
-fn row_span(t: &TriSetup, row: [f64; 3]) -> Option<(usize, usize)> {
-    let (mut lo, mut hi) = (t.x0 as f64, t.x1 as f64);
-    for (k, &r) in row.iter().enumerate() {
-        let a = t.rows[k][0];
-        // Pixel x has centre x + 0.5; the edge crosses zero at pixel coordinate −r/A − 0.5.
-        let cross = -r * t.inv_a[k] - 0.5;
-        if a > 0.0 {
-            lo = lo.max(cross - 1.0);
-        } else if a < 0.0 {
-            hi = hi.min(cross + 1.0);
-        } else if r < 0.0 {
-            return None; // constant along the row and negative: nothing covered
-        }
-    }
-    // lo ≥ x0 ≥ 0 and hi ≤ x1 here, so casts are exact floor/ceil; NaN fails the test.
-    if lo
-        .partial_cmp(&hi)
-        .is_none_or(|o| o == std::cmp::Ordering::Greater)
-    {
-        return None;
-    }
-    let xs = setup::ceil_nonneg(lo) as usize;
-    let xe = setup::floor_ge_m1(hi.max(-1.0));
-    (xe >= 0 && xs <= xe as usize).then_some((xs, xe as usize))
-}
-
-/// One row of one triangle, branch-free so that it vectorises: the same arithmetic as
-/// [`TriSetup::edges`] and [`TriSetup::fragment`] (so results match the reference bit for
-/// bit), with the depth compared at f32 precision (0.2 µm at 3 m).
-#[inline(always)]
-fn span(
-    t: &TriSetup,
-    row: [f64; 3],
-    pxs: &[f64],
-    f: u32,
-    inv_near: f64,
-    ids: &mut [u32],
-    izs: &mut [f32],
-) {
-    let r = &t.rows;
-    let (a0, a1, a2) = (r[0][0], r[1][0], r[2][0]);
-    let (t0, t1, t2) = (t.thr[0], t.thr[1], t.thr[2]);
-    for ((id, iz), &px) in ids.iter_mut().zip(izs.iter_mut()).zip(pxs) {
-        let e0 = a0 * px + row[0];
-        let e1 = a1 * px + row[1];
-        let e2 = a2 * px + row[2];
-        let inside = (e0 > t0) & (e1 > t1) & (e2 > t2);
-        let z = (e0 + e1 + e2) * t.inv_d;
-        let z32 = z as f32;
-        // `z32 > *iz ≥ 0` implies the `z > 0` of `TriSetup::fragment`.
-        let ok = inside & (z <= inv_near) & (z32 > *iz);
-        // Select through bit masks: keeps the loop free of unpredictable branches.
-        let m = (ok as u32).wrapping_neg();
-        *iz = f32::from_bits((iz.to_bits() & !m) | (z32.to_bits() & m));
-        *id = (*id & !m) | (f & m);
-    }
-}
-
-/// Turns inverse depth into depth and computes the winning triangle's barycentrics.
-fn resolve_band(
-    setups: &[Option<TriSetup>],
-    y0: u32,
-    w: u32,
-    ids: &[u32],
-    depth: &mut [f32],
-    bary: &mut [[f32; 3]],
-) {
-    let w = w as usize;
-    for (r, ((ids, depth), bary)) in ids
-        .chunks(w)
-        .zip(depth.chunks_mut(w))
-        .zip(bary.chunks_mut(w))
-        .enumerate()
-    {
-        let y = (y0 as usize + r) as f64 + 0.5;
-        let mut x = 0.5;
-        for ((&id, d), b) in ids.iter().zip(depth.iter_mut()).zip(bary.iter_mut()) {
-            match setups.get(id as usize) {
-                Some(Some(t)) => {
-                    let e = t.edges(x, y);
-                    *b = TriSetup::bary(e);
-                    *d = (1.0 / ((e[0] + e[1] + e[2]) * t.inv_d)) as f32;
-                }
-                _ => {
-                    *b = [0.0; 3];
-                    *d = f32::INFINITY;
-                }
-            }
-            x += 1.0;
         }
     }
 }
