@@ -86,6 +86,7 @@ pub fn dome(count: usize, test: usize, size: u32, seed: u64) -> (Vec<Camera>, Ve
 /// plus a specular key light.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CameraLight {
+    /// SH coefficients `[9][3]` (basis j, channel c), white balance applied.
     pub sh: [[f32; 3]; 9],
     /// Per-channel white-balance gains applied to the lighting.
     pub white_balance: [f32; 3],
@@ -93,6 +94,7 @@ pub struct CameraLight {
     pub key_dir: Vec3,
     /// Specular strength and Blinn–Phong exponent.
     pub specular: f32,
+    /// Blinn–Phong exponent.
     pub shininess: f32,
     /// Background colour of the camera's images.
     pub background: [f32; 3],

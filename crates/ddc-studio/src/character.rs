@@ -16,8 +16,11 @@ use glam::{Mat4, Vec3};
 /// normal by `gain · max(dof, 0) · exp(−d²/σ²)` before skinning (bulges at bent joints).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Corrective {
+    /// The DOF whose (positive) value drives the corrective.
     pub dof: usize,
+    /// Centre of the affected region, template pose, metres.
     pub center: Vec3,
+    /// Falloff radius, metres.
     pub sigma: f32,
     /// Metres per radian.
     pub gain: f32,
@@ -28,13 +31,17 @@ pub struct Corrective {
 pub struct Character {
     /// Template mesh (positions, faces, normals, colours, per-corner uvs).
     pub mesh: Mesh,
+    /// Skeleton in the 1-DOF-joint model (metres, radians).
     pub skeleton: Skeleton,
     /// Skin whose `bone_joints` name the joint each bone follows.
     pub skin: Skin,
     /// LIP label per vertex: `[N]` (see [`crate::body::labels`]).
     pub segmentation: Vec<u8>,
+    /// Static albedo texture (8-bit, atlas of `mesh.uvs`).
     pub texture: image::RgbImage,
+    /// Collision capsules of the cloth simulation.
     pub capsules: Vec<Capsule>,
+    /// Pose-space correctives of the ground-truth body.
     pub correctives: Vec<Corrective>,
     /// Rest (template-pose) global joint transforms `[J]`: the bind transforms.
     pub rest: Vec<Mat4>,

@@ -47,17 +47,24 @@ impl Default for ClothParams {
 /// and radius `r`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Capsule {
+    /// Skin bone the capsule follows.
     pub bone: usize,
+    /// Segment start, template pose, metres.
     pub a: [f32; 3],
+    /// Segment end, template pose, metres.
     pub b: [f32; 3],
+    /// Radius, metres.
     pub r: f32,
 }
 
 /// A capsule placed by a bone transform.
 #[derive(Debug, Clone, Copy)]
 pub struct PosedCapsule {
+    /// Segment start, metres.
     pub a: Vec3,
+    /// Segment end, metres.
     pub b: Vec3,
+    /// Radius, metres.
     pub r: f32,
 }
 
@@ -98,8 +105,11 @@ impl PosedCapsule {
 /// A distance constraint between particle slots `i`, `j` with rest length `rest`.
 #[derive(Debug, Clone, Copy)]
 pub struct Link {
+    /// First particle slot.
     pub i: u32,
+    /// Second particle slot.
     pub j: u32,
+    /// Rest length, metres.
     pub rest: f32,
 }
 
@@ -107,11 +117,17 @@ pub struct Link {
 /// zero inverse mass.
 #[derive(Debug, Clone)]
 pub struct Cloth {
+    /// Template vertex of each particle slot: `[P]`.
     pub vertex: Vec<u32>,
+    /// Whether the slot follows the body: `[P]`.
     pub pinned: Vec<bool>,
+    /// Positions `[P]`, metres.
     pub x: Vec<Vec3>,
+    /// Velocities `[P]`, m/s.
     pub v: Vec<Vec3>,
+    /// Stretch constraints (one per garment edge).
     pub stretch: Vec<Link>,
+    /// Bending constraints (far corners of adjacent garment triangles).
     pub bend: Vec<Link>,
 }
 

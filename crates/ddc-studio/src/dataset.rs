@@ -20,25 +20,32 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 /// A motion to film.
 #[derive(Debug, Clone)]
 pub struct NamedMotion {
+    /// File stem of the motion (`motions/<name>.motion`).
     pub name: String,
+    /// DOF values per frame, as many DOFs as the character's skeleton.
     pub motion: Motion,
     /// Held out for testing.
     pub test: bool,
+    /// Kind recorded in the manifest, for library motions.
     pub kind: Option<MotionKind>,
+    /// Speed recorded in the manifest, in the kind's unit.
     pub speed: Option<f32>,
 }
 
 /// How to film a character.
 #[derive(Debug, Clone)]
 pub struct FilmOptions {
+    /// Seeds camera jitter and lighting.
     pub seed: u64,
     /// Cameras in the dome, test cameras included.
     pub cameras: usize,
+    /// Cameras held out for testing.
     pub test_cameras: usize,
     /// Square image side, pixels.
     pub image: u32,
     /// Supersampling factor of the RGB images.
     pub supersample: u32,
+    /// Cloth parameters of the garment simulation.
     pub cloth: ClothParams,
     /// Replace the files of an earlier capture in a non-empty `out_dir`.
     pub overwrite: bool,
@@ -56,21 +63,32 @@ pub enum Stage {
 /// Progress: `done` of `total` units of `stage` (motions, or frames).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Progress {
+    /// What is being done.
     pub stage: Stage,
+    /// Units finished.
     pub done: usize,
+    /// Units in all.
     pub total: usize,
 }
 
 /// What a synth run wrote and measured.
 #[derive(Debug, Clone)]
 pub struct SynthReport {
+    /// The capture folder.
     pub out_dir: PathBuf,
+    /// Template vertices.
     pub vertices: usize,
+    /// Template triangles.
     pub faces: usize,
+    /// Skeleton DOFs.
     pub dofs: usize,
+    /// Cameras in the dome.
     pub cameras: usize,
+    /// Training camera indices.
     pub train_cameras: Vec<usize>,
+    /// Held-out camera indices.
     pub test_cameras: Vec<usize>,
+    /// Frames over all motions.
     pub frames: usize,
     /// RGB images written (masks are as many).
     pub images: usize,

@@ -9,32 +9,48 @@ use serde::{Deserialize, Serialize};
 /// paths follow `images/<c>/image_c_<c>_f_<f>.png` with global frame indices `f`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CaptureManifest {
+    /// `ddc-capture-1`.
     pub format: String,
     /// Preset name, or `custom` for [`crate::synth_character`].
     pub preset: String,
+    /// Seed of the capture.
     pub seed: u64,
+    /// Frames per second.
     pub fps: f32,
+    /// Path of the `.character` file.
     pub character: String,
+    /// Path of the `.calibration` file.
     pub calibration: String,
+    /// Folder of the RGB images.
     pub images: String,
+    /// Folder of the foreground masks.
     pub masks: String,
+    /// Image width, pixels.
     pub image_width: u32,
+    /// Image height, pixels.
     pub image_height: u32,
     /// Total frames over all motions.
     pub frames: usize,
+    /// Training camera indices.
     pub train_cameras: Vec<usize>,
+    /// Held-out camera indices.
     pub test_cameras: Vec<usize>,
+    /// Motions in global frame order.
     pub motions: Vec<ManifestMotion>,
 }
 
 /// One motion of the capture: frames `first_frame .. first_frame + frame_count`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ManifestMotion {
+    /// Motion name.
     pub name: String,
     /// `train` or `test`.
     pub split: String,
+    /// Path of the `.motion` file.
     pub file: String,
+    /// Global index of the motion's first frame.
     pub first_frame: usize,
+    /// Number of frames.
     pub frame_count: usize,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub kind: Option<MotionKind>,
@@ -45,30 +61,42 @@ pub struct ManifestMotion {
 /// `groundTruth/ground_truth.toml`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct GroundTruthManifest {
+    /// `ddc-groundtruth-1`.
     pub format: String,
+    /// Template vertex count N.
     pub vertices: usize,
     /// Template vertices simulated as cloth.
     pub garment_vertices: Vec<u32>,
     /// Non-garment vertices the cloth is pinned to (they follow the body).
     pub pinned_vertices: Vec<u32>,
+    /// Cloth parameters used.
     pub cloth: ClothParams,
+    /// Collision capsules used.
     pub capsules: Vec<Capsule>,
+    /// Per-motion ground truth.
     pub motions: Vec<GroundTruthMotion>,
 }
 
 /// Ground truth of one motion, with the statistics measured while simulating it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct GroundTruthMotion {
+    /// Motion name.
     pub name: String,
+    /// `train` or `test`.
     pub split: String,
+    /// Path of the `.gtmesh` file.
     pub file: String,
+    /// Global index of the first frame.
     pub first_frame: usize,
+    /// Number of frames.
     pub frame_count: usize,
     /// Mean and 95th percentile over frames × garment vertices of |gt − LBS|, metres.
     pub garment_deviation_mean: f32,
+    /// 95th percentile of the same distances, metres.
     pub garment_deviation_p95: f32,
     /// Largest mean and largest single relative stretch residual over frames.
     pub stretch_residual_mean: f32,
+    /// Largest single relative stretch residual.
     pub stretch_residual_max: f32,
     /// Deepest capsule penetration of a simulated vertex, metres.
     pub max_penetration: f32,

@@ -34,7 +34,9 @@ pub enum MotionKind {
 /// One motion of the library.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MotionSpec {
+    /// Motion name (file stem).
     pub name: String,
+    /// What the body does.
     pub kind: MotionKind,
     /// Speed in the kind's unit (see [`MotionKind`]).
     pub speed: f32,
@@ -43,6 +45,7 @@ pub struct MotionSpec {
 }
 
 impl MotionSpec {
+    /// A motion spec.
     pub fn new(name: &str, kind: MotionKind, speed: f32, seconds: f32) -> Self {
         MotionSpec {
             name: name.to_string(),
@@ -52,6 +55,7 @@ impl MotionSpec {
         }
     }
 
+    /// Frame count at 25 fps (at least 3).
     pub fn frames(&self) -> usize {
         ((self.seconds * FPS).round() as usize).max(3)
     }

@@ -15,6 +15,7 @@ pub enum Preset {
 }
 
 impl Preset {
+    /// Lowercase name (`tiny`, `demo`, `paper`).
     pub fn name(self) -> &'static str {
         match self {
             Preset::Tiny => "tiny",

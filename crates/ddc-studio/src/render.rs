@@ -13,10 +13,15 @@ use glam::{Vec2, Vec3};
 /// What is drawn: template topology and uvs, posed positions `[N]`, posed normals `[N]`, and
 /// a per-vertex shading factor `[N]` (fold darkening, 1 = none).
 pub struct Scene<'a> {
+    /// Template topology and uvs.
     pub mesh: &'a Mesh,
+    /// Posed positions `[N]`, metres.
     pub positions: &'a [Vec3],
+    /// Posed unit normals `[N]`.
     pub normals: &'a [Vec3],
+    /// Shading factor per vertex `[N]` (fold darkening).
     pub occlusion: &'a [f32],
+    /// Albedo texture.
     pub texture: &'a ddc_render::RgbImage,
 }
 

@@ -67,16 +67,22 @@ pub fn landmarks() -> Landmarks {
 /// segment it spans in the template pose (for distance-based weights and collision capsules).
 #[derive(Debug, Clone)]
 pub struct Bone {
+    /// Skeletool joint-name prefix (`LeftElbow` for `LeftElbow_flex`, …).
     pub name: String,
+    /// The joint the bone follows (last joint of its chain).
     pub joint: usize,
+    /// Segment start, template pose.
     pub start: Vec3,
+    /// Segment end, template pose.
     pub end: Vec3,
 }
 
 /// The skeleton and its bones.
 #[derive(Debug, Clone)]
 pub struct Rig {
+    /// The skeleton.
     pub skeleton: Skeleton,
+    /// Skinning bones in skin order.
     pub bones: Vec<Bone>,
 }
 

@@ -76,6 +76,7 @@ pub struct Palette {
 }
 
 impl Palette {
+    /// Palette jittered by `seed`.
     pub fn new(seed: u64) -> Palette {
         let mut r = Rng::new(seed, 11);
         let mut j = |c: [f32; 3], s: f32| {

@@ -22,25 +22,32 @@ pub enum Part {
 /// first axis, which starts at the caller's hint, and along the second).
 #[derive(Debug, Clone, Copy)]
 pub struct Knot {
+    /// Ring centre, metres.
     pub c: Vec3,
+    /// Radius along the frame's first axis.
     pub ra: f32,
+    /// Radius along the frame's second axis.
     pub rb: f32,
 }
 
 /// Mesh under construction.
 #[derive(Debug, Default, Clone)]
 pub struct Builder {
+    /// Vertex positions `[N]`.
     pub pos: Vec<Vec3>,
     /// Home part and home parameter of each vertex: `[N]`.
     pub vpart: Vec<Part>,
     pub vparam: Vec<Vec2>,
+    /// Triangles `[F]`.
     pub faces: Vec<[u32; 3]>,
+    /// Part of each face `[F]`.
     pub fpart: Vec<Part>,
     /// Per-corner `(u, v)` in [0, 1]² of the face's tube: `[F]`.
     pub fparam: Vec<[Vec2; 3]>,
 }
 
 impl Builder {
+    /// Adds a vertex; returns its index.
     pub fn vertex(&mut self, p: Vec3, part: Part, param: Vec2) -> u32 {
         self.pos.push(p);
         self.vpart.push(part);
@@ -48,6 +55,7 @@ impl Builder {
         (self.pos.len() - 1) as u32
     }
 
+    /// Adds a face with per-corner tube parameters.
     pub fn face(&mut self, f: [u32; 3], part: Part, uv: [Vec2; 3]) {
         self.faces.push(f);
         self.fpart.push(part);
