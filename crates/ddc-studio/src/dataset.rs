@@ -7,6 +7,7 @@ use crate::cloth::{Cloth, ClothParams};
 use crate::dynamics::{mean_p95, simulate, GroundTruth};
 use crate::manifest::{CaptureManifest, GroundTruthManifest, GroundTruthMotion, ManifestMotion};
 use crate::motions::{generate, library, MotionKind, FPS};
+use crate::output::{mkdir, prepare, write_gray, write_rgb, write_toml};
 use crate::preset::Preset;
 use crate::render::{film, float_texture, fold_occlusion, Scene};
 use crate::rig::build_rig;
@@ -98,17 +99,6 @@ pub struct SynthReport {
     pub test_deviation: (f32, f32),
 }
 
-/// Files and folders a capture consists of (removed first when overwriting).
-const OUTPUTS: [&str; 7] = [
-    "character",
-    "cameras.calibration",
-    "motions",
-    "images",
-    "foregroundSegmentation",
-    "groundTruth",
-    "capture.toml",
-];
-
 /// Writes the synthetic capture of `preset` with `seed` to `out_dir` (see the crate docs for
 /// the layout). Same preset and seed give byte-identical files.
 pub fn synth(
@@ -163,70 +153,6 @@ pub fn synth_character(
 ) -> Result<SynthReport> {
     prepare(out_dir, options.overwrite)?;
     film_capture(character, motions, out_dir, options, progress)
-}
-
-fn prepare(out_dir: &Path, overwrite: bool) -> Result<()> {
-    if out_dir.exists() {
-        let mut entries = std::fs::read_dir(out_dir).map_err(|e| StudioError::io(out_dir, e))?;
-        if entries.next().is_some() {
-            if !overwrite {
-                return Err(StudioError::NotEmpty(out_dir.to_path_buf()));
-            }
-            for name in OUTPUTS {
-                let p = out_dir.join(name);
-                let r = if p.is_dir() {
-                    std::fs::remove_dir_all(&p)
-                } else if p.exists() {
-                    std::fs::remove_file(&p)
-                } else {
-                    Ok(())
-                };
-                r.map_err(|e| StudioError::io(&p, e))?;
-            }
-        }
-    }
-    std::fs::create_dir_all(out_dir).map_err(|e| StudioError::io(out_dir, e))
-}
-
-fn mkdir(p: &Path) -> Result<()> {
-    std::fs::create_dir_all(p).map_err(|e| StudioError::io(p, e))
-}
-
-/// Encodes 8-bit pixels `raw` (`w × h`, `color` layout) as PNG; the encoder is deterministic.
-fn write_png(
-    path: &Path,
-    raw: &[u8],
-    w: u32,
-    h: u32,
-    color: image::ExtendedColorType,
-) -> Result<()> {
-    let mut bytes = Vec::new();
-    let enc = image::codecs::png::PngEncoder::new(&mut bytes);
-    image::ImageEncoder::write_image(enc, raw, w, h, color).map_err(|e| StudioError::Image {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    })?;
-    std::fs::write(path, bytes).map_err(|e| StudioError::io(path, e))
-}
-
-fn write_rgb(path: &Path, img: &image::RgbImage) -> Result<()> {
-    write_png(
-        path,
-        img.as_raw(),
-        img.width(),
-        img.height(),
-        image::ExtendedColorType::Rgb8,
-    )
-}
-
-fn write_gray(path: &Path, img: &image::GrayImage) -> Result<()> {
-    write_png(
-        path,
-        img.as_raw(),
-        img.width(),
-        img.height(),
-        image::ExtendedColorType::L8,
-    )
 }
 
 fn film_capture(
@@ -441,9 +367,4 @@ fn film_capture(
         motions: reports,
         test_deviation: mean_p95(&test_dev),
     })
-}
-
-fn write_toml<T: serde::Serialize>(path: &Path, v: &T) -> Result<()> {
-    let s = toml::to_string(v).map_err(|e| StudioError::Manifest(e.to_string()))?;
-    std::fs::write(path, s).map_err(|e| StudioError::io(path, e))
 }

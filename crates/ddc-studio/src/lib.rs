@@ -36,6 +36,7 @@ pub mod error;
 pub mod gt;
 pub mod manifest;
 pub mod motions;
+mod output;
 pub mod preset;
 pub mod render;
 pub mod rig;

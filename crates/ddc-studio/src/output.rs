@@ -1,0 +1,88 @@
+//! File output of a capture: preparing the folder, deterministic PNG and TOML writers.
+
+use crate::{Result, StudioError};
+use std::path::Path;
+
+/// Files and folders a capture consists of (removed first when overwriting).
+pub(crate) const OUTPUTS: [&str; 7] = [
+    "character",
+    "cameras.calibration",
+    "motions",
+    "images",
+    "foregroundSegmentation",
+    "groundTruth",
+    "capture.toml",
+];
+
+/// Creates `out_dir`; a non-empty one is refused unless `overwrite`, which removes only the
+/// entries a capture consists of ([`OUTPUTS`]) and leaves anything else in place.
+pub(crate) fn prepare(out_dir: &Path, overwrite: bool) -> Result<()> {
+    if out_dir.exists() {
+        let mut entries = std::fs::read_dir(out_dir).map_err(|e| StudioError::io(out_dir, e))?;
+        if entries.next().is_some() {
+            if !overwrite {
+                return Err(StudioError::NotEmpty(out_dir.to_path_buf()));
+            }
+            for name in OUTPUTS {
+                let p = out_dir.join(name);
+                let r = if p.is_dir() {
+                    std::fs::remove_dir_all(&p)
+                } else if p.exists() {
+                    std::fs::remove_file(&p)
+                } else {
+                    Ok(())
+                };
+                r.map_err(|e| StudioError::io(&p, e))?;
+            }
+        }
+    }
+    std::fs::create_dir_all(out_dir).map_err(|e| StudioError::io(out_dir, e))
+}
+
+/// `create_dir_all` with a typed error.
+pub(crate) fn mkdir(p: &Path) -> Result<()> {
+    std::fs::create_dir_all(p).map_err(|e| StudioError::io(p, e))
+}
+
+/// Encodes 8-bit pixels `raw` (`w × h`, `color` layout) as PNG; the encoder is deterministic.
+pub(crate) fn write_png(
+    path: &Path,
+    raw: &[u8],
+    w: u32,
+    h: u32,
+    color: image::ExtendedColorType,
+) -> Result<()> {
+    let mut bytes = Vec::new();
+    let enc = image::codecs::png::PngEncoder::new(&mut bytes);
+    image::ImageEncoder::write_image(enc, raw, w, h, color).map_err(|e| StudioError::Image {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    std::fs::write(path, bytes).map_err(|e| StudioError::io(path, e))
+}
+
+pub(crate) fn write_rgb(path: &Path, img: &image::RgbImage) -> Result<()> {
+    write_png(
+        path,
+        img.as_raw(),
+        img.width(),
+        img.height(),
+        image::ExtendedColorType::Rgb8,
+    )
+}
+
+pub(crate) fn write_gray(path: &Path, img: &image::GrayImage) -> Result<()> {
+    write_png(
+        path,
+        img.as_raw(),
+        img.width(),
+        img.height(),
+        image::ExtendedColorType::L8,
+    )
+}
+
+/// Serialises `v` as TOML to `path`.
+pub(crate) fn write_toml<T: serde::Serialize>(path: &Path, v: &T) -> Result<()> {
+    let s = toml::to_string(v).map_err(|e| StudioError::Manifest(e.to_string()))?;
+    std::fs::write(path, s).map_err(|e| StudioError::io(path, e))
+}
