@@ -1,4 +1,4 @@
-//! Single-threaded rasterizer loop for profiling.
+//! Single-threaded rasterizer loop for profiling: `phase [rounds] [naive]` (4 views a round).
 fn main() {
     use ddc_render::*;
     let mesh = procedural::uv_sphere(0.9, 58, 96);
@@ -7,22 +7,23 @@ fn main() {
         .nth(1)
         .and_then(|s| s.parse().ok())
         .unwrap_or(50);
+    let naive = std::env::args().nth(2).is_some_and(|a| a == "naive");
+    let opts = RasterOptions::default();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build()
-        .unwrap();
+        .expect("thread pool");
     pool.install(|| {
         let mut rz = Rasterizer::default();
         let mut out = Raster::default();
         for _ in 0..n {
             for c in &cams {
-                rz.rasterize_into(
-                    c,
-                    &mesh.positions,
-                    &mesh.faces,
-                    &RasterOptions::default(),
-                    &mut out,
-                );
+                if naive {
+                    let r = raster::rasterize_naive(c, &mesh.positions, &mesh.faces, &opts);
+                    std::hint::black_box(r);
+                } else {
+                    rz.rasterize_into(c, &mesh.positions, &mesh.faces, &opts, &mut out);
+                }
             }
         }
     });

@@ -29,8 +29,6 @@ pub(crate) struct TriSetup {
     pub thr: [f64; 3],
     /// `1 / |det M|`: `(e0 + e1 + e2) * inv_d` is the inverse camera depth of the hit point.
     pub inv_d: f64,
-    /// `1 / A_k` per edge (0 where `A_k = 0`), to narrow each row to the covered span.
-    pub inv_a: [f64; 3],
     /// Inclusive pixel bounding box, already clamped to the image.
     pub x0: u32,
     pub y0: u32,
@@ -160,12 +158,10 @@ pub(crate) fn setup(
     if !inv_d.is_finite() {
         return None;
     }
-    let inv_a = rows.map(|r| if r[0] != 0.0 { 1.0 / r[0] } else { 0.0 });
     Some(TriSetup {
         rows,
         thr,
         inv_d,
-        inv_a,
         x0,
         y0,
         x1,
@@ -210,13 +206,13 @@ fn bbox(v: [HVert; 3], near: f64, width: u32, height: u32) -> Option<(u32, u32, 
 }
 
 /// `ceil(v)` for `v ≥ 0` (a cast: `f64::ceil` is a library call on baseline x86-64).
-pub(crate) fn ceil_nonneg(v: f64) -> i64 {
+fn ceil_nonneg(v: f64) -> i64 {
     let t = v as i64;
     t + ((t as f64) < v) as i64
 }
 
 /// `floor(v)` for `v ≥ −1`.
-pub(crate) fn floor_ge_m1(v: f64) -> i64 {
+fn floor_ge_m1(v: f64) -> i64 {
     if v < 0.0 {
         -1
     } else {
