@@ -24,7 +24,7 @@ pub struct RasterBenchOptions {
     pub cameras: usize,
     /// Timed rounds of the fast rasterizer over all cameras. Default 20.
     pub rounds: usize,
-    /// Rounds of the naive reference over all cameras. Default 2.
+    /// Rounds of the naive reference over all cameras (best one counts). Default 5.
     pub naive_rounds: usize,
 }
 
@@ -36,7 +36,7 @@ impl Default for RasterBenchOptions {
             segments: 96,
             cameras: 8,
             rounds: 20,
-            naive_rounds: 2,
+            naive_rounds: 5,
         }
     }
 }
@@ -56,7 +56,8 @@ pub struct RasterBench {
     pub rounds: usize,
     /// Rayon threads used.
     pub threads: usize,
-    /// Views per second of the best round.
+    /// Views per second of the best round (the machine is shared: the best round is the
+    /// least disturbed one).
     pub views_per_s: f64,
     /// Views per second of the median round.
     pub views_per_s_median: f64,
