@@ -16,8 +16,12 @@ use glam::Vec3;
 /// Options of [`boundary_vertices`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BoundaryOptions {
-    /// Depth tolerance of the visibility test in metres. Default 0.03 (3 cm): about the
-    /// depth span of a grazing pixel on a human-sized subject at 512² and 2–5 m.
+    /// Depth tolerance of the visibility test in metres. Default 0.1. Near a silhouette the
+    /// surface is grazing, so the depth sampled at the pixel centre can be centimetres in
+    /// front of a vertex that is on the rim (with 0.03, a 28-segment sphere at 512² lost a
+    /// fifth of its rim vertices); the 3×3 background window is what selects the rim, and
+    /// the depth test only has to reject vertices hidden behind another body part, which
+    /// lie well over 10 cm behind their occluder.
     pub depth_eps: f32,
     /// Vertices nearer than this camera depth (metres) are never boundary vertices.
     pub near: f32,
@@ -26,7 +30,7 @@ pub struct BoundaryOptions {
 impl Default for BoundaryOptions {
     fn default() -> Self {
         BoundaryOptions {
-            depth_eps: 0.03,
+            depth_eps: 0.1,
             near: 1e-3,
         }
     }

@@ -424,3 +424,105 @@ fn golden_textured_sh_sphere() {
         .count();
     assert!(reds > 100 && blues > 100, "reds {reds}, blues {blues}");
 }
+
+#[test]
+fn boundary_vertices_hidden_behind_another_part_are_excluded() {
+    // Sphere A in front, sphere B behind and to the side, partly hidden by A.
+    let a = uv_sphere(1.0, 30, 40);
+    let b = uv_sphere(0.6, 30, 40);
+    let offset = Vec3::new(1.1, 0.2, -1.5);
+    let mut positions = a.positions.clone();
+    positions.extend(b.positions.iter().map(|p| *p + offset));
+    let n = a.positions.len() as u32;
+    let mut faces = a.faces.clone();
+    faces.extend(b.faces.iter().map(|f| f.map(|i| i + n)));
+    let d = 3.5f32;
+    let cam = look_at(
+        "c",
+        160,
+        160,
+        0.9,
+        Vec3::new(0.0, 0.0, d),
+        Vec3::ZERO,
+        Vec3::Y,
+    );
+    let r = rasterize(&cam, &positions, &faces, &RasterOptions::default());
+    let bv = boundary_vertices(&cam, &positions, &r, &BoundaryOptions::default());
+    let (fx, _, cx, cy, _) = cam.focal_center();
+    let r_a = fx / (d * d - 1.0).sqrt();
+    let mut visible_b = 0;
+    for &i in bv.iter().filter(|&&i| i >= n) {
+        let p = cam.project(positions[i as usize]);
+        let ra = ((p.x - cx).powi(2) + (p.y - cy).powi(2)).sqrt();
+        assert!(ra > r_a - 2.0, "vertex {i} of the far sphere is {ra} px from A's centre, inside A's silhouette ({r_a} px)");
+        visible_b += 1;
+    }
+    assert!(
+        visible_b > 10,
+        "the visible part of B's rim has boundary vertices: {visible_b}"
+    );
+}
+
+#[test]
+fn boundary_depth_test_rejects_a_rim_vertex_behind_an_occluder() {
+    let mesh = uv_sphere(1.0, 30, 40);
+    let cam = look_at(
+        "c",
+        128,
+        128,
+        0.8,
+        Vec3::new(0.0, 0.0, 3.5),
+        Vec3::ZERO,
+        Vec3::Y,
+    );
+    let r = rasterize(
+        &cam,
+        &mesh.positions,
+        &mesh.faces,
+        &RasterOptions::default(),
+    );
+    let before = boundary_vertices(&cam, &mesh.positions, &r, &BoundaryOptions::default());
+    let v = before[before.len() / 2];
+    // A tiny triangle 2 m from the camera covering only the centre of v's pixel.
+    let q = cam.project(mesh.positions[v as usize]);
+    let (fx, fy, cx, cy, _) = cam.focal_center();
+    let (px, py, z) = (q.x.floor() + 0.5, q.y.floor() + 0.5, 2.0);
+    let to_world = cam.extrinsic.inverse();
+    let at = |dx: f32, dy: f32| {
+        to_world.transform_point3(Vec3::new(
+            (px + dx - cx) / fx * z,
+            (py + dy - cy) / fy * z,
+            z,
+        ))
+    };
+    let mut positions = mesh.positions.clone();
+    let n = positions.len() as u32;
+    positions.extend([at(-0.3, -0.3), at(0.3, -0.3), at(0.0, 0.3)]);
+    let mut faces = mesh.faces.clone();
+    let n_faces = faces.len() as u32;
+    faces.push([n, n + 1, n + 2]);
+    let r2 = rasterize(&cam, &positions, &faces, &RasterOptions::default());
+    let pix = (q.y.floor() as usize) * 128 + q.x.floor() as usize;
+    assert_eq!(
+        r2.tri_id[pix], n_faces,
+        "the occluder covers the vertex's pixel"
+    );
+    let after = boundary_vertices(
+        &cam,
+        &positions[..n as usize],
+        &r2,
+        &BoundaryOptions::default(),
+    );
+    assert!(
+        !after.contains(&v),
+        "vertex {v} is hidden behind the occluder at 2 m"
+    );
+    let lenient = BoundaryOptions {
+        depth_eps: 1e6,
+        ..Default::default()
+    };
+    assert!(
+        boundary_vertices(&cam, &positions[..n as usize], &r2, &lenient).contains(&v),
+        "without the depth test it counts"
+    );
+}
