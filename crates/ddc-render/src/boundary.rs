@@ -44,10 +44,7 @@ pub fn boundary_vertices(
     raster: &Raster,
     opts: &BoundaryOptions,
 ) -> Vec<u32> {
-    if raster.width != camera.width
-        || raster.height != camera.height
-        || raster.tri_id.len() != raster.width as usize * raster.height as usize
-    {
+    if raster.width != camera.width || raster.height != camera.height || !raster.is_consistent() {
         return Vec::new();
     }
     let (w, h) = (raster.width as i64, raster.height as i64);

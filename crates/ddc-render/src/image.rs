@@ -132,6 +132,9 @@ impl Image<bool> {
     /// `false`: the inner contour of the foreground. The image border does not count as
     /// background, so a silhouette cut by the frame has no contour along the frame.
     pub fn contour(&self) -> Mask {
+        if self.data.len() != self.pixel_count() {
+            return Mask::new(self.width, self.height, false);
+        }
         let (w, h) = (self.width as i64, self.height as i64);
         let at = |x: i64, y: i64| -> bool {
             if x < 0 || y < 0 || x >= w || y >= h {

@@ -113,7 +113,8 @@ pub struct Shaded {
 }
 
 /// Shades `raster` (made from `surface` and `camera`) with `light`; see the module docs.
-/// Faces or vertices missing from the attribute arrays shade as black; never panics.
+/// Faces or vertices missing from the attribute arrays shade as black; an inconsistent
+/// raster ([`Raster::is_consistent`]) gives an empty image; never panics.
 pub fn shade(
     raster: &Raster,
     camera: &Camera,
@@ -121,6 +122,15 @@ pub fn shade(
     light: &ShLighting,
     opts: &ShadeOptions,
 ) -> Shaded {
+    if !raster.is_consistent() {
+        // A hand-made raster with mismatched buffers: draw nothing rather than panic.
+        let mask = Mask::new(raster.width, raster.height, false);
+        return Shaded {
+            rgb: Image::new(raster.width, raster.height, opts.background),
+            coverage: mask.map(|_| 0.0),
+            mask,
+        };
+    }
     let rot = match opts.normal_space {
         NormalSpace::World => Mat3::IDENTITY,
         NormalSpace::Camera => rotation(camera),

@@ -526,3 +526,57 @@ fn boundary_depth_test_rejects_a_rim_vertex_behind_an_occluder() {
         "without the depth test it counts"
     );
 }
+
+#[test]
+fn inconsistent_inputs_do_not_panic() {
+    let cam = look_at(
+        "c",
+        8,
+        8,
+        0.9,
+        Vec3::new(0.0, 0.0, 3.0),
+        Vec3::ZERO,
+        Vec3::Y,
+    );
+    let mut r = ddc_render::Raster::empty(8, 8);
+    r.tri_id[3] = 0;
+    r.bary.truncate(5);
+    let pos = [Vec3::ZERO; 3];
+    let s = Surface {
+        positions: &pos,
+        faces: &[[0, 1, 9]],
+        normals: &[],
+        albedo: Albedo::Vertex(&[]),
+    };
+    let out = shade(
+        &r,
+        &cam,
+        &s,
+        &ShLighting::identity(),
+        &ShadeOptions::default(),
+    );
+    assert_eq!(out.mask.count(), 0);
+    assert!(boundary_vertices(&cam, &pos, &r, &BoundaryOptions::default()).is_empty());
+    // A consistent raster over missing attributes shades black.
+    let mut r = ddc_render::Raster::empty(8, 8);
+    r.tri_id[3] = 0;
+    let out = shade(
+        &r,
+        &cam,
+        &s,
+        &ShLighting::identity(),
+        &ShadeOptions::default(),
+    );
+    assert_eq!(out.rgb.data[3], [0.0; 3]);
+    assert_eq!(out.mask.count(), 1);
+    let bad = ddc_render::Mask {
+        width: 4,
+        height: 4,
+        data: vec![true; 3],
+    };
+    assert_eq!(bad.contour().count(), 0);
+    assert!(ddc_render::dt::contour_distance(&bad)
+        .data
+        .iter()
+        .all(|v| v.is_infinite()));
+}

@@ -137,6 +137,13 @@ impl Raster {
         }
     }
 
+    /// Whether all three buffers have `width * height` entries (always true for rasters made
+    /// here; consumers check it before indexing a raster assembled by hand).
+    pub fn is_consistent(&self) -> bool {
+        let n = self.width as usize * self.height as usize;
+        self.tri_id.len() == n && self.bary.len() == n && self.depth.len() == n
+    }
+
     /// Coverage mask: `true` where a triangle is visible.
     pub fn mask(&self) -> Mask {
         Mask {
