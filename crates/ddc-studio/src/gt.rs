@@ -82,3 +82,26 @@ pub fn read(path: &Path) -> Result<GroundTruthFile> {
     let bytes = std::fs::read(path).map_err(|e| StudioError::io(path, e))?;
     decode(&bytes)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_trip_and_bad_input() {
+        let frames = vec![
+            vec![Vec3::new(1.0, 2.0, 3.0), Vec3::new(-0.5, 0.25, 1e-3)],
+            vec![Vec3::ZERO, Vec3::splat(7.5)],
+        ];
+        let b = encode(&frames, 40);
+        assert_eq!(b.len(), 24 + 2 * 2 * 12);
+        let d = decode(&b).unwrap();
+        assert_eq!(d.first_frame, 40);
+        assert_eq!(d.frames, frames);
+        assert!(decode(&b[..b.len() - 1]).is_err());
+        assert!(decode(b"not a ground truth file at all").is_err());
+        let mut huge = b.clone();
+        huge[8..12].copy_from_slice(&u32::MAX.to_le_bytes());
+        assert!(decode(&huge).is_err());
+    }
+}

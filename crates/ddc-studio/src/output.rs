@@ -53,7 +53,13 @@ pub(crate) fn write_png(
     color: image::ExtendedColorType,
 ) -> Result<()> {
     let mut bytes = Vec::new();
-    let enc = image::codecs::png::PngEncoder::new(&mut bytes);
+    // Fast deflate: captures hold tens of thousands of small images; the encoder stays
+    // deterministic at every setting.
+    let enc = image::codecs::png::PngEncoder::new_with_quality(
+        &mut bytes,
+        image::codecs::png::CompressionType::Fast,
+        image::codecs::png::FilterType::Adaptive,
+    );
     image::ImageEncoder::write_image(enc, raw, w, h, color).map_err(|e| StudioError::Image {
         path: path.to_path_buf(),
         message: e.to_string(),

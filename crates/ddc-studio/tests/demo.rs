@@ -7,9 +7,11 @@ use ddc_studio::*;
 #[ignore]
 fn demo_synth_time_sizes_and_deviation() {
     let dir = tempfile::tempdir().unwrap();
+    let cpu0 = cpu_seconds();
     let t0 = std::time::Instant::now();
     let r = synth(Preset::Demo, 1, dir.path(), false, &|_| {}).unwrap();
     let secs = t0.elapsed().as_secs_f32();
+    let cpu = cpu_seconds().map(|c| c - cpu0.unwrap_or(0.0));
     let mut bytes = 0u64;
     let mut files = 0usize;
     let mut stack = vec![dir.path().to_path_buf()];
@@ -25,7 +27,7 @@ fn demo_synth_time_sizes_and_deviation() {
         }
     }
     println!(
-        "demo synth: {secs:.1} s, {} vertices, {} cameras, {} frames, {files} files, {:.1} MB",
+        "demo synth: {secs:.1} s wall, {cpu:?} s CPU, {} vertices, {} cameras, {} frames, {files} files, {:.1} MB",
         r.vertices,
         r.cameras,
         r.frames,
@@ -45,4 +47,14 @@ fn demo_synth_time_sizes_and_deviation() {
     println!("test motions pooled: {:?}", r.test_deviation);
     assert!(secs < 180.0);
     assert!(r.test_deviation.0 >= 0.03 && r.test_deviation.1 >= 0.08);
+}
+
+/// User + system CPU seconds of this process (Linux), to report the cost independent of
+/// other load on the machine.
+fn cpu_seconds() -> Option<f32> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    let after = stat.rsplit_once(')')?.1;
+    let f: Vec<&str> = after.split_whitespace().collect();
+    let ticks: f32 = f.get(11)?.parse::<f32>().ok()? + f.get(12)?.parse::<f32>().ok()?;
+    Some(ticks / 100.0)
 }
