@@ -342,3 +342,48 @@ fn synth_character_without_garment_films_pure_skinning() {
     )
     .is_err());
 }
+
+#[test]
+fn synth_character_films_an_imported_gltf_figure() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/assets/rigged_figure/RiggedFigure.glb");
+    if !path.exists() {
+        println!("skipped: {path:?} not present");
+        return;
+    }
+    let g = ddc_formats::gltf_import::import(&path).unwrap();
+    let texture = image::RgbImage::from_pixel(4, 4, image::Rgb([180, 150, 120]));
+    let ch = Character::from_parts(g.mesh, g.skeleton, g.skin, Vec::new(), texture, None).unwrap();
+    let mut motion = g
+        .clips
+        .first()
+        .map(|c| c.1.clone())
+        .unwrap_or_else(|| g.rest.clone());
+    motion.frames.truncate(12);
+    motion.frame_ids.truncate(12);
+    let dir = tempfile::tempdir().unwrap();
+    let opts = FilmOptions {
+        seed: 1,
+        cameras: 3,
+        test_cameras: 1,
+        image: 32,
+        supersample: 1,
+        cloth: ClothParams::default(),
+        overwrite: false,
+        preset: "custom".into(),
+    };
+    let nm = NamedMotion {
+        name: "clip".into(),
+        motion,
+        test: true,
+        kind: None,
+        speed: None,
+    };
+    let r = synth_character(&ch, &[nm], dir.path(), &opts, &|_| {}).unwrap();
+    assert_eq!(r.cameras, 3);
+    assert!(dir.path().join("capture.toml").exists());
+    assert!(
+        ddc_formats::skeletool::read_character(&dir.path().join("character/actor.character"))
+            .is_ok()
+    );
+}
