@@ -5,7 +5,9 @@ use crate::cameras::{dome, lights};
 use crate::character::{procedural_character, Character};
 use crate::cloth::{Cloth, ClothParams};
 use crate::dynamics::{mean_p95, simulate, GroundTruth};
-use crate::manifest::{CaptureManifest, GroundTruthManifest, GroundTruthMotion, ManifestMotion};
+use crate::manifest::{
+    CaptureManifest, GroundTruthLight, GroundTruthManifest, GroundTruthMotion, ManifestMotion,
+};
 use crate::motions::{generate, library, MotionKind, FPS};
 use crate::output::{mkdir, prepare, write_gray, write_rgb, write_toml};
 use crate::preset::Preset;
@@ -335,6 +337,18 @@ fn film_capture(
         cloth: o.cloth,
         capsules: ch.capsules.clone(),
         motions: reports.clone(),
+        lighting: light
+            .iter()
+            .enumerate()
+            .map(|(c, l)| GroundTruthLight {
+                camera: c,
+                sh: l.sh.iter().flatten().copied().collect(),
+                white_balance: l.white_balance,
+                key_dir: l.key_dir.to_array(),
+                specular: l.specular,
+                shininess: l.shininess,
+            })
+            .collect(),
     };
     write_toml(&gdir.join("ground_truth.toml"), &gman)?;
     let manifest = CaptureManifest {

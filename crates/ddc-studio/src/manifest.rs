@@ -75,6 +75,26 @@ pub struct GroundTruthManifest {
     pub capsules: Vec<Capsule>,
     /// Per-motion ground truth.
     pub motions: Vec<GroundTruthMotion>,
+    /// The lighting each camera's images were rendered with.
+    pub lighting: Vec<GroundTruthLight>,
+}
+
+/// Lighting of one camera: pixel = albedo · Σ_j sh[j·3 + c] · Y_j(n) · fold darkening
+/// + specular · white_balance[c] · max(n·h, 0)^shininess (ddc-render's SH basis, no gamma).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GroundTruthLight {
+    /// Camera index.
+    pub camera: usize,
+    /// 27 SH coefficients, `[j * 3 + c]`, white balance included.
+    pub sh: Vec<f32>,
+    /// Per-channel white-balance gains.
+    pub white_balance: [f32; 3],
+    /// Direction towards the specular key light.
+    pub key_dir: [f32; 3],
+    /// Specular strength.
+    pub specular: f32,
+    /// Blinn–Phong exponent.
+    pub shininess: f32,
 }
 
 /// Ground truth of one motion, with the statistics measured while simulating it.
