@@ -1,4 +1,4 @@
-//! Dense rendering losses: lighting (Eq. 11), chroma (Sec. 3.5.2), photometric (Eq. 14).
+//! Dense rendering losses: lighting (Eq. 13), chroma (Eq. 16), photometric (Eq. 18).
 //!
 //! All take colour rows `[M, 3]`: either the full image stack of
 //! [`crate::shading::Shaded::to_images`] (`M = V · H · W`, the paper's sums over all pixels
@@ -30,13 +30,13 @@ fn uv_matrix_t(device: &Device) -> Tensor<2> {
     Tensor::from_data(TensorData::new(t, [3, 2]), device)
 }
 
-/// Lighting loss (Eq. 11): `Σ_u ‖Φ_u − I_u‖²` over rows `[M, 3]`; a scalar `[1]`.
+/// Lighting loss (Eq. 13, `eq:losslight`): `Σ_u ‖Φ_u − I_u‖²` over rows `[M, 3]`; a scalar `[1]`.
 pub fn lighting_loss(rendered: Tensor<2>, target: Tensor<2>) -> Result<Tensor<1>, LossError> {
     check_rows("lighting target", &rendered, &target)?;
     Ok((rendered - target).square().sum())
 }
 
-/// Chroma loss (Sec. 3.5.2): `Σ_u ‖g(Φ_u) − g(I_u)‖²` with `g` = [`rgb_to_uv`], which makes the
+/// Chroma loss (Eq. 16, Sec. 3.5.2): `Σ_u ‖g(Φ_u) − g(I_u)‖²` with `g` = [`rgb_to_uv`], which makes the
 /// loss insensitive to shading that only changes brightness (self-shadows the renderer does not
 /// model). Rows `[M, 3]`; a scalar `[1]`.
 pub fn chroma_loss(rendered: Tensor<2>, target: Tensor<2>) -> Result<Tensor<1>, LossError> {
@@ -45,7 +45,7 @@ pub fn chroma_loss(rendered: Tensor<2>, target: Tensor<2>) -> Result<Tensor<1>, 
     Ok(rgb_to_uv(rendered - target).square().sum())
 }
 
-/// Photometric loss (Eq. 14): `Σ_u |F̂_u (Φ_u − I_u)|`, the L1 norm over channels, with the
+/// Photometric loss (Eq. 18, `eq:lossTexture`): `Σ_u |F̂_u (Φ_u − I_u)|`, the L1 norm over channels, with the
 /// eroded foreground mask `mask: [M, 1]` in {0, 1} (see [`erode_mask`]). A scalar `[1]`.
 pub fn photometric_loss(
     rendered: Tensor<2>,

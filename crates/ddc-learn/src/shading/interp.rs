@@ -24,7 +24,7 @@ fn corners(table: Tensor<2>, rows: burn::tensor::Tensor<1, burn::tensor::Int>) -
 /// The three projected corners of each pixel's triangle give screen-space barycentrics by edge
 /// functions at the pixel centre, `λ_i = E_i(p) / E(a, b, c)`; perspective correction divides by
 /// the corner depths and renormalises, `b_i = (λ_i / z_i) / Σ_j λ_j / z_j`, which is the
-/// barycentric of the 3-D surface point seen through the pixel (the `t_{c,u}` of Eq. 9).
+/// barycentric of the 3-D surface point seen through the pixel (the `t_{c,u}` of Eq. 11).
 /// Everything after the (constant) triangle choice is differentiable in the vertex positions.
 pub fn barycentrics(projected: Tensor<3>, pixels: &PixelSet) -> Tensor<2> {
     let [v, n, _] = projected.dims();
@@ -101,7 +101,7 @@ pub fn vertex_normals(verts: Tensor<3>, faces: &[[u32; 3]], device: &Device) -> 
 }
 
 /// Unit normals at the covered pixels, `normalize(Σ_i b_i n_i)`: `[P, 3]` from vertex normals
-/// `[B, N, 3]` and `bary: [P, 3]` (the `n_{c,u}` of Eq. 10, in world coordinates).
+/// `[B, N, 3]` and `bary: [P, 3]` (the `n_{c,u}` of Eq. 12, in world coordinates).
 pub fn interpolate_normals(normals: Tensor<3>, bary: Tensor<2>, pixels: &PixelSet) -> Tensor<2> {
     let [b, n, _] = normals.dims();
     let [p, _] = bary.dims();

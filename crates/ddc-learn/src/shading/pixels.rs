@@ -189,6 +189,18 @@ impl PixelSet {
         &self.device
     }
 
+    /// The covered pixels of view `v` are rows `offsets[v]..offsets[v + 1]`: `[V + 1]`.
+    pub fn view_offsets(&self) -> Vec<usize> {
+        let mut off = vec![0usize; self.views + 1];
+        for &v in &self.pix_view {
+            off[v as usize + 1] += 1;
+        }
+        for v in 0..self.views {
+            off[v + 1] += off[v];
+        }
+        off
+    }
+
     /// View of each covered pixel: `[P]`.
     pub fn pixel_views(&self) -> &[u32] {
         &self.pix_view

@@ -1,4 +1,4 @@
-//! Second-order real spherical harmonics lighting (Eq. 10).
+//! Second-order real spherical harmonics lighting (Eq. 12).
 
 use super::{const_f32, PixelSet};
 use burn::tensor::{Device, Tensor};
@@ -38,19 +38,32 @@ pub fn sh_basis(n: Tensor<2>) -> Tensor<2> {
     )
 }
 
-/// Irradiance `i_{c,u} = Σ_j l_{c,j} SH_j(n_{c,u})` (Eq. 10) at the covered pixels: `[P, 3]`.
+/// Irradiance `i_{c,u} = Σ_j l_{c,j} SH_j(n_{c,u})` (Eq. 12) at the covered pixels: `[P, 3]`.
 ///
 /// `normal: [P, 3]` unit normals, `lighting: [V, 27]` with coefficient `j` of colour channel
 /// `c` at column `3 j + c` (the paper's `l_c ∈ R^{9×3}`, row-major); each pixel uses the
 /// lighting of its view.
 pub fn sh_irradiance(normal: Tensor<2>, lighting: Tensor<2>, pixels: &PixelSet) -> Tensor<2> {
     let [p, _] = normal.dims();
-    let l = lighting.select(0, pixels.view_idx()).reshape([p, 9, 3]);
-    let basis = sh_basis(normal).reshape([p, 9, 1]);
-    (l * basis).sum_dim(1).reshape([p, 3])
+    let basis = sh_basis(normal);
+    let off = pixels.view_offsets();
+    // Pixels are grouped by view, so each view is one [P_v, 9] × [9, 3] product: cheaper
+    // than gathering 27 coefficients per pixel (and scattering them back in the backward).
+    let parts: Vec<Tensor<2>> = (0..pixels.view_count())
+        .filter(|&v| off[v + 1] > off[v])
+        .map(|v| {
+            let b = basis.clone().slice([off[v]..off[v + 1], 0..9]);
+            let l = lighting.clone().slice([v..v + 1, 0..27]).reshape([9, 3]);
+            b.matmul(l)
+        })
+        .collect();
+    if parts.is_empty() {
+        return Tensor::zeros([p, 3], &basis.device());
+    }
+    Tensor::cat(parts, 0)
 }
 
-/// The identity lighting `I_sh` (Eq. 14): irradiance 1 in every channel for every normal,
+/// The identity lighting `I_sh` (Eq. 18): irradiance 1 in every channel for every normal,
 /// `[V, 27]` (only `l_0 = 1 / C0` is nonzero).
 pub fn identity_lighting(views: usize, device: &Device) -> Tensor<2> {
     let mut v = vec![0.0f32; views * 27];
