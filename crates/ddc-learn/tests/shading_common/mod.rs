@@ -87,7 +87,10 @@ pub fn central(f: &mut dyn FnMut(&[f32]) -> f64, x: &[f32], idx: &[usize], eps: 
 /// naming the entry on failure.
 pub fn assert_grad(name: &str, ad: &[f32], fd: &[f64], idx: &[usize], rel: f64, floor: f64) {
     let big = fd.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    assert!(big > floor, "{name}: every checked gradient is ~0 ({big:.3e}), the check is vacuous");
+    assert!(
+        big > floor,
+        "{name}: every checked gradient is ~0 ({big:.3e}), the check is vacuous"
+    );
     for (k, &i) in idx.iter().enumerate() {
         let a = ad[i] as f64;
         let scale = fd[k].abs().max(0.1 * big).max(floor);
