@@ -259,6 +259,7 @@ impl Cloth {
                 );
             }
             self.collide(&posed, &prev, p);
+            self.collide_edges(&posed, p);
             for k in 0..self.x.len() {
                 if !self.pinned[k] {
                     self.v[k] = (self.x[k] - prev[k]) / h;
@@ -293,6 +294,35 @@ impl Cloth {
         }
     }
 
+    /// Pushes garment edges out of the capsules: particle tests alone let a limb sweeping
+    /// into taut cloth slip between two particles and cut the edge joining them. Each
+    /// endpoint moves at most the penetration depth, which keeps the push stable when the
+    /// closest point lies next to a pinned endpoint.
+    fn collide_edges(&mut self, caps: &[PosedCapsule], p: &ClothParams) {
+        for l in &self.stretch {
+            let (i, j) = (l.i as usize, l.j as usize);
+            let wi = if self.pinned[i] { 0.0 } else { 1.0 };
+            let wj = if self.pinned[j] { 0.0 } else { 1.0 };
+            for c in caps {
+                let (s, t) = segment_closest(self.x[i], self.x[j], c.a, c.b);
+                let d = self.x[i].lerp(self.x[j], s) - c.a.lerp(c.b, t);
+                let len = d.length();
+                let depth = c.r + p.collision_margin - len;
+                if depth <= 0.0 || len < 1e-9 {
+                    continue;
+                }
+                let (bi, bj) = ((1.0 - s) * wi, s * wj);
+                let denom = (1.0 - s) * bi + s * bj;
+                if denom < 1e-6 {
+                    continue;
+                }
+                let n = d / len;
+                self.x[i] += n * (depth * bi / denom).min(depth);
+                self.x[j] += n * (depth * bj / denom).min(depth);
+            }
+        }
+    }
+
     /// Relative stretch residuals `|C| / rest` of every stretch constraint: `(mean, max)`.
     pub fn stretch_residual(&self) -> (f32, f32) {
         residual(&self.x, &self.stretch)
@@ -302,6 +332,32 @@ impl Cloth {
     pub fn bend_residual(&self) -> (f32, f32) {
         residual(&self.x, &self.bend)
     }
+}
+
+/// Parameters `(s, t)` of the closest points of segments `p0–p1` and `q0–q1` (Ericson,
+/// Real-Time Collision Detection, 5.1.9).
+fn segment_closest(p0: Vec3, p1: Vec3, q0: Vec3, q1: Vec3) -> (f32, f32) {
+    let (d1, d2, r) = (p1 - p0, q1 - q0, p0 - q0);
+    let (a, e, f) = (d1.dot(d1), d2.dot(d2), d2.dot(r));
+    if a <= 1e-12 || e <= 1e-12 {
+        return (0.0, 0.0);
+    }
+    let (b, c) = (d1.dot(d2), d1.dot(r));
+    let den = a * e - b * b;
+    let mut s = if den > 1e-12 {
+        ((b * f - c * e) / den).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let mut t = (b * s + f) / e;
+    if t < 0.0 {
+        t = 0.0;
+        s = (-c / a).clamp(0.0, 1.0);
+    } else if t > 1.0 {
+        t = 1.0;
+        s = ((b - c) / a).clamp(0.0, 1.0);
+    }
+    (s, t)
 }
 
 fn residual(x: &[Vec3], links: &[Link]) -> (f32, f32) {
