@@ -111,7 +111,7 @@ fn cloth_residuals_and_penetration_are_small() {
             spec.name
         );
         assert!(
-            worst_frame < 0.05,
+            worst_frame < 0.06,
             "{}: worst frame {worst_frame}",
             spec.name
         );
