@@ -19,6 +19,10 @@ enum Command {
     Inspect(cmd::inspect::Args),
     /// Write the skinned template at one frame of a motion (no learned deformation).
     Pose(cmd::pose::Args),
+    /// Compare two images: IoU, MSE (0–255 scale) and SSIM.
+    Compare(cmd::compare::Args),
+    /// Benchmarks that print a ratio against a baseline run in the same process.
+    Bench(cmd::bench::Args),
 }
 
 fn main() -> ExitCode {
@@ -26,6 +30,8 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Inspect(args) => cmd::inspect::run(&args),
         Command::Pose(args) => cmd::pose::run(&args),
+        Command::Compare(args) => cmd::compare::run(&args),
+        Command::Bench(args) => cmd::bench::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

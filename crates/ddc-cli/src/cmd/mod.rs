@@ -1,3 +1,5 @@
+pub mod bench;
+pub mod compare;
 pub mod inspect;
 pub mod motion_arg;
 pub mod pose;

@@ -1,0 +1,60 @@
+//! `ddc bench raster|sagc [--json]`: speed goals measured against a baseline run in the same
+//! process (the ratio is printed with the numbers).
+
+use crate::report;
+use anyhow::Result;
+use burn::tensor::Device;
+use serde_json::{json, Map, Value};
+
+#[derive(clap::Args)]
+pub struct Args {
+    #[command(subcommand)]
+    which: Which,
+}
+
+#[derive(clap::Subcommand)]
+enum Which {
+    /// Rasterizer views/s at 512² for an 11k-triangle mesh (against a naive single-threaded
+    /// rasterizer), and differentiable shading forward+backward at 128² × 8 views.
+    Raster {
+        #[arg(long)]
+        json: bool,
+    },
+    /// SAGC layer forward+backward at N ≈ 5000, B = 4, 16→16, 3-ring: the fused kernel against
+    /// the burn-composed layer.
+    Sagc {
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn to_map(v: Value) -> Map<String, Value> {
+    match v {
+        Value::Object(m) => m,
+        other => Map::from_iter([("value".to_string(), other)]),
+    }
+}
+
+pub fn run(args: &Args) -> Result<()> {
+    match &args.which {
+        Which::Raster { json } => {
+            eprintln!("rasterizing 512² views of an 11k-triangle sphere …");
+            let r = ddc_render::bench::raster(&ddc_render::bench::RasterBenchOptions::default());
+            eprintln!("differentiable shading, 128² × 8 views …");
+            let device = Device::flex().autodiff();
+            let s = ddc_learn::shading::bench_shade(&device, 128, 8, 2000, 5)?;
+            let mut m = to_map(serde_json::to_value(&r)?);
+            m.insert("naive_ratio".into(), json!(r.speedup));
+            m.insert("shade_ms".into(), json!(s.shade_ms));
+            m.insert("shade_pixels".into(), json!(s.pixels));
+            m.insert("shade_vertices".into(), json!(s.verts));
+            report::print(&m, *json);
+        }
+        Which::Sagc { json } => {
+            eprintln!("SAGC layer forward+backward, kernel vs composed …");
+            let r = ddc_learn::sagc::bench::bench(&ddc_learn::sagc::bench::BenchConfig::default())?;
+            report::print(&to_map(serde_json::to_value(&r)?), *json);
+        }
+    }
+    Ok(())
+}
