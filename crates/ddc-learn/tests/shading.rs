@@ -428,7 +428,7 @@ fn bench_shade_runs() {
 fn bench_shade_demo() {
     let b = bench_shade(&device(), 128, 8, 2000, 5).unwrap();
     println!(
-        "shade_ms = {:.1} ({} pixels, {} vertices, {} views)",
-        b.shade_ms, b.pixels, b.verts, b.views
+        "shade_ms = {:.1} (forward {:.1}; {} pixels, {} vertices, {} views)",
+        b.shade_ms, b.forward_ms, b.pixels, b.verts, b.views
     );
 }

@@ -12,6 +12,8 @@ use std::time::Instant;
 pub struct ShadeBench {
     /// Median forward + backward time of one shading pass, milliseconds.
     pub shade_ms: f64,
+    /// Median forward-only part of it, milliseconds.
+    pub forward_ms: f64,
     /// Covered pixels `P` over all views.
     pub pixels: usize,
     /// Vertices of the mesh.
@@ -60,7 +62,7 @@ pub fn bench_shade(
             0.1 * ((i % 7) as f32 - 3.0)
         };
     }
-    let mut times = Vec::with_capacity(reps);
+    let (mut times, mut fwd) = (Vec::with_capacity(reps), Vec::with_capacity(reps));
     for rep in 0..=reps {
         let verts: Tensor<3> =
             Tensor::from_data(TensorData::new(pos.clone(), [1, n, 3]), device).require_grad();
@@ -77,17 +79,23 @@ pub fn bench_shade(
             texture: &texture,
             lighting,
         })?;
+        // Reading a value forces the backend to finish the forward pass.
+        let _ = out.color.clone().slice([0..1, 0..1]).into_scalar::<f32>();
+        let f_ms = t0.elapsed().as_secs_f64() * 1e3;
         let grads = out.color.sum().backward();
         // Reading one gradient back forces the lazy backend to finish the pass.
         let g = verts.grad(&grads).map(|g| g.sum().into_scalar::<f32>());
         let ms = t0.elapsed().as_secs_f64() * 1e3;
         if rep > 0 && g.is_some() {
             times.push(ms);
+            fwd.push(f_ms);
         }
     }
     times.sort_by(|a, b| a.total_cmp(b));
+    fwd.sort_by(|a, b| a.total_cmp(b));
     Ok(ShadeBench {
         shade_ms: times.get(times.len() / 2).copied().unwrap_or(f64::NAN),
+        forward_ms: fwd.get(fwd.len() / 2).copied().unwrap_or(f64::NAN),
         pixels: pixels.len(),
         verts: n,
         views,

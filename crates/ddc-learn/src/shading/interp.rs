@@ -3,9 +3,9 @@
 use super::{const_idx, PixelSet};
 use burn::tensor::{Device, IndexingUpdateOp, Tensor};
 
-/// Guards the edge-function denominators: covered pixels belong to triangles of nonzero
-/// screen area, but a sliver can round to zero in f32.
-const MIN_AREA: f32 = 1e-12;
+/// Guards the barycentric denominator: covered pixels belong to triangles of nonzero screen
+/// area, but a sliver can round to zero in f32.
+const MIN_DENOM: f32 = 1e-20;
 
 /// Guards normalisation of zero-length normals.
 const NORMAL_EPS: f32 = 1e-20;
@@ -21,51 +21,34 @@ fn corners(table: Tensor<2>, rows: burn::tensor::Tensor<1, burn::tensor::Int>) -
 /// Perspective-correct barycentrics of the covered pixels: `[P, 3]`.
 ///
 /// `projected: [V, N, 3]` holds `(u, v, z)` per view and vertex ([`super::ViewCameras::project`]).
-/// The three projected corners of each pixel's triangle give screen-space barycentrics by edge
-/// functions at the pixel centre, `λ_i = E_i(p) / E(a, b, c)`; perspective correction divides by
-/// the corner depths and renormalises, `b_i = (λ_i / z_i) / Σ_j λ_j / z_j`, which is the
-/// barycentric of the 3-D surface point seen through the pixel (the `t_{c,u}` of Eq. 11).
-/// Everything after the (constant) triangle choice is differentiable in the vertex positions.
+/// The three projected corners `(a, b, c)` of each pixel's triangle give screen-space
+/// barycentrics by edge functions at the pixel centre `p`,
+/// `λ_0 = E(b, c, p) / E(a, b, c)` and cyclically, with `E(q, r, s) = (r − q) × (s − q)`.
+/// Perspective correction divides by the corner depths and renormalises,
+/// `b_i = (λ_i / z_i) / Σ_j λ_j / z_j`, the barycentric of the 3-D surface point seen through
+/// the pixel (the `t_{c,u}` of Eq. 11). The area `E(a, b, c)` cancels in that ratio, so only
+/// the three sub-triangle edge functions are computed. Everything after the (constant)
+/// triangle choice is differentiable in the vertex positions.
 pub fn barycentrics(projected: Tensor<3>, pixels: &PixelSet) -> Tensor<2> {
     let [v, n, _] = projected.dims();
     let c = corners(projected.reshape([v * n, 3]), pixels.corner_proj());
     let p = c.dims()[0];
-    let u = c.clone().slice([0..p, 0..3, 0..1]).reshape([p, 3]);
-    let w = c.clone().slice([0..p, 0..3, 1..2]).reshape([p, 3]);
-    let z = c.slice([0..p, 0..3, 2..3]).reshape([p, 3]);
-    let xy = pixels.xy();
-    let px = xy.clone().slice([0..p, 0..1]);
-    let py = xy.slice([0..p, 1..2]);
-    let col = |t: &Tensor<2>, i: usize| t.clone().slice([0..p, i..i + 1]);
-    let (ax, bx, cx) = (col(&u, 0), col(&u, 1), col(&u, 2));
-    let (ay, by, cy) = (col(&w, 0), col(&w, 1), col(&w, 2));
-    // E(q, r, s) = (r - q) × (s - q): twice the signed area of (q, r, s).
-    let edge = |qx: Tensor<2>, qy: Tensor<2>, rx: Tensor<2>, ry: Tensor<2>, sx, sy| {
-        (rx - qx.clone()) * (sy - qy.clone()) - (ry - qy) * (sx - qx)
-    };
-    let e0 = edge(
-        bx.clone(),
-        by.clone(),
-        cx.clone(),
-        cy.clone(),
-        px.clone(),
-        py.clone(),
+    let device = c.device();
+    // Corner i's edge function uses the next (q) and previous (r) corners: E(q, r, pixel).
+    let next = c.clone().select(1, const_idx(&[1, 2, 0], &device));
+    let prev = c.clone().select(1, const_idx(&[2, 0, 1], &device));
+    let part = |t: &Tensor<3>, k: usize| t.clone().slice([0..p, 0..3, k..k + 1]);
+    let xy = pixels.xy().reshape([p, 1, 2]);
+    let (px, py) = (
+        xy.clone().slice([0..p, 0..1, 0..1]),
+        xy.slice([0..p, 0..1, 1..2]),
     );
-    let e1 = edge(
-        cx.clone(),
-        cy.clone(),
-        ax.clone(),
-        ay.clone(),
-        px.clone(),
-        py.clone(),
-    );
-    let e2 = edge(ax.clone(), ay.clone(), bx.clone(), by.clone(), px, py);
-    let area = edge(ax, ay, bx, by, cx, cy);
-    let tiny = area.clone().abs().lower_elem(MIN_AREA);
-    let area = area.mask_fill(tiny, MIN_AREA);
-    let screen = Tensor::cat(vec![e0, e1, e2], 1) / area;
-    let q = screen / z;
-    q.clone() / q.sum_dim(1)
+    let (qx, qy) = (part(&next, 0), part(&next, 1));
+    let e = (part(&prev, 0) - qx.clone()) * (py - qy.clone()) - (part(&prev, 1) - qy) * (px - qx);
+    let q = (e / part(&c, 2)).reshape([p, 3]);
+    let den = q.clone().sum_dim(1);
+    let tiny = den.clone().abs().lower_elem(MIN_DENOM);
+    q / den.mask_fill(tiny, MIN_DENOM)
 }
 
 /// Texture coordinates at the covered pixels, `Σ_i b_i uv_i`: `[P, 2]` from `bary: [P, 3]`.
