@@ -14,28 +14,41 @@ pub const SH_C3: f32 = 0.315_391_57;
 /// `Y_2^2 = C4 (x² − y²)`, `C4 = √(15 / 16π)`.
 pub const SH_C4: f32 = 0.546_274_2;
 
+/// Quadratic features of unit normals `n: [P, 3]`: `[P, 13]` =
+/// `(1, x, y, z, n_a n_b for a, b in x, y, z)` (the outer product row-major). Every SH basis
+/// function of order ≤ 2 is a linear map of them ([`basis_matrix`]).
+fn features(n: Tensor<2>) -> Tensor<2> {
+    let [p, _] = n.dims();
+    let outer = (n.clone().reshape([p, 3, 1]) * n.clone().reshape([p, 1, 3])).reshape([p, 9]);
+    Tensor::cat(vec![Tensor::ones([p, 1], &n.device()), n, outer], 1)
+}
+
+/// The constant `[13, 9]` matrix taking [`features`] to the SH basis.
+fn basis_matrix(device: &Device) -> Tensor<2> {
+    let mut m = vec![0.0f32; 13 * 9];
+    let mut set = |f: usize, j: usize, v: f32| m[f * 9 + j] += v;
+    let nn = |a: usize, b: usize| 4 + 3 * a + b; // feature index of n_a n_b
+    set(0, 0, SH_C0);
+    set(2, 1, SH_C1);
+    set(3, 2, SH_C1);
+    set(1, 3, SH_C1);
+    set(nn(0, 1), 4, SH_C2);
+    set(nn(1, 2), 5, SH_C2);
+    set(nn(2, 2), 6, 3.0 * SH_C3);
+    set(0, 6, -SH_C3);
+    set(nn(0, 2), 7, SH_C2);
+    set(nn(0, 0), 8, SH_C4);
+    set(nn(1, 1), 8, -SH_C4);
+    const_f32(m, [13, 9], device)
+}
+
 /// The 9 real SH basis functions of unit normals `n: [P, 3]`: `[P, 9]`, in the order
 /// `Y00, Y1-1, Y10, Y11, Y2-2, Y2-1, Y20, Y21, Y22` =
-/// `C0, C1 y, C1 z, C1 x, C2 xy, C2 yz, C3 (3z² − 1), C2 xz, C4 (x² − y²)`.
+/// `C0, C1 y, C1 z, C1 x, C2 xy, C2 yz, C3 (3z² − 1), C2 xz, C4 (x² − y²)`
+/// (the order and constants of [`ddc_render::sh`]).
 pub fn sh_basis(n: Tensor<2>) -> Tensor<2> {
-    let [p, _] = n.dims();
-    let x = n.clone().slice([0..p, 0..1]);
-    let y = n.clone().slice([0..p, 1..2]);
-    let z = n.slice([0..p, 2..3]);
-    Tensor::cat(
-        vec![
-            x.ones_like() * SH_C0,
-            y.clone() * SH_C1,
-            z.clone() * SH_C1,
-            x.clone() * SH_C1,
-            x.clone() * y.clone() * SH_C2,
-            y.clone() * z.clone() * SH_C2,
-            (z.clone().square() * 3.0 - 1.0) * SH_C3,
-            x.clone() * z * SH_C2,
-            (x.square() - y.square()) * SH_C4,
-        ],
-        1,
-    )
+    let device = n.device();
+    features(n).matmul(basis_matrix(&device))
 }
 
 /// Irradiance `i_{c,u} = Σ_j l_{c,j} SH_j(n_{c,u})` (Eq. 12) at the covered pixels: `[P, 3]`.
@@ -45,20 +58,24 @@ pub fn sh_basis(n: Tensor<2>) -> Tensor<2> {
 /// lighting of its view.
 pub fn sh_irradiance(normal: Tensor<2>, lighting: Tensor<2>, pixels: &PixelSet) -> Tensor<2> {
     let [p, _] = normal.dims();
-    let basis = sh_basis(normal);
+    let device = normal.device();
+    let f = features(normal);
+    let m = basis_matrix(&device);
     let off = pixels.view_offsets();
-    // Pixels are grouped by view, so each view is one [P_v, 9] × [9, 3] product: cheaper
-    // than gathering 27 coefficients per pixel (and scattering them back in the backward).
+    // Pixels are grouped by view, so each view is one [P_v, 13] × [13, 3] product with the
+    // view's basis-times-lighting matrix: a handful of large operations instead of a gather
+    // of 27 coefficients per pixel (and its scatter in the backward).
     let parts: Vec<Tensor<2>> = (0..pixels.view_count())
         .filter(|&v| off[v + 1] > off[v])
         .map(|v| {
-            let b = basis.clone().slice([off[v]..off[v + 1], 0..9]);
             let l = lighting.clone().slice([v..v + 1, 0..27]).reshape([9, 3]);
-            b.matmul(l)
+            f.clone()
+                .slice([off[v]..off[v + 1], 0..13])
+                .matmul(m.clone().matmul(l))
         })
         .collect();
     if parts.is_empty() {
-        return Tensor::zeros([p, 3], &basis.device());
+        return Tensor::zeros([p, 3], &device);
     }
     Tensor::cat(parts, 0)
 }
