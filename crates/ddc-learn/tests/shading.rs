@@ -229,6 +229,86 @@ fn shade_matches_render() {
 }
 
 #[test]
+fn shade_batches_frames_and_texture_layers() {
+    // View 1 shows frame 1 (the mesh moved and squashed) with texture layer 1.
+    let dev = device();
+    let (mesh, cams, _) = scene(32, 2, 8);
+    let moved: Vec<Vec3> = mesh
+        .positions
+        .iter()
+        .map(|p| Vec3::new(p.x + 0.1, 0.8 * p.y, p.z))
+        .collect();
+    let frames = [&mesh.positions, &moved];
+    let rasters: Vec<_> = (0..2)
+        .map(|v| ddc_render::rasterize(&cams[v], frames[v], &mesh.faces, &Default::default()))
+        .collect();
+    let s = 8usize;
+    let tex0 = smooth_texture(s);
+    let tex1: Vec<f32> = tex0.iter().map(|t| 1.0 - t).collect();
+    let mut rng = Lcg(6);
+    let light = lighting(2, &mut rng);
+    let views: Vec<ViewRaster<'_>> = rasters.iter().map(ViewRaster::from).collect();
+    let pixels = PixelSet::from_mesh(&mesh, &views, &[0, 1], &dev)
+        .unwrap()
+        .with_texture_layers(&[0, 1])
+        .unwrap();
+    let cameras = ViewCameras::new(&cams, &[0, 1], &dev).unwrap();
+    let both: Vec<f32> = tex0.iter().chain(&tex1).copied().collect();
+    let texture = Texture::from_rows(t2(both, [2 * s * s, 3], &dev), s, s).unwrap();
+    let verts = Tensor::cat(
+        vec![t_points(&mesh.positions, &dev), t_points(&moved, &dev)],
+        0,
+    );
+    let out = shade(ShadeInputs {
+        verts,
+        cameras: &cameras,
+        pixels: &pixels,
+        texture: &texture,
+        lighting: t2(light.clone(), [2, 27], &dev),
+    })
+    .unwrap();
+    let got = values(out.to_images(&pixels));
+    for v in 0..2 {
+        let tex = if v == 0 { &tex0 } else { &tex1 };
+        let rgb = RgbImage::from_vec(
+            s as u32,
+            s as u32,
+            tex.chunks(3).map(|c| [c[0], c[1], c[2]]).collect(),
+        )
+        .unwrap();
+        let normals = mesh.vertex_normals(frames[v]);
+        let surface = Surface {
+            positions: frames[v],
+            faces: &mesh.faces,
+            normals: &normals,
+            albedo: Albedo::Texture {
+                uvs: &mesh.uvs,
+                face_uvs: &mesh.face_uvs,
+                texture: &rgb,
+            },
+        };
+        let l = ShLighting::from_flat(light[v * 27..(v + 1) * 27].try_into().unwrap());
+        let want = ddc_render::shade(
+            &rasters[v],
+            &cams[v],
+            &surface,
+            &l,
+            &ShadeOptions::default(),
+        );
+        for (i, px) in want.rgb.data.iter().enumerate() {
+            for c in 0..3 {
+                let g = got[(v * 1024 + i) * 3 + c];
+                assert!(
+                    (g - px[c]).abs() < 2e-3,
+                    "view {v} pixel {i} channel {c}: {g} vs {}",
+                    px[c]
+                );
+            }
+        }
+    }
+}
+
+#[test]
 fn shade_gradients_match_finite_differences() {
     let dev = device();
     let (mesh, cams, rasters) = scene(24, 2, 6);
