@@ -81,6 +81,7 @@ impl Default for SilhouetteOptions {
 #[derive(Debug, Clone)]
 pub struct SilhouetteStep {
     cameras: ViewCameras,
+    n_verts: usize,
     width: usize,
     height: usize,
     distance: Tensor<2>,
@@ -188,6 +189,7 @@ impl SilhouetteStep {
         let (q, r) = (out.m2d_rows.len(), out.d2m_rows.len());
         Ok(SilhouetteStep {
             cameras,
+            n_verts,
             width: w,
             height: h,
             distance: floats(dist, [views.len() * w * h, 1], device),
@@ -239,6 +241,9 @@ pub fn silhouette_loss(
     let [b, n, _] = verts.dims();
     if b < step.cameras.frame_count() {
         return Err(shape("vertex frames", step.cameras.frame_count(), b));
+    }
+    if n != step.n_verts {
+        return Err(shape("vertices per frame", step.n_verts, n));
     }
     let zero = || verts.clone().sum() * 0.0;
     let proj = step.cameras.project(verts.clone());

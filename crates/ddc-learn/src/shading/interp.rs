@@ -28,7 +28,8 @@ fn corners(table: Tensor<2>, rows: burn::tensor::Tensor<1, burn::tensor::Int>) -
 /// `b_i = (λ_i / z_i) / Σ_j λ_j / z_j`, the barycentric of the 3-D surface point seen through
 /// the pixel (the `t_{c,u}` of Eq. 11). The area `E(a, b, c)` cancels in that ratio, so only
 /// the three sub-triangle edge functions are computed. Everything after the (constant)
-/// triangle choice is differentiable in the vertex positions.
+/// triangle choice is differentiable in the vertex positions. `projected` must have the
+/// `V` views and `N` vertices `pixels` was built for ([`super::shade`] checks this).
 pub fn barycentrics(projected: Tensor<3>, pixels: &PixelSet) -> Tensor<2> {
     let [v, n, _] = projected.dims();
     let c = corners(projected.reshape([v * n, 3]), pixels.corner_proj());
