@@ -22,7 +22,10 @@ fn worst(got: &[f32], want: &[f32]) -> (f32, usize) {
         .zip(want)
         .map(|(a, b)| (a - b).abs())
         .enumerate()
-        .fold((0.0, 0), |(m, at), (i, d)| if d > m { (d, i) } else { (m, at) })
+        .fold(
+            (0.0, 0),
+            |(m, at), (i, d)| if d > m { (d, i) } else { (m, at) },
+        )
 }
 
 #[test]
@@ -41,7 +44,12 @@ fn euler_matrices_match_euler_to_matrix() {
         .collect();
     let (d, i) = worst(&got, &want);
     println!("euler_matrices vs euler_to_matrix: max abs diff {d:.3e} at entry {i}");
-    assert!(d < 1e-6, "entry {i}: {} vs {} (diff {d:e})", got[i], want[i]);
+    assert!(
+        d < 1e-6,
+        "entry {i}: {} vs {} (diff {d:e})",
+        got[i],
+        want[i]
+    );
 }
 
 /// Random A, T, D, DOFs and z for `b` frames.
@@ -59,7 +67,13 @@ fn case(rng: &mut Lcg, b: usize, k: usize, n: usize) -> Case {
         t: (0..b).map(|_| rng.points(k, 0.05)).collect(),
         d: (0..b).map(|_| rng.points(n, 0.02)).collect(),
         dofs: (0..b)
-            .map(|_| vec![rng.range(-0.3, 0.3), rng.range(-1.5, 1.5), rng.range(-0.8, 0.8)])
+            .map(|_| {
+                vec![
+                    rng.range(-0.3, 0.3),
+                    rng.range(-1.5, 1.5),
+                    rng.range(-0.8, 0.8),
+                ]
+            })
             .collect(),
         z: rng.points(b, 0.5),
     }
@@ -72,7 +86,10 @@ fn forward_matches_pose_deformed() {
     let tc = TensorCharacter::new(&ch, &dev).unwrap();
     let (n, k) = (ch.vertex_count(), ch.graph.node_count());
     assert_eq!((tc.vertex_count(), tc.node_count()), (n, k));
-    println!("N = {n}, K = {k}, slots per vertex M = {}", tc.slots_per_vertex());
+    println!(
+        "N = {n}, K = {k}, slots per vertex M = {}",
+        tc.slots_per_vertex()
+    );
     let mut rng = Lcg(5);
     let c = case(&mut rng, 3, k, n);
     for method in [Skinning::Dqs, Skinning::Lbs] {
@@ -127,7 +144,10 @@ fn forward_without_displacements_is_zero_displacement() {
     let c = case(&mut rng, 1, k, n);
     let (a, t) = (t_points(&c.a, &dev), t_points(&c.t, &dev));
     let none = values(tc.deform(a.clone(), t.clone(), None).unwrap());
-    let zero = values(tc.deform(a, t, Some(Tensor::zeros([1, n, 3], &dev))).unwrap());
+    let zero = values(
+        tc.deform(a, t, Some(Tensor::zeros([1, n, 3], &dev)))
+            .unwrap(),
+    );
     let (d, i) = worst(&none, &zero);
     assert!(d == 0.0, "entry {i}: {} vs {}", none[i], zero[i]);
     // Identity deformation leaves the template in place.
@@ -139,10 +159,20 @@ fn forward_without_displacements_is_zero_displacement() {
         )
         .unwrap(),
     );
-    let want: Vec<f32> = ch.mesh.positions.iter().flat_map(|p| p.to_array()).collect();
+    let want: Vec<f32> = ch
+        .mesh
+        .positions
+        .iter()
+        .flat_map(|p| p.to_array())
+        .collect();
     let (d, i) = worst(&rest, &want);
     println!("identity deformation: max abs diff {d:.3e} at entry {i}");
-    assert!(d < 1e-6, "entry {i}: {} vs {} (diff {d:e})", rest[i], want[i]);
+    assert!(
+        d < 1e-6,
+        "entry {i}: {} vs {} (diff {d:e})",
+        rest[i],
+        want[i]
+    );
 }
 
 #[test]
@@ -161,8 +191,8 @@ fn bad_shapes_are_errors() {
     assert!(tc
         .deform(ok(), ok(), Some(Tensor::zeros([1, n, 3], &dev)))
         .is_err());
-    let pose = PoseTransforms::from_dofs(&ch, &[&[0.0; 3]], &[Vec3::ZERO], Skinning::Dqs, &dev)
-        .unwrap();
+    let pose =
+        PoseTransforms::from_dofs(&ch, &[&[0.0; 3]], &[Vec3::ZERO], Skinning::Dqs, &dev).unwrap();
     let y = tc.deform(ok(), ok(), None).unwrap();
     assert!(matches!(tc.pose(y, &pose), Err(ModelError::Shape { .. })));
     assert!(PoseTransforms::from_dofs(&ch, &[&[0.0; 3]], &[], Skinning::Dqs, &dev).is_err());
@@ -184,13 +214,17 @@ fn gradients_match_central_differences() {
     let dofs: Vec<&[f32]> = c.dofs.iter().map(Vec::as_slice).collect();
     let pose = PoseTransforms::from_dofs(&ch, &dofs, &c.z, Skinning::Dqs, &dev).unwrap();
     let weights = t_points(&[rng.points(n, 1.0), rng.points(n, 1.0)], &dev);
-    let flat = |p: &[Vec<Vec3>]| -> Vec<f32> { p.iter().flatten().flat_map(|q| q.to_array()).collect() };
+    let flat =
+        |p: &[Vec<Vec3>]| -> Vec<f32> { p.iter().flatten().flat_map(|q| q.to_array()).collect() };
     let (a0, t0, d0) = (flat(&c.a), flat(&c.t), flat(&c.d));
     let loss = |a: Tensor<3>, t: Tensor<3>, d: Tensor<3>| -> Tensor<1> {
         (tc.forward(a, t, Some(d), &pose).unwrap() * weights.clone()).sum()
     };
     let mk = |v: &[f32], rows: usize| {
-        Tensor::<3>::from_data(burn::tensor::TensorData::new(v.to_vec(), [2, rows, 3]), &dev)
+        Tensor::<3>::from_data(
+            burn::tensor::TensorData::new(v.to_vec(), [2, rows, 3]),
+            &dev,
+        )
     };
     let (a, t, d) = (
         mk(&a0, k).require_grad(),
@@ -239,6 +273,9 @@ fn gradients_match_central_differences() {
                 fd[j]
             );
         }
-        println!("{name}: {} entries, worst relative error {worst_rel:.3e}", idx.len());
+        println!(
+            "{name}: {} entries, worst relative error {worst_rel:.3e}",
+            idx.len()
+        );
     }
 }

@@ -155,7 +155,7 @@ impl TensorCharacter {
         let (n, m) = (self.n, self.m);
         // Rotate per node first (K ≪ N·M), then gather the matrices to the slots.
         let rot = euler_matrices(a).select(1, self.slot_node.clone()); // [B, NM, 3, 3]
-        // Row r of R times the row vector (v̂ − g): Σ_c R[r, c] (v̂ − g)[c].
+                                                                       // Row r of R times the row vector (v̂ − g): Σ_c R[r, c] (v̂ − g)[c].
         let rotated = (rot * self.slot_offset.clone())
             .sum_dim(3)
             .reshape([b, n * m, 3]);
