@@ -1,0 +1,312 @@
+//! The run configuration (`config.toml`): preset defaults, every value overridable.
+//!
+//! A config file names a preset and overrides what it wants; missing keys take the preset's
+//! value and unknown keys are errors (typos must not silently train with defaults):
+//! ```toml
+//! preset = "demo"
+//! seed = 1
+//! [data]
+//! capture = "captures/demo"
+//! [egnet]
+//! iterations = 4000
+//! [egnet.weights]
+//! arap = 2000.0
+//! ```
+//! Paper values (Sec. 3.7): Adam with lr 1e-4 everywhere; 40 sampled cameras; distance
+//! images 350², rendering 512² (1024² for TexNet); EGNet 360k iterations, batch 40,
+//! silhouette 100 / ARAP 1500; lighting 30k iterations, batch 4; DeltaNet 360k iterations,
+//! batch 8, chroma 0.03775 / silhouette 500 / Laplacian 1e5; TexNet 720k iterations, batch 12.
+
+use super::error::{Result, TrainError};
+use serde::{Deserialize, Serialize};
+
+/// Size presets (see ARCHITECTURE.md): `tiny` for tests (seconds), `demo` for two CPU
+/// cores (minutes), `paper` for the paper's setting on a GPU.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Preset {
+    /// Seconds: unit and integration tests.
+    Tiny,
+    /// Minutes on two CPU cores.
+    Demo,
+    /// The paper's values.
+    Paper,
+}
+
+/// The whole run configuration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainConfig {
+    /// The preset the defaults came from.
+    pub preset: Preset,
+    /// Seed of every random draw of the run (stage RNGs derive from it).
+    pub seed: u64,
+    /// Data loading.
+    pub data: DataConfig,
+    /// Checkpointing.
+    pub checkpoints: CheckpointConfig,
+    /// Stage 1: EGNet (silhouette + ARAP).
+    pub egnet: StageConfig<EgnetWeights>,
+    /// Stage 2: lighting (SH coefficients per camera against the static texture).
+    pub lighting: StageConfig<LightingWeights>,
+    /// Stage 3: DeltaNet (chroma + silhouette + Laplacian).
+    pub deltanet: StageConfig<DeltanetWeights>,
+    /// Stage 4: TexNet (photometric L1).
+    pub texnet: StageConfig<TexnetWeights>,
+}
+
+/// Where the data comes from and at what size.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DataConfig {
+    /// The capture folder (empty: given on the command line).
+    pub capture: String,
+    /// Longer side of training images, masks and distance images in pixels (tiny 64,
+    /// demo 128, paper 512; the paper's distance images are 350²).
+    pub resolution: u32,
+    /// Cameras sampled per step for the multi-view losses (paper: 40).
+    pub cameras_per_step: usize,
+}
+
+/// How often and how many checkpoints a stage keeps.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CheckpointConfig {
+    /// Write a checkpoint every this many steps (and always at the end of a stage).
+    pub every: u64,
+    /// Keep this many most recent checkpoints per stage (at least 1).
+    pub keep: usize,
+}
+
+/// One stage's optimisation settings; `W` its loss weights.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StageConfig<W> {
+    /// Optimiser steps (paper: EGNet 360k, lighting 30k, DeltaNet 360k, TexNet 720k).
+    pub iterations: u64,
+    /// Frames per step (paper: EGNet 40, lighting 4, DeltaNet 8, TexNet 12).
+    pub batch_size: usize,
+    /// Adam learning rate (paper: 1e-4).
+    pub lr: f64,
+    /// Loss weights.
+    pub weights: W,
+}
+
+/// EGNet loss weights (paper: silhouette 100, ARAP 1500).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EgnetWeights {
+    /// Silhouette term (paper 100).
+    pub silhouette: f64,
+    /// ARAP term (paper 1500).
+    pub arap: f64,
+}
+
+/// Lighting loss weights (the paper's lighting loss is a single RGB term).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LightingWeights {
+    /// RGB rendering term (1).
+    pub rgb: f64,
+}
+
+/// DeltaNet loss weights (paper: chroma 0.03775, silhouette 500, Laplacian 1e5).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DeltanetWeights {
+    /// Chroma term (paper 0.03775).
+    pub chroma: f64,
+    /// Silhouette term (paper 500).
+    pub silhouette: f64,
+    /// Laplacian term (paper 100000).
+    pub laplacian: f64,
+}
+
+/// TexNet loss weights.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TexnetWeights {
+    /// Photometric L1 term (1).
+    pub photometric: f64,
+}
+
+/// Paper learning rate of every stage.
+pub const PAPER_LR: f64 = 1e-4;
+
+fn stage<W>(iterations: u64, batch_size: usize, lr: f64, weights: W) -> StageConfig<W> {
+    StageConfig {
+        iterations,
+        batch_size,
+        lr,
+        weights,
+    }
+}
+
+impl Preset {
+    /// The preset's name as written in configs.
+    pub fn name(self) -> &'static str {
+        match self {
+            Preset::Tiny => "tiny",
+            Preset::Demo => "demo",
+            Preset::Paper => "paper",
+        }
+    }
+}
+
+impl TrainConfig {
+    /// The defaults of `preset`. Loss weights are the paper's in every preset; iterations
+    /// and batch sizes shrink for tiny and demo, whose learning rate is raised (1e-3) so the
+    /// shortened schedules still move the weights.
+    pub fn preset(preset: Preset) -> TrainConfig {
+        let eg = EgnetWeights {
+            silhouette: 100.0,
+            arap: 1500.0,
+        };
+        let li = LightingWeights { rgb: 1.0 };
+        let de = DeltanetWeights {
+            chroma: 0.03775,
+            silhouette: 500.0,
+            laplacian: 1e5,
+        };
+        let tx = TexnetWeights { photometric: 1.0 };
+        let (res, cams, every, lr) = match preset {
+            Preset::Tiny => (64, 4, 25, 1e-3),
+            Preset::Demo => (128, 12, 250, 1e-3),
+            Preset::Paper => (512, 40, 5000, PAPER_LR),
+        };
+        let (egnet, lighting, deltanet, texnet) = match preset {
+            Preset::Tiny => (
+                stage(50, 2, lr, eg),
+                stage(20, 2, lr, li),
+                stage(50, 2, lr, de),
+                stage(20, 2, lr, tx),
+            ),
+            Preset::Demo => (
+                stage(3000, 8, lr, eg),
+                stage(500, 4, lr, li),
+                stage(2000, 4, lr, de),
+                stage(1000, 4, lr, tx),
+            ),
+            Preset::Paper => (
+                stage(360_000, 40, lr, eg),
+                stage(30_000, 4, lr, li),
+                stage(360_000, 8, lr, de),
+                stage(720_000, 12, lr, tx),
+            ),
+        };
+        TrainConfig {
+            preset,
+            seed: 0,
+            data: DataConfig {
+                capture: String::new(),
+                resolution: res,
+                cameras_per_step: cams,
+            },
+            checkpoints: CheckpointConfig { every, keep: 3 },
+            egnet,
+            lighting,
+            deltanet,
+            texnet,
+        }
+    }
+
+    /// Parses a config: the preset named by its `preset` key (default `demo`) with the
+    /// file's values laid over it, then [`Self::validate`]d.
+    pub fn from_toml_str(text: &str) -> Result<TrainConfig> {
+        let user: toml::Table =
+            toml::from_str(text).map_err(|e| TrainError::Config(e.to_string()))?;
+        let preset = match user.get("preset") {
+            None => Preset::Demo,
+            Some(v) => v
+                .clone()
+                .try_into()
+                .map_err(|e: toml::de::Error| TrainError::Config(e.to_string()))?,
+        };
+        let mut base = toml::Table::try_from(TrainConfig::preset(preset))
+            .map_err(|e| TrainError::Config(e.to_string()))?;
+        merge(&mut base, user);
+        let cfg: TrainConfig = toml::Value::Table(base)
+            .try_into()
+            .map_err(|e: toml::de::Error| TrainError::Config(e.to_string()))?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// The config as TOML (every key written; parses back to an equal config).
+    pub fn to_toml_string(&self) -> Result<String> {
+        toml::to_string(self).map_err(|e| TrainError::Config(e.to_string()))
+    }
+
+    /// Rejects unusable values: zero iterations, batch or cameras, non-positive or
+    /// non-finite learning rates and weights, `checkpoints.every` or `keep` zero.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |m: String| Err(TrainError::Config(m));
+        if self.data.resolution == 0 || self.data.cameras_per_step == 0 {
+            return bad("data.resolution and data.cameras_per_step must be positive".into());
+        }
+        if self.checkpoints.every == 0 || self.checkpoints.keep == 0 {
+            return bad("checkpoints.every and checkpoints.keep must be positive".into());
+        }
+        let w = |v: &[f64]| v.iter().all(|x| x.is_finite() && *x >= 0.0);
+        let stages: [(&str, u64, usize, f64, bool); 4] = [
+            (
+                "egnet",
+                self.egnet.iterations,
+                self.egnet.batch_size,
+                self.egnet.lr,
+                w(&[self.egnet.weights.silhouette, self.egnet.weights.arap]),
+            ),
+            (
+                "lighting",
+                self.lighting.iterations,
+                self.lighting.batch_size,
+                self.lighting.lr,
+                w(&[self.lighting.weights.rgb]),
+            ),
+            (
+                "deltanet",
+                self.deltanet.iterations,
+                self.deltanet.batch_size,
+                self.deltanet.lr,
+                {
+                    let d = &self.deltanet.weights;
+                    w(&[d.chroma, d.silhouette, d.laplacian])
+                },
+            ),
+            (
+                "texnet",
+                self.texnet.iterations,
+                self.texnet.batch_size,
+                self.texnet.lr,
+                w(&[self.texnet.weights.photometric]),
+            ),
+        ];
+        for (name, it, batch, lr, weights_ok) in stages {
+            if it == 0 || batch == 0 {
+                return bad(format!(
+                    "{name}: iterations and batch_size must be positive"
+                ));
+            }
+            if !(lr.is_finite() && lr > 0.0) {
+                return bad(format!("{name}: lr must be positive and finite"));
+            }
+            if !weights_ok {
+                return bad(format!("{name}: weights must be finite and non-negative"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Lays `over` onto `base`, recursing into tables (so `[egnet.weights] arap = 1` keeps the
+/// preset's silhouette weight).
+fn merge(base: &mut toml::Table, over: toml::Table) {
+    for (k, v) in over {
+        match (base.get_mut(&k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),
+            (_, v) => {
+                base.insert(k, v);
+            }
+        }
+    }
+}

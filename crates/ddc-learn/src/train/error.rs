@@ -1,0 +1,68 @@
+//! The typed error of training runs.
+
+use std::path::PathBuf;
+
+/// What went wrong in a run. Step functions report their own failures as [`TrainError::Step`].
+#[derive(Debug, thiserror::Error)]
+pub enum TrainError {
+    /// The config TOML does not parse or holds unknown keys or bad values.
+    #[error("config: {0}")]
+    Config(String),
+    /// The run folder holds a `config.toml` different from the one given.
+    #[error("{0}: the run folder's config.toml differs from this config (use another folder, or open the run to resume it)")]
+    ConfigMismatch(PathBuf),
+    /// A file of the run folder could not be read or written.
+    #[error("{path}: {message}")]
+    Io {
+        /// The file or folder.
+        path: PathBuf,
+        /// The system's message.
+        message: String,
+    },
+    /// A checkpoint could not be saved or loaded (burnpack record errors included).
+    #[error("checkpoint {path}: {message}")]
+    Checkpoint {
+        /// The checkpoint folder or file.
+        path: PathBuf,
+        /// What failed.
+        message: String,
+    },
+    /// The model holds non-finite parameters; the checkpoint was not written.
+    #[error("stage {stage} step {step}: non-finite parameters, not checkpointed")]
+    NonFiniteParameters {
+        /// The stage.
+        stage: String,
+        /// The step.
+        step: u64,
+    },
+    /// The step function failed.
+    #[error("stage {stage} step {step}: {source}")]
+    Step {
+        /// The stage.
+        stage: String,
+        /// The step.
+        step: u64,
+        /// The step function's error.
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+    /// A loss plot could not be drawn or written.
+    #[error("plot {path}: {message}")]
+    Plot {
+        /// The PNG file.
+        path: PathBuf,
+        /// What failed.
+        message: String,
+    },
+}
+
+impl TrainError {
+    pub(crate) fn io(path: impl Into<PathBuf>, e: impl std::fmt::Display) -> Self {
+        TrainError::Io {
+            path: path.into(),
+            message: e.to_string(),
+        }
+    }
+}
+
+/// Result alias of this module.
+pub type Result<T> = std::result::Result<T, TrainError>;
