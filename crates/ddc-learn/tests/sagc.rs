@@ -10,10 +10,14 @@ use ddc_learn::sagc::{Sagc, SagcConfig, SagcError, SagcGraph, SagcImpl, SagcTopo
 
 /// Deterministic pseudo-random values in [-1, 1).
 fn values(n: usize, seed: u64) -> Vec<f32> {
-    let mut s = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    let mut s = seed
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
     (0..n)
         .map(|_| {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((s >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
         })
         .collect()
@@ -55,7 +59,10 @@ fn naive(topo: &SagcTopology, d: &SagcDims, x: &[f32], w: &[f32], bias: &[f32]) 
             let pairs: Vec<(usize, f32)> = match topo.graph() {
                 Some(g) => {
                     let (nb, a) = g.row(k);
-                    nb.iter().map(|&l| l as usize).zip(a.iter().copied()).collect()
+                    nb.iter()
+                        .map(|&l| l as usize)
+                        .zip(a.iter().copied())
+                        .collect()
                 }
                 None => (0..n).map(|l| (l, 1.0)).collect(),
             };
@@ -76,7 +83,12 @@ fn naive(topo: &SagcTopology, d: &SagcDims, x: &[f32], w: &[f32], bias: &[f32]) 
 #[test]
 fn kernel_forward_matches_naive_sparse_and_dense() {
     for topo in [small_topology(), SagcTopology::dense(30)] {
-        let d = SagcDims { batch: 3, nodes: 30, fin: 5, fout: 4 };
+        let d = SagcDims {
+            batch: 3,
+            nodes: 30,
+            fin: 5,
+            fout: 4,
+        };
         let x = values(3 * 30 * 5, 1);
         let w = values(30 * 5 * 4, 2);
         let b = values(30 * 4, 3);
@@ -90,14 +102,22 @@ fn kernel_gradients_match_central_differences() {
     // L = Σ y ⊙ g is linear in each of x, w, bias separately, so a central difference with a
     // large step is exact up to rounding.
     for topo in [small_topology(), SagcTopology::dense(30)] {
-        let d = SagcDims { batch: 2, nodes: 30, fin: 3, fout: 4 };
+        let d = SagcDims {
+            batch: 2,
+            nodes: 30,
+            fin: 3,
+            fout: 4,
+        };
         let x = values(2 * 30 * 3, 4);
         let w = values(30 * 3 * 4, 5);
         let b = values(30 * 4, 6);
         let g = values(2 * 30 * 4, 7);
         let loss = |x: &[f32], w: &[f32], b: &[f32]| -> f64 {
             let y = kernel::forward(&topo, &d, x, w, b).expect("forward");
-            y.iter().zip(&g).map(|(a, b)| (*a as f64) * (*b as f64)).sum()
+            y.iter()
+                .zip(&g)
+                .map(|(a, b)| (*a as f64) * (*b as f64))
+                .sum()
         };
         let grads = kernel::backward(&topo, &d, &x, &w, &g).expect("backward");
         let h = 0.5f32;
@@ -147,10 +167,16 @@ fn fused_vs_composed(topo: SagcTopology, batch: usize, fin: usize, fout: usize) 
             .unwrap_or_default();
         (data(y), gx, gk, gb)
     };
-    assert!(fast.runs_fused(&x) && !slow.runs_fused(&x), "implementation routing");
+    assert!(
+        fast.runs_fused(&x) && !slow.runs_fused(&x),
+        "implementation routing"
+    );
     let (yf, gxf, gkf, gbf) = run(&fast);
     let (yc, gxc, gkc, gbc) = run(&slow);
-    assert!(!gxf.is_empty() && !gkf.is_empty() && !gbf.is_empty(), "fused op gave no grads");
+    assert!(
+        !gxf.is_empty() && !gkf.is_empty() && !gbf.is_empty(),
+        "fused op gave no grads"
+    );
     assert_close("y fused vs composed", &yf, &yc, 1e-5);
     assert_close("dL/dx fused vs composed", &gxf, &gxc, 1e-5);
     assert_close("dL/dK fused vs composed", &gkf, &gkc, 1e-5);
@@ -178,15 +204,24 @@ fn fused_op_matches_composed_single_node() {
 fn empty_graph_gives_empty_output() {
     let g = SagcGraph::new(vec![0], vec![], vec![]).expect("empty graph");
     let topo = SagcTopology::sparse(g).expect("topology");
-    let d = SagcDims { batch: 2, nodes: 0, fin: 3, fout: 4 };
-    assert!(kernel::forward(&topo, &d, &[], &[], &[]).expect("forward").is_empty());
+    let d = SagcDims {
+        batch: 2,
+        nodes: 0,
+        fin: 3,
+        fout: 4,
+    };
+    assert!(kernel::forward(&topo, &d, &[], &[], &[])
+        .expect("forward")
+        .is_empty());
     let grads = kernel::backward(&topo, &d, &[], &[], &[]).expect("backward");
     assert!(grads.x.is_empty() && grads.kernels.is_empty() && grads.bias.is_empty());
     let device = Device::flex().autodiff();
     let topo = Arc::new(topo);
     for imp in [SagcImpl::Auto, SagcImpl::Composed] {
         let layer = Sagc::new(&SagcConfig::new(3, 4), topo.clone(), &device).with_impl(imp);
-        let y = layer.forward(Tensor::zeros([2, 0, 3], &device)).expect("forward");
+        let y = layer
+            .forward(Tensor::zeros([2, 0, 3], &device))
+            .expect("forward");
         assert_eq!(y.dims(), [2, 0, 4], "{imp:?}");
     }
 }
@@ -196,26 +231,53 @@ fn dense_block_is_o_n_and_matches_naive_at_scale() {
     // 2000 nodes: the naive loop is O(N²); the kernel must agree with it.
     let n = 2000;
     let topo = SagcTopology::dense(n);
-    let d = SagcDims { batch: 1, nodes: n, fin: 2, fout: 2 };
+    let d = SagcDims {
+        batch: 1,
+        nodes: n,
+        fin: 2,
+        fout: 2,
+    };
     let x = values(n * 2, 8);
     let w = values(n * 4, 9);
     let b = values(n * 2, 10);
     let y = kernel::forward(&topo, &d, &x, &w, &b).expect("forward");
-    assert_close("dense kernel vs naive", &y, &naive(&topo, &d, &x, &w, &b), 1e-4);
+    assert_close(
+        "dense kernel vs naive",
+        &y,
+        &naive(&topo, &d, &x, &w, &b),
+        1e-4,
+    );
 }
 
 #[test]
 fn bad_inputs_are_errors() {
-    assert!(matches!(SagcGraph::new(vec![0, 2], vec![0], vec![1.0]), Err(SagcError::Csr(_))));
-    assert!(matches!(SagcGraph::new(vec![0, 1], vec![3], vec![1.0]), Err(SagcError::Csr(_))));
-    assert!(matches!(SagcGraph::new(vec![1], vec![], vec![]), Err(SagcError::Csr(_))));
+    assert!(matches!(
+        SagcGraph::new(vec![0, 2], vec![0], vec![1.0]),
+        Err(SagcError::Csr(_))
+    ));
+    assert!(matches!(
+        SagcGraph::new(vec![0, 1], vec![3], vec![1.0]),
+        Err(SagcError::Csr(_))
+    ));
+    assert!(matches!(
+        SagcGraph::new(vec![1], vec![], vec![]),
+        Err(SagcError::Csr(_))
+    ));
     assert!(matches!(
         SagcGraph::from_inverse_ring_values(vec![0, 1], vec![0], &[0.0]),
         Err(SagcError::ZeroRingSum { node: 0, .. })
     ));
     let topo = small_topology();
-    let d = SagcDims { batch: 1, nodes: 30, fin: 2, fout: 2 };
-    assert!(matches!(kernel::forward(&topo, &d, &[0.0; 3], &[], &[]), Err(SagcError::Shape { .. })));
+    let d = SagcDims {
+        batch: 1,
+        nodes: 30,
+        fin: 2,
+        fout: 2,
+    };
+    assert!(matches!(
+        kernel::forward(&topo, &d, &[0.0; 3], &[], &[]),
+        Err(SagcError::Shape { .. })
+    ));
     let device = Device::flex();
     let layer = Sagc::new(&SagcConfig::new(2, 2), Arc::new(topo), &device);
     let wrong = Tensor::<3>::from_data(TensorData::new(vec![0f32; 6], [1, 3, 2]), &device);
@@ -237,7 +299,11 @@ fn ring_weights_are_normalised() {
 
 #[test]
 fn bench_runs_on_a_small_grid() {
-    let cfg = ddc_learn::sagc::bench::BenchConfig { side: 12, runs: 1, ..Default::default() };
+    let cfg = ddc_learn::sagc::bench::BenchConfig {
+        side: 12,
+        runs: 1,
+        ..Default::default()
+    };
     let r = ddc_learn::sagc::bench::bench(&cfg).expect("bench");
     assert_eq!(r.nodes, 144);
     assert!(r.kernel_ms > 0.0 && r.composed_ms > 0.0, "{r:?}");

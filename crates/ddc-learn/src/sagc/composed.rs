@@ -45,7 +45,10 @@ pub fn sagc_composed(
             }
             let index = Tensor::<1, Int>::from_data(TensorData::new(index, [n * m]), &device);
             let weight = Tensor::<3>::from_data(TensorData::new(weight, [n, 1, m]), &device);
-            let gathered = h.reshape([n, b * fo]).select(0, index).reshape([n, m, b * fo]);
+            let gathered = h
+                .reshape([n, b * fo])
+                .select(0, index)
+                .reshape([n, m, b * fo]);
             weight.matmul(gathered).reshape([n, b, fo]) + bias
         }
     };

@@ -87,7 +87,9 @@ impl SagcGraph {
 
     fn validate_structure(&self, n_values: usize) -> Result<(), SagcError> {
         if self.offsets.is_empty() {
-            return Err(SagcError::Csr("offsets must have N + 1 entries, got 0".into()));
+            return Err(SagcError::Csr(
+                "offsets must have N + 1 entries, got 0".into(),
+            ));
         }
         if self.offsets[0] != 0 {
             return Err(SagcError::Csr(format!(

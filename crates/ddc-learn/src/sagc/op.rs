@@ -133,7 +133,12 @@ impl<C: CheckpointStrategy> SagcBackend for Autodiff<Flex, C> {
             .prepare::<C>([x.node(), kernels.node(), bias.node()])
             .compute_bound()
             .stateful();
-        let out = flex_forward(x.primitive(), kernels.primitive(), bias.primitive(), &topology);
+        let out = flex_forward(
+            x.primitive(),
+            kernels.primitive(),
+            bias.primitive(),
+            &topology,
+        );
         match prep {
             OpsKind::Tracked(prep) => {
                 let state = (x.primitive().clone(), kernels.primitive().clone(), topology);

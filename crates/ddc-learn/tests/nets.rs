@@ -1,0 +1,165 @@
+//! SAGCN / EGNet / DeltaNet: shapes, fused ≡ composed, burnpack round trip, the plain-f32
+//! inference path against the burn forward, configs through serde.
+
+use burn::tensor::{Device, Distribution, Tensor, TensorData};
+use ddc_learn::nets::{split_egnet_output, NetError, Sagcn, SagcnConfig, SagcnInference};
+use ddc_learn::sagc::mesh::grid_adjacency;
+use ddc_learn::sagc::SagcImpl;
+
+fn data(t: Tensor<3>) -> Vec<f32> {
+    t.into_data().try_into_vec::<f32>().unwrap_or_default()
+}
+
+fn assert_close(what: &str, got: &[f32], want: &[f32], tol: f32) {
+    assert_eq!(got.len(), want.len(), "{what}: lengths differ");
+    let (mut worst, mut at) = (0f32, 0usize);
+    for (i, (g, w)) in got.iter().zip(want).enumerate() {
+        let d = (g - w).abs() / (1.0 + w.abs());
+        if d > worst || d.is_nan() {
+            (worst, at) = (d, i);
+        }
+    }
+    assert!(
+        worst <= tol,
+        "{what}: relative difference {worst:e} at index {at} (got {}, want {})",
+        got[at],
+        want[at]
+    );
+}
+
+/// A small config so that tests stay fast: 4 blocks, R = 2.
+fn small(mut c: SagcnConfig) -> SagcnConfig {
+    c.blocks = 4;
+    c.rings = 2;
+    c
+}
+
+#[test]
+fn egnet_and_deltanet_shapes() {
+    let device = Device::flex();
+    let adj = grid_adjacency(5, 4);
+    let eg = Sagcn::from_adjacency(&small(SagcnConfig::egnet(2)), &adj, &device).expect("egnet");
+    assert_eq!(eg.config().input, 18);
+    let x = Tensor::<3>::random([2, 20, 18], Distribution::Normal(0.0, 1.0), &device);
+    let y = eg.forward(x).expect("forward");
+    assert_eq!(y.dims(), [2, 20, 6]);
+    let (a, t) = split_egnet_output(y);
+    assert_eq!((a.dims(), t.dims()), ([2, 20, 3], [2, 20, 3]));
+
+    let dc = small(SagcnConfig::deltanet(2));
+    assert!(dc.dense_block && !dc.batch_norm);
+    let delta = Sagcn::from_adjacency(&dc, &adj, &device).expect("deltanet");
+    assert!(delta.dense.is_some());
+    let x = Tensor::<3>::random([1, 20, 9], Distribution::Normal(0.0, 1.0), &device);
+    assert_eq!(delta.forward(x).expect("forward").dims(), [1, 20, 3]);
+}
+
+#[test]
+fn paper_defaults() {
+    let c = SagcnConfig::default();
+    assert_eq!((c.hidden, c.blocks, c.rings), (16, 8, 3));
+    let eg = SagcnConfig::egnet(2);
+    assert_eq!((eg.input, eg.output, eg.dense_block), (18, 6, false));
+    let dn = SagcnConfig::deltanet(2);
+    assert_eq!((dn.input, dn.output, dn.dense_block), (9, 3, true));
+    // Every number goes through serde; missing fields take the defaults.
+    let back: SagcnConfig =
+        serde_json::from_str(&serde_json::to_string(&dn).expect("json")).expect("parse");
+    assert_eq!(back, dn);
+    let partial: SagcnConfig = serde_json::from_str(r#"{"blocks": 2}"#).expect("partial");
+    assert_eq!((partial.blocks, partial.hidden), (2, 16));
+}
+
+#[test]
+fn fused_and_composed_networks_agree_with_gradients() {
+    let device = Device::flex().autodiff();
+    let adj = grid_adjacency(5, 4);
+    let mut cfg = small(SagcnConfig::deltanet(1));
+    cfg.batch_norm = true;
+    let fast = Sagcn::from_adjacency(&cfg, &adj, &device).expect("net");
+    let slow = fast.clone().with_impl(SagcImpl::Composed);
+    let x = Tensor::<3>::random([2, 20, 6], Distribution::Normal(0.0, 1.0), &device).require_grad();
+    let run = |net: &Sagcn| {
+        let y = net.forward(x.clone()).expect("forward");
+        let grads = (y.clone() * y.clone()).sum().backward();
+        let gx = x.grad(&grads).map(data).unwrap_or_default();
+        let gk = net.before[0]
+            .conv1
+            .kernels
+            .grad(&grads)
+            .map(data)
+            .unwrap_or_default();
+        (data(y), gx, gk)
+    };
+    let (yf, gxf, gkf) = run(&fast);
+    let (yc, gxc, gkc) = run(&slow);
+    assert!(!gxf.is_empty() && !gkf.is_empty(), "no gradients");
+    assert_close("y", &yf, &yc, 1e-4);
+    assert_close("dL/dx", &gxf, &gxc, 1e-4);
+    assert_close("dL/dK (block 0)", &gkf, &gkc, 1e-4);
+}
+
+#[test]
+fn burnpack_round_trip() {
+    let device = Device::flex();
+    let adj = grid_adjacency(4, 4);
+    let cfg = small(SagcnConfig::egnet(2));
+    let net = Sagcn::from_adjacency(&cfg, &adj, &device).expect("net");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("egnet.bpk");
+    net.save(&path).expect("save");
+    let fresh = Sagcn::from_adjacency(&cfg, &adj, &device).expect("fresh");
+    let x = Tensor::<3>::random([1, 16, 18], Distribution::Normal(0.0, 1.0), &device);
+    let before = data(fresh.forward(x.clone()).expect("forward"));
+    let loaded = fresh.load(&path).expect("load");
+    let want = data(net.forward(x.clone()).expect("forward"));
+    let got = data(loaded.forward(x).expect("forward"));
+    assert_close("loaded vs saved", &got, &want, 0.0);
+    assert!(
+        before != want,
+        "a fresh network should differ before loading"
+    );
+    let missing = Sagcn::from_adjacency(&cfg, &adj, &device)
+        .expect("net")
+        .load(&dir.path().join("absent.bpk"));
+    assert!(matches!(missing, Err(NetError::Checkpoint { .. })));
+}
+
+#[test]
+fn plain_inference_matches_burn_forward() {
+    for cfg in [
+        small(SagcnConfig::egnet(2)),
+        small(SagcnConfig::deltanet(2)),
+    ] {
+        let device = Device::flex();
+        let adj = grid_adjacency(6, 5);
+        let net = Sagcn::from_adjacency(&cfg, &adj, &device).expect("net");
+        let (b, n) = (2, 30);
+        let input: Vec<f32> = (0..b * n * cfg.input)
+            .map(|i| ((i * 37 % 101) as f32 / 50.0) - 1.0)
+            .collect();
+        let x = Tensor::<3>::from_data(TensorData::new(input.clone(), [b, n, cfg.input]), &device);
+        let want = data(net.forward(x).expect("forward"));
+        let mut rt = SagcnInference::from_module(&net, b).expect("export");
+        let got = rt.run(&input).expect("run").to_vec();
+        assert_close("plain inference vs burn", &got, &want, 1e-4);
+        // A second call reuses the buffers and gives the same answer.
+        assert_close("second run", rt.run(&input).expect("run"), &got, 0.0);
+        assert!(matches!(rt.run(&input[1..]), Err(NetError::Config(_))));
+    }
+}
+
+#[test]
+fn bad_configs_are_errors() {
+    let device = Device::flex();
+    let adj = grid_adjacency(3, 3);
+    let mut c = SagcnConfig::egnet(2);
+    c.hidden = 0;
+    assert!(matches!(
+        Sagcn::from_adjacency(&c, &adj, &device),
+        Err(NetError::Config(_))
+    ));
+    let net = Sagcn::from_adjacency(&small(SagcnConfig::egnet(2)), &adj, &device).expect("net");
+    let wrong = Tensor::<3>::zeros([1, 9, 5], &device);
+    assert!(matches!(net.forward(wrong), Err(NetError::Sagc(_))));
+}
