@@ -138,9 +138,14 @@ fn resume_after_stop_or_crash_is_bit_identical() {
     // Stopped gracefully after step 6 (checkpointed there), then resumed from fresh objects.
     let rb = run_dir(b.path());
     let (m, o) = fresh();
+    // keep 1: the checkpoint resumed from is pruned while its model is still in use.
+    let keep1 = StageSpec {
+        keep_checkpoints: 1,
+        ..spec(12, 4)
+    };
     let part = run_stage(
         &rb,
-        &spec(12, 4),
+        &keep1,
         m,
         o,
         |m, ctx| step(m, ctx, None, None),
@@ -151,7 +156,7 @@ fn resume_after_stop_or_crash_is_bit_identical() {
     let (m, o) = fresh();
     let rest = run_stage(
         &rb,
-        &spec(12, 4),
+        &keep1,
         m,
         o,
         |m, ctx| step(m, ctx, None, None),

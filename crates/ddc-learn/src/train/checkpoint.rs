@@ -7,6 +7,8 @@ use super::error::{Result, TrainError};
 use crate::capture::Rng;
 use burn::module::Module;
 use burn::optim::{ModuleOptimizer, OptimizerRecord};
+use burn::store::ModuleRecord;
+use burn::tensor::Bytes;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -123,10 +125,18 @@ pub fn load_checkpoint<M: Module>(
             format!("format `{}`, expected `{FORMAT}`", state.format),
         ));
     }
+    // Read the files into memory: a burnpack loaded from its path reads tensor bytes lazily,
+    // and this checkpoint folder may be pruned or replaced while the loaded model lives on.
+    let bytes = |name: &str| -> Result<Bytes> {
+        let p = dir.join(name);
+        let v = std::fs::read(&p).map_err(|e| TrainError::io(&p, e))?;
+        Ok(Bytes::from_bytes_vec(v))
+    };
+    let record = ModuleRecord::from_bytes(bytes("model.bpk")?).map_err(|e| ckpt_err(dir, e))?;
     let model = model
-        .try_load_file(dir.join("model.bpk"))
+        .try_load_record(record)
         .map_err(|e| ckpt_err(dir, e))?;
-    let record = OptimizerRecord::load(dir.join("optim.bpk")).map_err(|e| ckpt_err(dir, e))?;
+    let record = OptimizerRecord::from_bytes(bytes("optim.bpk")?).map_err(|e| ckpt_err(dir, e))?;
     Ok((model, optim.load_record(record), state))
 }
 
