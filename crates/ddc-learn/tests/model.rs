@@ -33,7 +33,7 @@ fn euler_matrices_match_euler_to_matrix() {
     let dev = device();
     let mut rng = Lcg(11);
     let a = rng.points(64, 3.0);
-    let got = values(euler_matrices(t_points(&[a.clone()], &dev)));
+    let got = values(euler_matrices(t_points(std::slice::from_ref(&a), &dev)));
     let want: Vec<f32> = a
         .iter()
         .flat_map(|&x| {
