@@ -1,6 +1,7 @@
 //! `ddc`: build, inspect and pose dynamic characters (see the README for each subcommand).
 
 mod cmd;
+mod progress;
 mod report;
 
 use clap::{Parser, Subcommand};
@@ -19,6 +20,8 @@ enum Command {
     Inspect(cmd::inspect::Args),
     /// Write the skinned template at one frame of a motion (no learned deformation).
     Pose(cmd::pose::Args),
+    /// Synthesise a capture with 3D ground truth (the studio), or film a rigged character.
+    Synth(cmd::synth::Args),
     /// Compare two images: IoU, MSE (0–255 scale) and SSIM.
     Compare(cmd::compare::Args),
     /// Benchmarks that print a ratio against a baseline run in the same process.
@@ -30,6 +33,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Inspect(args) => cmd::inspect::run(&args),
         Command::Pose(args) => cmd::pose::run(&args),
+        Command::Synth(args) => cmd::synth::run(&args),
         Command::Compare(args) => cmd::compare::run(&args),
         Command::Bench(args) => cmd::bench::run(&args),
     };

@@ -110,3 +110,30 @@ fn bad_input_fails_with_the_file_named_and_writes_nothing() {
     assert!(stderr.contains("out of range"), "{stderr}");
     assert!(!out.exists(), "a failed pose left {}", out.display());
 }
+
+#[test]
+fn synth_tiny_writes_a_capture_the_readers_load() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("capture");
+    let out_s = out.to_str().unwrap();
+    let (ok, stdout, stderr) = ddc(&["synth", "--preset", "tiny", "--seed", "3", "--out", out_s]);
+    assert!(ok, "ddc synth failed: {stderr}");
+    assert!(stdout.contains("garment deviation"), "{stdout}");
+    let c = inspect_json(out.join("character/actor.character").to_str().unwrap(), &[]);
+    assert!(c["vertices"].as_u64().unwrap() <= 400, "{c}");
+    assert!(c["dofs"].as_u64().unwrap() >= 50, "{c}");
+    let cal = inspect_json(out.join("cameras.calibration").to_str().unwrap(), &[]);
+    assert_eq!(cal["cameras"], 5);
+    // A non-empty folder is refused without --overwrite.
+    let (ok, _, stderr) = ddc(&["synth", "--preset", "tiny", "--out", out_s]);
+    assert!(!ok && stderr.contains("not empty"), "{stderr}");
+
+    // Two renders of the capture compare as identical to themselves.
+    let img = out.join("images/0/image_c_0_f_0.png");
+    let img = img.to_str().unwrap();
+    let (ok, stdout, stderr) = ddc(&["compare", img, img, "--json"]);
+    assert!(ok, "{stderr}");
+    let v: Value = serde_json::from_str(stdout.trim()).unwrap();
+    assert_eq!(v["ssim"].as_f64().unwrap(), 1.0, "{v}");
+    assert_eq!(v["mse"].as_f64().unwrap(), 0.0, "{v}");
+}

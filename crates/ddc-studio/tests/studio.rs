@@ -346,11 +346,7 @@ fn synth_character_without_garment_films_pure_skinning() {
 #[test]
 fn synth_character_films_an_imported_gltf_figure() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/assets/rigged_figure/RiggedFigure.glb");
-    if !path.exists() {
-        println!("skipped: {path:?} not present");
-        return;
-    }
+        .join("../ddc-formats/tests/data/rigged_figure/RiggedFigure.glb");
     let g = ddc_formats::gltf_import::import(&path).unwrap();
     let texture = image::RgbImage::from_pixel(4, 4, image::Rgb([180, 150, 120]));
     let ch = Character::from_parts(g.mesh, g.skeleton, g.skin, Vec::new(), texture, None).unwrap();

@@ -3,3 +3,4 @@ pub mod compare;
 pub mod inspect;
 pub mod motion_arg;
 pub mod pose;
+pub mod synth;

@@ -2,7 +2,7 @@
 
 use anyhow::{bail, Context, Result};
 use ddc_character::Character;
-use ddc_core::Motion;
+use ddc_core::{Motion, Skeleton};
 use ddc_formats::{bvh, gltf_import, skeletool};
 use std::path::Path;
 
@@ -42,8 +42,7 @@ pub fn read_motion(spec: &str, bvh_scale: f32) -> Result<Motion> {
     })
 }
 
-/// The DOF vector of `frame`, matched to the character's DOFs by name when the motion names
-/// its DOFs and every character DOF is among them, else by position (counts must agree).
+/// The DOF vector of `frame` for `character` (see [`match_dofs`]).
 pub fn frame_dofs(character: &Character, motion: &Motion, frame: usize) -> Result<Vec<f32>> {
     let values = motion.frames.get(frame).with_context(|| {
         format!(
@@ -51,12 +50,19 @@ pub fn frame_dofs(character: &Character, motion: &Motion, frame: usize) -> Resul
             motion.frame_count()
         )
     })?;
-    let dofs = &character.skeleton.dofs;
-    if !motion.dof_names.is_empty() {
+    match_dofs(&character.skeleton, &motion.dof_names, values)
+}
+
+/// Matches one frame's DOF `values` (named by `names`, possibly empty) to the skeleton's DOFs:
+/// by name when the motion names its DOFs and every skeleton DOF is among them, else by
+/// position (the counts must agree).
+pub fn match_dofs(skeleton: &Skeleton, names: &[String], values: &[f32]) -> Result<Vec<f32>> {
+    let dofs = &skeleton.dofs;
+    if !names.is_empty() {
         let by_name: Option<Vec<f32>> = dofs
             .iter()
             .map(|d| {
-                let i = motion.dof_names.iter().position(|n| *n == d.name)?;
+                let i = names.iter().position(|n| *n == d.name)?;
                 values.get(i).copied()
             })
             .collect();
@@ -66,12 +72,12 @@ pub fn frame_dofs(character: &Character, motion: &Motion, frame: usize) -> Resul
     }
     if values.len() != dofs.len() {
         bail!(
-            "the motion has {} DOFs per frame but the character's skeleton has {} (and the DOF names do not match)",
+            "the motion has {} DOFs per frame but the skeleton has {} (and the DOF names do not match)",
             values.len(),
             dofs.len()
         );
     }
-    Ok(values.clone())
+    Ok(values.to_vec())
 }
 
 pub fn extension(path: &Path) -> String {

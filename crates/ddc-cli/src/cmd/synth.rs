@@ -1,0 +1,228 @@
+//! `ddc synth`: the synthetic capture studio.
+//!
+//! - `ddc synth --preset tiny|demo|paper --seed N --out DIR`: the studio's own character in a
+//!   skirt, its motion library, cloth-simulated ground truth.
+//! - `ddc synth --character FILE --motion FILE [--motion FILE …] [--test-motion FILE …] --out DIR`:
+//!   films any rigged character (Skeletool `.character` or glTF) performing the given motions
+//!   with the preset's cameras and appearance model; skinning-only ground truth unless the
+//!   character's segmentation marks a skirt (12) or dress (6) for the cloth simulation.
+
+use super::motion_arg::{extension, match_dofs, read_motion};
+use crate::progress;
+use anyhow::{bail, Context, Result};
+use ddc_formats::{gltf_import, skeletool};
+use ddc_studio::cloth::ClothParams;
+use ddc_studio::{FilmOptions, NamedMotion, Preset, Progress, Stage, SynthReport};
+use indicatif::ProgressBar;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Size of character, cameras and images: tiny (≤ 400 vertices, 5 cameras, 64²), demo
+    /// (~2,000, 14, 128²), paper (~5,000, 50, 512²).
+    #[arg(long, default_value = "demo")]
+    preset: String,
+    /// Seeds the character, motions, cameras and lighting; same seed, same bytes.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Output capture folder; must be empty or absent unless --overwrite.
+    #[arg(long)]
+    out: PathBuf,
+    /// Replace an earlier capture in a non-empty --out.
+    #[arg(long)]
+    overwrite: bool,
+    /// Film this rigged character (`.character`, `.glb`, `.gltf`) instead of the studio's own.
+    #[arg(long)]
+    character: Option<PathBuf>,
+    /// Training motions for --character: `.motion`, `.bvh` or `FILE.glb#CLIP`.
+    #[arg(long)]
+    motion: Vec<String>,
+    /// Held-out test motions for --character.
+    #[arg(long)]
+    test_motion: Vec<String>,
+    /// Metres per BVH unit (0.01 for centimetres).
+    #[arg(long, default_value_t = ddc_formats::bvh::CENTIMETRES)]
+    bvh_scale: f32,
+}
+
+pub fn run(args: &Args) -> Result<()> {
+    let preset = Preset::parse(&args.preset)
+        .with_context(|| format!("unknown preset {:?} (tiny, demo, paper)", args.preset))?;
+    let bars = Bars::default();
+    let on_progress = |p: Progress| bars.update(p);
+    let report = match &args.character {
+        None => {
+            if !args.motion.is_empty() || !args.test_motion.is_empty() {
+                bail!("--motion and --test-motion need --character");
+            }
+            ddc_studio::synth(preset, args.seed, &args.out, args.overwrite, &on_progress)?
+        }
+        Some(path) => film_character(args, preset, path, &on_progress)?,
+    };
+    bars.finish();
+    print_report(&report);
+    Ok(())
+}
+
+fn film_character(
+    args: &Args,
+    preset: Preset,
+    path: &Path,
+    progress: &(dyn Fn(Progress) + Sync),
+) -> Result<SynthReport> {
+    if args.motion.is_empty() && args.test_motion.is_empty() {
+        bail!("--character needs at least one --motion or --test-motion");
+    }
+    let (mesh, skeleton, skin, segmentation, texture, rest) = match extension(path).as_str() {
+        "character" => {
+            let c = skeletool::read_character(path)?;
+            let texture = c
+                .mesh
+                .texture_path
+                .as_ref()
+                .filter(|p| p.exists())
+                .map(|p| image::open(p).map(|i| i.to_rgb8()))
+                .transpose()
+                .with_context(|| format!("{}: texture", path.display()))?;
+            let rest = c.pose.and_then(|m| m.frames.into_iter().next());
+            let seg = c.segmentation.unwrap_or_default();
+            (c.mesh, c.skeleton, c.skin, seg, texture, rest)
+        }
+        "glb" | "gltf" => {
+            let g = gltf_import::import(path)?;
+            let texture = g
+                .texture
+                .map(|t| image::DynamicImage::ImageRgba8(t).to_rgb8());
+            (g.mesh, g.skeleton, g.skin, Vec::new(), texture, None)
+        }
+        _ => bail!(
+            "{}: expected a .character, .glb or .gltf file",
+            path.display()
+        ),
+    };
+    // A flat mid-grey albedo when the character has no texture of its own.
+    let texture =
+        texture.unwrap_or_else(|| image::RgbImage::from_pixel(4, 4, image::Rgb([160; 3])));
+    let mut motions = Vec::new();
+    for (spec, test) in args
+        .motion
+        .iter()
+        .map(|m| (m, false))
+        .chain(args.test_motion.iter().map(|m| (m, true)))
+    {
+        let mut motion = read_motion(spec, args.bvh_scale)?;
+        motion.frames = motion
+            .frames
+            .iter()
+            .map(|f| match_dofs(&skeleton, &motion.dof_names, f))
+            .collect::<Result<_>>()
+            .with_context(|| format!("motion {spec}"))?;
+        let name = motion_name(spec, motions.len());
+        motions.push(NamedMotion {
+            name,
+            motion,
+            test,
+            kind: None,
+            speed: None,
+        });
+    }
+    let ch = ddc_studio::Character::from_parts(
+        mesh,
+        skeleton,
+        skin,
+        segmentation,
+        texture,
+        rest.as_deref(),
+    )?;
+    let p = preset.params();
+    let opts = FilmOptions {
+        seed: args.seed,
+        cameras: p.cameras,
+        test_cameras: p.test_cameras,
+        image: p.image,
+        supersample: if p.image <= 64 { 3 } else { 2 },
+        cloth: ClothParams {
+            substeps: p.substeps,
+            ..ClothParams::default()
+        },
+        overwrite: args.overwrite,
+        preset: preset.name().into(),
+    };
+    Ok(ddc_studio::synth_character(
+        &ch, &motions, &args.out, &opts, progress,
+    )?)
+}
+
+/// A file-name-safe motion name: the file stem plus the clip, unique by position.
+fn motion_name(spec: &str, index: usize) -> String {
+    let (file, clip) = spec.rsplit_once('#').unwrap_or((spec, ""));
+    let stem = Path::new(file)
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let raw = if clip.is_empty() {
+        stem
+    } else {
+        format!("{stem}_{clip}")
+    };
+    let safe: String = raw
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '_' || c == '-' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    format!("{index:02}_{safe}")
+}
+
+/// One indicatif bar per stage, created on its first report.
+#[derive(Default)]
+struct Bars {
+    bars: Mutex<Vec<(Stage, ProgressBar)>>,
+}
+
+impl Bars {
+    fn update(&self, p: Progress) {
+        let mut bars = self.bars.lock().unwrap_or_else(|e| e.into_inner());
+        if !bars.iter().any(|(s, _)| *s == p.stage) {
+            let label = match p.stage {
+                Stage::Simulate => "simulate",
+                Stage::Render => "render",
+            };
+            bars.push((p.stage, progress::bar(label, p.total as u64)));
+        }
+        if let Some((_, b)) = bars.iter().find(|(s, _)| *s == p.stage) {
+            b.set_length(p.total as u64);
+            b.set_position(p.done as u64);
+        }
+    }
+
+    fn finish(&self) {
+        let bars = self.bars.lock().unwrap_or_else(|e| e.into_inner());
+        for (_, b) in bars.iter() {
+            b.finish();
+        }
+    }
+}
+
+fn print_report(r: &SynthReport) {
+    println!("capture: {}", r.out_dir.display());
+    println!(
+        "character: {} vertices, {} faces, {} DOFs",
+        r.vertices, r.faces, r.dofs
+    );
+    println!(
+        "cameras: {} (train {:?}, test {:?})",
+        r.cameras, r.train_cameras, r.test_cameras
+    );
+    println!("frames: {}, images: {}", r.frames, r.images);
+    println!(
+        "garment deviation from skinning on the test motions: mean {:.1} cm, p95 {:.1} cm",
+        r.test_deviation.0 * 100.0,
+        r.test_deviation.1 * 100.0
+    );
+}
