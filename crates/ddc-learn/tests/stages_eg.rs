@@ -164,7 +164,7 @@ fn training_lowers_the_silhouette_loss_and_checkpoints_round_trip() {
             y[i]
         );
     }
-    // The restored Adam state continues identically.
+    // The restored Adam state continues identically: same loss, then the same update.
     let mut resumed = loaded;
     let (l0, l1) = (stage.step(&b).unwrap(), resumed.step(&b).unwrap());
     assert!(
@@ -173,6 +173,17 @@ fn training_lowers_the_silhouette_loss_and_checkpoints_round_trip() {
         l1.total,
         l0.total
     );
+    let (t0, t1) = (
+        stage.predict(&smp).unwrap().1,
+        resumed.predict(&smp).unwrap().1,
+    );
+    let d = values(t0)
+        .iter()
+        .zip(values(t1))
+        .map(|(p, q)| (p - q).abs())
+        .fold(0.0f32, f32::max);
+    println!("T after one resumed step: max abs diff {d:.3e}");
+    assert!(d <= 1e-5, "resumed update differs by {d}");
 }
 
 #[test]

@@ -3,15 +3,18 @@
 //! | stage | module | trains | losses (weights, Sec. 3.7) |
 //! | --- | --- | --- | --- |
 //! | `eg` | [`eg`] | EGNet → A, T | silhouette (100) + ARAP (1500) |
+//! | `light` | [`light`] | 27 SH coefficients per camera | lighting (Eq. 13) |
 //!
 //! A stage owns its network(s) and optimiser and exposes `new`, `step(batch) → losses`,
 //! `save` / `load`; the stage loop (sampling, run folder, metrics) lives in `train`.
 
 pub mod eg;
 pub mod features;
+pub mod light;
 
 pub use eg::{EgBatch, EgConfig, EgLosses, EgSample, EgView, StageEg};
 pub use features::{posed_graph_features, silhouette_image};
+pub use light::{CameraLighting, LightBatch, LightConfig, LightLosses, LightView, StageLight};
 
 use crate::losses::LossError;
 use crate::model::ModelError;

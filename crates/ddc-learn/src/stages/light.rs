@@ -1,0 +1,310 @@
+//! Stage `light` (paper Sec. 3.4, Eq. 13 `eq:losslight`): 27 SH coefficients per camera
+//! (9 per colour channel) fitted so that the static texture T_st on the stage-`eg` geometry
+//! V_co, shaded by the differentiable renderer, matches the captured images:
+//!
+//! ```text
+//! L_light(l_c) = Σ_u ‖Φ_c,u(V_co, T_st, l_c) − I_c,u‖²      (Adam, lr 1e-4, batch 4)
+//! ```
+//!
+//! Geometry and texture are constants; only the lighting table `[C, 27]` is learned. Each
+//! step rasterizes V_co in every view for the visibility (fixed during the step, as in the
+//! paper); the sum runs over the covered pixels, the others do not depend on the lighting.
+//! The loss is divided by the number of frames, as in stage `eg`.
+
+use std::path::Path;
+
+use burn::module::{Module, Param};
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::store::ModuleRecord;
+use burn::tensor::{Bytes, Device, Int, Tensor, TensorData};
+use ddc_core::glam::Vec3;
+use ddc_core::{Camera, Mesh};
+use ddc_render::{rasterize, RasterOptions, RgbImage};
+use serde::{Deserialize, Serialize};
+
+use super::StageError;
+
+const LIGHT_FILE: &str = "lighting.bpk";
+const OPTIM_FILE: &str = "lighting-adam.bpk";
+const STEPS_FILE: &str = "lighting-steps.txt";
+use crate::losses::lighting_loss;
+use crate::shading::{
+    identity_lighting, shade, PixelSet, ShadeInputs, Texture, ViewCameras, ViewRaster,
+};
+
+/// The learned lighting table: SH coefficients per camera, `[C, 27]` with coefficient `j`
+/// of channel `c` at column `3 j + c` (as [`crate::shading::sh_irradiance`] reads it).
+#[derive(Module, Debug)]
+pub struct CameraLighting {
+    /// `[C, 27]`.
+    pub coefficients: Param<Tensor<2>>,
+}
+
+/// Every number of stage `light` (serde; defaults are the paper's).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct LightConfig {
+    /// Adam learning rate.
+    pub learning_rate: f64,
+}
+
+impl Default for LightConfig {
+    fn default() -> Self {
+        LightConfig {
+            learning_rate: 1e-4,
+        }
+    }
+}
+
+/// One view of one frame: the captured image and which camera's lighting it uses.
+#[derive(Debug, Clone, Copy)]
+pub struct LightView<'a> {
+    /// Row of the lighting table (the capture's camera index).
+    pub camera_index: usize,
+    /// The camera at any resolution (rescaled to the image).
+    pub camera: &'a Camera,
+    /// Index into [`LightBatch::frames`].
+    pub frame: usize,
+    /// The captured image `I_c`, RGB in [0, 1]; every view of a batch has one size.
+    pub image: &'a RgbImage,
+}
+
+/// The input of one step.
+#[derive(Debug, Clone)]
+pub struct LightBatch<'a> {
+    /// V_co of each frame (stage `eg`'s posed, coarsely deformed vertices): `[B][N]`.
+    pub frames: Vec<Vec<Vec3>>,
+    /// The views.
+    pub views: Vec<LightView<'a>>,
+}
+
+/// The losses of one step, before the update.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LightLosses {
+    /// L_light per frame (sum of squared RGB differences over the covered pixels).
+    pub lighting: f32,
+    /// Covered pixels over all views.
+    pub pixels: usize,
+}
+
+/// Stage `light`: the lighting table, its Adam state and the static texture.
+pub struct StageLight {
+    mesh: Mesh,
+    texture: Texture,
+    config: LightConfig,
+    device: Device,
+    lighting: CameraLighting,
+    optim: ModuleOptimizer,
+    steps: u64,
+}
+
+impl StageLight {
+    /// Identity lighting for `cameras` cameras; `mesh` is the template (topology and uvs),
+    /// `texture` the static texture T_st.
+    pub fn new(
+        mesh: Mesh,
+        texture: &image::RgbImage,
+        cameras: usize,
+        config: LightConfig,
+        device: &Device,
+    ) -> Result<StageLight, StageError> {
+        if !(config.learning_rate.is_finite() && config.learning_rate > 0.0) {
+            return Err(StageError::Config("learning rate must be positive".into()));
+        }
+        if !mesh.has_uvs() {
+            return Err(StageError::Config("the template has no uvs".into()));
+        }
+        let (w, h) = (texture.width() as usize, texture.height() as usize);
+        let rows: Vec<f32> = texture
+            .pixels()
+            .flat_map(|p| p.0)
+            .map(|c| c as f32 / 255.0)
+            .collect();
+        let texture = Texture::from_rows(
+            Tensor::from_data(TensorData::new(rows, [w * h, 3]), device),
+            w,
+            h,
+        )
+        .map_err(|e| StageError::Config(format!("static texture: {e}")))?;
+        let coefficients = Param::from_tensor(identity_lighting(cameras, device));
+        Ok(StageLight {
+            mesh,
+            texture,
+            config,
+            device: device.clone(),
+            lighting: CameraLighting { coefficients },
+            optim: AdamConfig::new().init(),
+            steps: 0,
+        })
+    }
+
+    /// The lighting table `[C][27]`.
+    pub fn lighting(&self) -> Result<Vec<[f32; 27]>, StageError> {
+        let v = self
+            .lighting
+            .coefficients
+            .val()
+            .into_data()
+            .try_into_vec::<f32>()
+            .map_err(|e| StageError::Batch(format!("lighting is not f32: {e:?}")))?;
+        Ok(v.chunks_exact(27)
+            .map(|c| std::array::from_fn(|i| c[i]))
+            .collect())
+    }
+
+    /// Steps taken.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// One Adam step on `batch`; returns the loss before the update.
+    pub fn step(&mut self, batch: &LightBatch<'_>) -> Result<LightLosses, StageError> {
+        let (rendered, target, pixels) = self.render(batch)?;
+        let loss = lighting_loss(rendered, target)? * (1.0 / batch.frames.len() as f32);
+        let value = loss
+            .clone()
+            .into_data()
+            .try_into_vec::<f32>()
+            .ok()
+            .and_then(|v| v.first().copied())
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| StageError::Batch("lighting loss is not finite".into()))?;
+        let grads = GradientsParams::from_grads(loss.backward(), &self.lighting);
+        self.lighting = self
+            .optim
+            .step(self.config.learning_rate, self.lighting.clone(), grads);
+        self.steps += 1;
+        Ok(LightLosses {
+            lighting: value,
+            pixels,
+        })
+    }
+
+    /// Shaded colours and captured colours `[P, 3]` at the covered pixels of every view.
+    fn render(&self, batch: &LightBatch<'_>) -> Result<(Tensor<2>, Tensor<2>, usize), StageError> {
+        let n = self.mesh.vertex_count();
+        let first = batch
+            .views
+            .first()
+            .ok_or_else(|| StageError::Batch("no views".into()))?;
+        let (w, h) = first.image.size();
+        let c = self.lighting.coefficients.val().dims()[0];
+        let mut cams = Vec::with_capacity(batch.views.len());
+        let mut rasters = Vec::with_capacity(batch.views.len());
+        let mut images: Vec<f32> = Vec::with_capacity(batch.views.len() * (w * h) as usize * 3);
+        for (i, v) in batch.views.iter().enumerate() {
+            let frame = batch.frames.get(v.frame).ok_or_else(|| {
+                StageError::Batch(format!(
+                    "view {i} shows frame {} of {}",
+                    v.frame,
+                    batch.frames.len()
+                ))
+            })?;
+            if frame.len() != n || v.image.size() != (w, h) || v.camera_index >= c {
+                return Err(StageError::Batch(format!(
+                    "view {i}: {} vertices (want {n}), image {:?} (want {:?}), camera {} of {c}",
+                    frame.len(),
+                    v.image.size(),
+                    (w, h),
+                    v.camera_index
+                )));
+            }
+            let cam = v.camera.rescaled(w, h);
+            rasters.push(rasterize(
+                &cam,
+                frame,
+                &self.mesh.faces,
+                &RasterOptions::default(),
+            ));
+            cams.push(cam);
+            images.extend(v.image.data.iter().flatten());
+        }
+        let views: Vec<ViewRaster<'_>> = rasters.iter().map(ViewRaster::from).collect();
+        let frame_of_view: Vec<u32> = batch.views.iter().map(|v| v.frame as u32).collect();
+        let pixels = PixelSet::from_mesh(&self.mesh, &views, &frame_of_view, &self.device)
+            .map_err(crate::losses::LossError::from)?;
+        let cameras = ViewCameras::new(&cams, &frame_of_view, &self.device)
+            .map_err(crate::losses::LossError::from)?;
+        let flat: Vec<f32> = batch
+            .frames
+            .iter()
+            .flatten()
+            .flat_map(|p| p.to_array())
+            .collect();
+        let verts = Tensor::from_data(
+            TensorData::new(flat, [batch.frames.len(), n, 3]),
+            &self.device,
+        );
+        let idx: Vec<i64> = batch.views.iter().map(|v| v.camera_index as i64).collect();
+        let idx =
+            Tensor::<1, Int>::from_data(TensorData::new(idx, [batch.views.len()]), &self.device);
+        let lighting = self.lighting.coefficients.val().select(0, idx);
+        let shaded = shade(ShadeInputs {
+            verts,
+            cameras: &cameras,
+            pixels: &pixels,
+            texture: &self.texture,
+            lighting,
+        })
+        .map_err(crate::losses::LossError::from)?;
+        let rows = batch.views.len() * (w * h) as usize;
+        let target = pixels.gather(Tensor::from_data(
+            TensorData::new(images, [rows, 3]),
+            &self.device,
+        ));
+        Ok((shaded.color, target, pixels.len()))
+    }
+
+    /// Writes the lighting table and the Adam state into folder `dir` (created).
+    pub fn save(&self, dir: &Path) -> Result<(), StageError> {
+        let err = |p: &Path, e: &dyn std::fmt::Display| StageError::Checkpoint {
+            path: p.display().to_string(),
+            message: e.to_string(),
+        };
+        std::fs::create_dir_all(dir).map_err(|e| err(dir, &e))?;
+        // The table twice: burnpack for resuming (keeps the parameter id the Adam state is
+        // keyed by), JSON for people and for stage `delta`'s configuration.
+        let bpk = dir.join(LIGHT_FILE);
+        self.lighting
+            .clone()
+            .save_file(&bpk)
+            .map_err(|e| err(&bpk, &e))?;
+        let table = dir.join("lighting.json");
+        let rows: Vec<Vec<f32>> = self.lighting()?.iter().map(|r| r.to_vec()).collect();
+        let json = serde_json::to_string(&rows).map_err(|e| err(&table, &e))?;
+        std::fs::write(&table, json).map_err(|e| err(&table, &e))?;
+        let optim = dir.join(OPTIM_FILE);
+        self.optim.save(&optim).map_err(|e| err(&optim, &e))?;
+        let steps = dir.join(STEPS_FILE);
+        std::fs::write(&steps, self.steps.to_string()).map_err(|e| err(&steps, &e))
+    }
+
+    /// Restores what [`Self::save`] wrote (same camera count); files are read into memory
+    /// (see [`super::StageEg::load`]).
+    pub fn load(mut self, dir: &Path) -> Result<StageLight, StageError> {
+        let err = |p: &Path, e: &dyn std::fmt::Display| StageError::Checkpoint {
+            path: p.display().to_string(),
+            message: e.to_string(),
+        };
+        let read = |p: &Path| -> Result<Bytes, StageError> {
+            Ok(Bytes::from_bytes_vec(
+                std::fs::read(p).map_err(|e| err(p, &e))?,
+            ))
+        };
+        let bpk = dir.join(LIGHT_FILE);
+        let record = ModuleRecord::from_bytes(read(&bpk)?).map_err(|e| err(&bpk, &e))?;
+        self.lighting = self
+            .lighting
+            .try_load_record(record)
+            .map_err(|e| err(&bpk, &e))?;
+        let optim = dir.join(OPTIM_FILE);
+        self.optim = self
+            .optim
+            .from_bytes(read(&optim)?)
+            .map_err(|e| err(&optim, &e))?;
+        let steps = dir.join(STEPS_FILE);
+        let text = std::fs::read_to_string(&steps).map_err(|e| err(&steps, &e))?;
+        self.steps = text.trim().parse().map_err(|e| err(&steps, &e))?;
+        Ok(self)
+    }
+}
