@@ -105,8 +105,9 @@ fn burnpack_round_trip() {
     let adj = grid_adjacency(4, 4);
     let cfg = small(SagcnConfig::egnet(2));
     let net = Sagcn::from_adjacency(&cfg, &adj, &device).expect("net");
-    let dir = tempfile::tempdir().expect("tempdir");
-    let path = dir.path().join("egnet.bpk");
+    let dir = std::env::temp_dir().join(format!("ddc-nets-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let path = dir.join("egnet.bpk");
     net.save(&path).expect("save");
     let fresh = Sagcn::from_adjacency(&cfg, &adj, &device).expect("fresh");
     let x = Tensor::<3>::random([1, 16, 18], Distribution::Normal(0.0, 1.0), &device);
@@ -121,8 +122,9 @@ fn burnpack_round_trip() {
     );
     let missing = Sagcn::from_adjacency(&cfg, &adj, &device)
         .expect("net")
-        .load(&dir.path().join("absent.bpk"));
+        .load(&dir.join("absent.bpk"));
     assert!(matches!(missing, Err(NetError::Checkpoint { .. })));
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]

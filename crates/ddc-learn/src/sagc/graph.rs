@@ -236,3 +236,12 @@ impl SagcTopology {
         }
     }
 }
+
+impl TryFrom<&ddc_character::rings::Rings> for SagcGraph {
+    type Error = SagcError;
+
+    /// Takes the character crate's R-ring CSR with its normalised weights a_kl as they are.
+    fn try_from(r: &ddc_character::rings::Rings) -> Result<Self, SagcError> {
+        Self::new(r.offsets.clone(), r.neighbors.clone(), r.weight.clone())
+    }
+}
