@@ -22,7 +22,7 @@ use burn::tensor::{Bytes, Device, Tensor, TensorData};
 use ddc_character::rigidity::neighbor_rigidity;
 use ddc_character::{Character, Skinning};
 use ddc_core::glam::Vec3;
-use ddc_core::Camera;
+use ddc_core::{Camera, Mesh};
 use ddc_render::{boundary_vertices, rasterize, BoundaryOptions, RasterOptions};
 use serde::{Deserialize, Serialize};
 
@@ -256,12 +256,6 @@ impl StageEg {
         let arap = arap * per_frame;
         let total = (m2d.clone() + d2m.clone()) * self.config.silhouette_weight
             + arap.clone() * self.config.arap_weight;
-        let scalar = |x: &Tensor<1>| -> Result<f32, StageError> {
-            let v = x.clone().into_data().try_into_vec::<f32>();
-            v.ok()
-                .and_then(|v| v.first().copied())
-                .ok_or_else(|| StageError::Batch("loss is not an f32 scalar".into()))
-        };
         let losses = EgLosses {
             total: scalar(&total)?,
             silhouette: scalar(&m2d)? + scalar(&d2m)?,
@@ -375,64 +369,93 @@ impl StageEg {
         Ok(())
     }
 
-    /// The silhouette loss's constants from the detached current geometry `verts: [B, N, 3]`:
-    /// per view, the rasterized V_co at the distance image's resolution and its boundary
-    /// vertices.
     fn silhouette_step(
         &self,
         batch: &EgBatch<'_>,
         verts: Tensor<3>,
     ) -> Result<SilhouetteStep, StageError> {
-        let n = self.character.vertex_count();
-        let flat = verts
-            .detach()
-            .into_data()
-            .try_into_vec::<f32>()
-            .map_err(|e| StageError::Batch(format!("vertices are not f32: {e:?}")))?;
-        let positions: Vec<Vec3> = flat.chunks_exact(3).map(Vec3::from_slice).collect();
-        let mesh = &self.character.mesh;
-        let normals: Vec<Vec3> = positions
-            .chunks(n.max(1))
-            .flat_map(|frame| mesh.vertex_normals(frame))
-            .collect();
-        let opts = BoundaryOptions {
+        let boundary = BoundaryOptions {
             depth_eps: self.config.boundary_depth_eps,
             ..BoundaryOptions::default()
         };
-        let boundaries: Vec<Vec<u32>> = batch
-            .views
-            .iter()
-            .map(|v| {
-                let (w, h) = v.image.distance.size();
-                let cam = v.camera.rescaled(w, h);
-                let frame = &positions[v.sample * n..(v.sample + 1) * n];
-                let raster = rasterize(&cam, frame, &mesh.faces, &RasterOptions::default());
-                boundary_vertices(&cam, frame, &raster, &opts)
-            })
-            .collect();
-        let views: Vec<SilhouetteView<'_>> = batch
-            .views
-            .iter()
-            .zip(&boundaries)
-            .map(|(v, b)| SilhouetteView {
-                camera: v.camera,
-                frame: v.sample as u32,
-                image: v.image,
-                boundary: b,
-            })
-            .collect();
         let opts = SilhouetteOptions {
             min_cos: self.config.rho_min_cos,
         };
-        Ok(SilhouetteStep::new(
-            &views,
-            &positions,
-            &normals,
-            n,
+        silhouette_constants(
+            &self.character.mesh,
+            &batch.views,
+            verts,
+            &boundary,
             &opts,
             &self.device,
-        )?)
+        )
     }
+}
+
+/// The silhouette loss's constants from the detached current geometry `verts: [B, N, 3]` of
+/// `mesh`'s topology: per view, the mesh rasterized at the distance image's resolution, its
+/// boundary vertices, ρ and the nearest boundary vertex of each contour pixel.
+pub(crate) fn silhouette_constants(
+    mesh: &Mesh,
+    views: &[EgView<'_>],
+    verts: Tensor<3>,
+    boundary: &BoundaryOptions,
+    opts: &SilhouetteOptions,
+    device: &Device,
+) -> Result<SilhouetteStep, StageError> {
+    let [b, n, _] = verts.dims();
+    let positions = detached_points(verts)?;
+    let normals: Vec<Vec3> = positions
+        .chunks(n.max(1))
+        .flat_map(|frame| mesh.vertex_normals(frame))
+        .collect();
+    let mut boundaries = Vec::with_capacity(views.len());
+    for (i, v) in views.iter().enumerate() {
+        if v.sample >= b {
+            return Err(StageError::Batch(format!(
+                "view {i} shows sample {} of {b}",
+                v.sample
+            )));
+        }
+        let (w, h) = v.image.distance.size();
+        let cam = v.camera.rescaled(w, h);
+        let frame = &positions[v.sample * n..(v.sample + 1) * n];
+        let raster = rasterize(&cam, frame, &mesh.faces, &RasterOptions::default());
+        boundaries.push(boundary_vertices(&cam, frame, &raster, boundary));
+    }
+    let sil_views: Vec<SilhouetteView<'_>> = views
+        .iter()
+        .zip(&boundaries)
+        .map(|(v, b)| SilhouetteView {
+            camera: v.camera,
+            frame: v.sample as u32,
+            image: v.image,
+            boundary: b,
+        })
+        .collect();
+    Ok(SilhouetteStep::new(
+        &sil_views, &positions, &normals, n, opts, device,
+    )?)
+}
+
+/// The values of `verts: [B, N, 3]` as `B · N` points, detached.
+pub(crate) fn detached_points(verts: Tensor<3>) -> Result<Vec<Vec3>, StageError> {
+    let flat = verts
+        .detach()
+        .into_data()
+        .try_into_vec::<f32>()
+        .map_err(|e| StageError::Batch(format!("vertices are not f32: {e:?}")))?;
+    Ok(flat.chunks_exact(3).map(Vec3::from_slice).collect())
+}
+
+/// The first value of a scalar tensor, if it is a finite f32.
+pub(crate) fn scalar(x: &Tensor<1>) -> Result<f32, StageError> {
+    x.clone()
+        .into_data()
+        .try_into_vec::<f32>()
+        .ok()
+        .and_then(|v| v.first().copied())
+        .ok_or_else(|| StageError::Batch("loss is not an f32 scalar".into()))
 }
 
 fn steps_file(dir: &Path) -> PathBuf {

@@ -27,7 +27,7 @@ use super::StageError;
 const LIGHT_FILE: &str = "lighting.bpk";
 const OPTIM_FILE: &str = "lighting-adam.bpk";
 const STEPS_FILE: &str = "lighting-steps.txt";
-use crate::losses::lighting_loss;
+use crate::losses::{lighting_loss, LossError};
 use crate::shading::{
     identity_lighting, shade, PixelSet, ShadeInputs, Texture, ViewCameras, ViewRaster,
 };
@@ -183,48 +183,12 @@ impl StageLight {
     /// Shaded colours and captured colours `[P, 3]` at the covered pixels of every view.
     fn render(&self, batch: &LightBatch<'_>) -> Result<(Tensor<2>, Tensor<2>, usize), StageError> {
         let n = self.mesh.vertex_count();
-        let first = batch
-            .views
-            .first()
-            .ok_or_else(|| StageError::Batch("no views".into()))?;
-        let (w, h) = first.image.size();
-        let c = self.lighting.coefficients.val().dims()[0];
-        let mut cams = Vec::with_capacity(batch.views.len());
-        let mut rasters = Vec::with_capacity(batch.views.len());
-        let mut images: Vec<f32> = Vec::with_capacity(batch.views.len() * (w * h) as usize * 3);
-        for (i, v) in batch.views.iter().enumerate() {
-            let frame = batch.frames.get(v.frame).ok_or_else(|| {
-                StageError::Batch(format!(
-                    "view {i} shows frame {} of {}",
-                    v.frame,
-                    batch.frames.len()
-                ))
-            })?;
-            if frame.len() != n || v.image.size() != (w, h) || v.camera_index >= c {
-                return Err(StageError::Batch(format!(
-                    "view {i}: {} vertices (want {n}), image {:?} (want {:?}), camera {} of {c}",
-                    frame.len(),
-                    v.image.size(),
-                    (w, h),
-                    v.camera_index
-                )));
-            }
-            let cam = v.camera.rescaled(w, h);
-            rasters.push(rasterize(
-                &cam,
-                frame,
-                &self.mesh.faces,
-                &RasterOptions::default(),
-            ));
-            cams.push(cam);
-            images.extend(v.image.data.iter().flatten());
+        if let Some(i) = batch.frames.iter().position(|f| f.len() != n) {
+            return Err(StageError::Batch(format!(
+                "frame {i}: {} vertices, want {n}",
+                batch.frames[i].len()
+            )));
         }
-        let views: Vec<ViewRaster<'_>> = rasters.iter().map(ViewRaster::from).collect();
-        let frame_of_view: Vec<u32> = batch.views.iter().map(|v| v.frame as u32).collect();
-        let pixels = PixelSet::from_mesh(&self.mesh, &views, &frame_of_view, &self.device)
-            .map_err(crate::losses::LossError::from)?;
-        let cameras = ViewCameras::new(&cams, &frame_of_view, &self.device)
-            .map_err(crate::losses::LossError::from)?;
         let flat: Vec<f32> = batch
             .frames
             .iter()
@@ -235,24 +199,13 @@ impl StageLight {
             TensorData::new(flat, [batch.frames.len(), n, 3]),
             &self.device,
         );
-        let idx: Vec<i64> = batch.views.iter().map(|v| v.camera_index as i64).collect();
-        let idx =
-            Tensor::<1, Int>::from_data(TensorData::new(idx, [batch.views.len()]), &self.device);
-        let lighting = self.lighting.coefficients.val().select(0, idx);
-        let shaded = shade(ShadeInputs {
+        shade_views(
+            &self.mesh,
+            &self.texture,
+            self.lighting.coefficients.val(),
             verts,
-            cameras: &cameras,
-            pixels: &pixels,
-            texture: &self.texture,
-            lighting,
-        })
-        .map_err(crate::losses::LossError::from)?;
-        let rows = batch.views.len() * (w * h) as usize;
-        let target = pixels.gather(Tensor::from_data(
-            TensorData::new(images, [rows, 3]),
-            &self.device,
-        ));
-        Ok((shaded.color, target, pixels.len()))
+            &batch.views,
+        )
     }
 
     /// Writes the lighting table and the Adam state into folder `dir` (created).
@@ -307,4 +260,70 @@ impl StageLight {
         self.steps = text.trim().parse().map_err(|e| err(&steps, &e))?;
         Ok(self)
     }
+}
+
+/// The differentiable renderer Φ (Eq. 10) of `verts: [B, N, 3]` (topology and uvs of `mesh`)
+/// with `texture` and the rows `lighting: [C, 27]` of the views' cameras, and the captured
+/// colours: `(rendered [P, 3], captured [P, 3], P)` at the covered pixels of every view.
+/// Visibility comes from rasterizing the detached `verts` (fixed for the step).
+pub(crate) fn shade_views(
+    mesh: &Mesh,
+    texture: &Texture,
+    lighting: Tensor<2>,
+    verts: Tensor<3>,
+    views: &[LightView<'_>],
+) -> Result<(Tensor<2>, Tensor<2>, usize), StageError> {
+    let device = verts.device();
+    let [b, n, _] = verts.dims();
+    let positions = super::eg::detached_points(verts.clone())?;
+    let first = views
+        .first()
+        .ok_or_else(|| StageError::Batch("no views".into()))?;
+    let (w, h) = first.image.size();
+    let c = lighting.dims()[0];
+    let mut cams = Vec::with_capacity(views.len());
+    let mut rasters = Vec::with_capacity(views.len());
+    let mut images: Vec<f32> = Vec::with_capacity(views.len() * (w * h) as usize * 3);
+    for (i, v) in views.iter().enumerate() {
+        if v.frame >= b || v.image.size() != (w, h) || v.camera_index >= c {
+            return Err(StageError::Batch(format!(
+                "view {i}: frame {} of {b}, image {:?} (want {:?}), camera {} of {c}",
+                v.frame,
+                v.image.size(),
+                (w, h),
+                v.camera_index
+            )));
+        }
+        let cam = v.camera.rescaled(w, h);
+        let frame = &positions[v.frame * n..(v.frame + 1) * n];
+        rasters.push(rasterize(
+            &cam,
+            frame,
+            &mesh.faces,
+            &RasterOptions::default(),
+        ));
+        cams.push(cam);
+        images.extend(v.image.data.iter().flatten());
+    }
+    let rs: Vec<ViewRaster<'_>> = rasters.iter().map(ViewRaster::from).collect();
+    let frame_of_view: Vec<u32> = views.iter().map(|v| v.frame as u32).collect();
+    let pixels =
+        PixelSet::from_mesh(mesh, &rs, &frame_of_view, &device).map_err(LossError::from)?;
+    let cameras = ViewCameras::new(&cams, &frame_of_view, &device).map_err(LossError::from)?;
+    let idx: Vec<i64> = views.iter().map(|v| v.camera_index as i64).collect();
+    let idx = Tensor::<1, Int>::from_data(TensorData::new(idx, [views.len()]), &device);
+    let shaded = shade(ShadeInputs {
+        verts,
+        cameras: &cameras,
+        pixels: &pixels,
+        texture,
+        lighting: lighting.select(0, idx),
+    })
+    .map_err(LossError::from)?;
+    let rows = views.len() * (w * h) as usize;
+    let target = pixels.gather(Tensor::from_data(
+        TensorData::new(images, [rows, 3]),
+        &device,
+    ));
+    Ok((shaded.color, target, pixels.len()))
 }
