@@ -7,40 +7,11 @@
 mod model_common;
 
 use ddc_character::{Deformation, Skinning};
-use ddc_core::glam::{Vec2, Vec3};
-use ddc_core::Mesh;
+use ddc_core::glam::Vec3;
 use ddc_learn::stages::{LightBatch, LightConfig, LightView, StageError, StageLight};
 use ddc_render::procedural::orbit_cameras;
 use ddc_render::{render_rgb, Albedo, RenderOptions, RgbImage, ShLighting, Surface};
 use model_common::*;
-
-/// Cylindrical uvs (u around, v up), one per vertex, corners indexed like the faces.
-fn with_uvs(mut mesh: Mesh) -> Mesh {
-    let (lo, hi) = mesh
-        .positions
-        .iter()
-        .fold((f32::MAX, f32::MIN), |(a, b), p| (a.min(p.y), b.max(p.y)));
-    mesh.uvs = mesh
-        .positions
-        .iter()
-        .map(|p| {
-            let u = (p.z.atan2(p.x) / std::f32::consts::TAU).rem_euclid(1.0);
-            Vec2::new(u, (p.y - lo) / (hi - lo))
-        })
-        .collect();
-    mesh.face_uvs = mesh.faces.clone();
-    mesh
-}
-
-fn texture(s: u32) -> image::RgbImage {
-    image::RgbImage::from_fn(s, s, |x, y| {
-        image::Rgb([
-            (60 + 150 * x / s) as u8,
-            (200 - 120 * y / s) as u8,
-            (90 + ((x / 4 + y / 4) % 2) * 80) as u8,
-        ])
-    })
-}
 
 /// The ground-truth lighting of camera `c`: a tint and a directional term.
 fn truth(c: usize) -> ShLighting {

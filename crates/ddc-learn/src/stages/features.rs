@@ -81,3 +81,22 @@ pub fn silhouette_image(mask: &Mask, distance: &GrayImage) -> Result<SilhouetteI
         contour,
     })
 }
+
+/// M_delta `[N, 3(F+1)]` (row-major) of a window of `F+1` DOF vectors, oldest first: the
+/// template posed by skinning in each frame, frame `f` in columns `3f..3f+3`.
+pub fn posed_mesh_features(
+    character: &Character,
+    window: &[&[f32]],
+    method: Skinning,
+) -> Result<Vec<f32>, StageError> {
+    let n = character.vertex_count();
+    let width = 3 * window.len();
+    let mut out = vec![0.0; n * width];
+    for (f, dofs) in window.iter().enumerate() {
+        let posed = character.pose(dofs, method)?;
+        for (i, p) in posed.iter().enumerate() {
+            out[i * width + 3 * f..i * width + 3 * f + 3].copy_from_slice(&p.to_array());
+        }
+    }
+    Ok(out)
+}

@@ -4,16 +4,19 @@
 //! | --- | --- | --- | --- |
 //! | `eg` | [`eg`] | EGNet → A, T | silhouette (100) + ARAP (1500) |
 //! | `light` | [`light`] | 27 SH coefficients per camera | lighting (Eq. 13) |
+//! | `delta` | [`delta`] | DeltaNet → D | chroma (0.03775) + silhouette (500) + Laplacian (1e5) |
 //!
 //! A stage owns its network(s) and optimiser and exposes `new`, `step(batch) → losses`,
 //! `save` / `load`; the stage loop (sampling, run folder, metrics) lives in `train`.
 
+pub mod delta;
 pub mod eg;
 pub mod features;
 pub mod light;
 
+pub use delta::{DeltaBatch, DeltaConfig, DeltaLosses, DeltaSample, DeltaView, StageDelta};
 pub use eg::{EgBatch, EgConfig, EgLosses, EgSample, EgView, StageEg};
-pub use features::{posed_graph_features, silhouette_image};
+pub use features::{posed_graph_features, posed_mesh_features, silhouette_image};
 pub use light::{CameraLighting, LightBatch, LightConfig, LightLosses, LightView, StageLight};
 
 use crate::losses::LossError;

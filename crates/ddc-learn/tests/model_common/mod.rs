@@ -4,7 +4,7 @@
 
 use burn::tensor::{Device, Tensor, TensorData};
 use ddc_character::{Character, CharacterParts, GraphParams};
-use ddc_core::glam::Vec3;
+use ddc_core::glam::{Vec2, Vec3};
 use ddc_core::{Dof, Joint, JointKind, Mesh, Skeleton, Skin};
 
 /// A tiny deterministic generator (64-bit LCG, high bits).
@@ -155,4 +155,59 @@ pub fn tiny_character(seg: usize, rings: usize, nodes: usize) -> Character {
         ..Default::default()
     })
     .expect("tiny character")
+}
+
+/// Cylindrical uvs (u around, v up), one per vertex, corners indexed like the faces.
+pub fn with_uvs(mut mesh: Mesh) -> Mesh {
+    let (lo, hi) = mesh
+        .positions
+        .iter()
+        .fold((f32::MAX, f32::MIN), |(a, b), p| (a.min(p.y), b.max(p.y)));
+    mesh.uvs = mesh
+        .positions
+        .iter()
+        .map(|p| {
+            let u = (p.z.atan2(p.x) / std::f32::consts::TAU).rem_euclid(1.0);
+            Vec2::new(u, (p.y - lo) / (hi - lo))
+        })
+        .collect();
+    mesh.face_uvs = mesh.faces.clone();
+    mesh
+}
+
+pub fn texture(s: u32) -> image::RgbImage {
+    image::RgbImage::from_fn(s, s, |x, y| {
+        image::Rgb([
+            (60 + 150 * x / s) as u8,
+            (200 - 120 * y / s) as u8,
+            (90 + ((x / 4 + y / 4) % 2) * 80) as u8,
+        ])
+    })
+}
+
+/// [`tiny_character`] with cylindrical uvs and a 32² static texture.
+pub fn textured_character(seg: usize, rings: usize, nodes: usize) -> Character {
+    let ch = tiny_character(seg, rings, nodes);
+    let mesh = with_uvs(ch.mesh.clone());
+    Character::new(CharacterParts {
+        mesh,
+        skeleton: ch.skeleton,
+        skin: ch.skin,
+        graph: Some(ch.graph),
+        texture: Some(texture(32)),
+        ..Default::default()
+    })
+    .expect("textured character")
+}
+
+/// An 8-bit texture as the renderer's float image.
+pub fn float_texture(tex: &image::RgbImage) -> ddc_render::RgbImage {
+    ddc_render::RgbImage {
+        width: tex.width(),
+        height: tex.height(),
+        data: tex
+            .pixels()
+            .map(|p| p.0.map(|c| c as f32 / 255.0))
+            .collect(),
+    }
 }
