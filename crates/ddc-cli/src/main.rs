@@ -22,6 +22,12 @@ enum Command {
     Pose(cmd::pose::Args),
     /// Synthesise a capture with 3D ground truth (the studio), or film a rigged character.
     Synth(cmd::synth::Args),
+    /// Train the geometry stage(s) on a capture into a run folder (resumable).
+    Train(cmd::train::Args),
+    /// Evaluate a run on a capture: AMVIoU per method and train/test motion × camera split.
+    Eval(cmd::eval::Args),
+    /// Synthesise → train the geometry → evaluate, printing the table.
+    Demo(cmd::demo::Args),
     /// Compare two images: IoU, MSE (0–255 scale) and SSIM.
     Compare(cmd::compare::Args),
     /// Benchmarks that print a ratio against a baseline run in the same process.
@@ -34,6 +40,9 @@ fn main() -> ExitCode {
         Command::Inspect(args) => cmd::inspect::run(&args),
         Command::Pose(args) => cmd::pose::run(&args),
         Command::Synth(args) => cmd::synth::run(&args),
+        Command::Train(args) => cmd::train::run(&args),
+        Command::Eval(args) => cmd::eval::run(&args),
+        Command::Demo(args) => cmd::demo::run(&args),
         Command::Compare(args) => cmd::compare::run(&args),
         Command::Bench(args) => cmd::bench::run(&args),
     };

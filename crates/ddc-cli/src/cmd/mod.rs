@@ -1,6 +1,9 @@
 pub mod bench;
 pub mod compare;
+pub mod demo;
+pub mod eval;
 pub mod inspect;
 pub mod motion_arg;
 pub mod pose;
 pub mod synth;
+pub mod train;
