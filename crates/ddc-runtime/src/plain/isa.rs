@@ -1,0 +1,160 @@
+//! Run-time instruction-set choice for the loops of [`super::simd`]: the same bodies compiled
+//! for the baseline target, AVX2 + FMA and AVX-512, with constant feature counts for the
+//! 16-wide layers that dominate the networks (so that each row is one or two vector registers).
+
+use ddc_learn::sagc::SagcGraph;
+
+use super::simd::{self, Elem, PreAct};
+
+/// The instruction set the loops were compiled for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Isa {
+    Base,
+    #[cfg(target_arch = "x86_64")]
+    Avx2,
+    #[cfg(target_arch = "x86_64")]
+    Avx512,
+}
+
+impl Isa {
+    pub(crate) fn detect() -> Isa {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f")
+                && std::arch::is_x86_feature_detected!("avx512vl")
+                && std::arch::is_x86_feature_detected!("avx512bw")
+                && std::arch::is_x86_feature_detected!("fma")
+            {
+                return Isa::Avx512;
+            }
+            if std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+            {
+                return Isa::Avx2;
+            }
+        }
+        Isa::Base
+    }
+
+    pub(crate) fn name(self) -> &'static str {
+        match self {
+            Isa::Base => "baseline",
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => "avx2",
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => "avx512",
+        }
+    }
+}
+
+/// Picks the const-generic instance for the common feature counts.
+macro_rules! specialised {
+    ($fi:expr, $fo:expr, $f:ident [$($g:ty),*] ($($arg:expr),*)) => {
+        match ($fi, $fo) {
+            (16, 16) => $f::<16, 16, $($g),*>($($arg),*),
+            (_, 16) => $f::<0, 16, $($g),*>($($arg),*),
+            (16, _) => $f::<16, 0, $($g),*>($($arg),*),
+            _ => $f::<0, 0, $($g),*>($($arg),*),
+        }
+    };
+}
+
+macro_rules! product_variant {
+    ($name:ident, $($feat:literal)?) => {
+        $(#[target_feature(enable = $feat)])?
+        #[allow(clippy::too_many_arguments)]
+        fn $name<const FI: usize, const FO: usize, W: Elem>(
+            first: usize,
+            fin: usize,
+            fout: usize,
+            x: &[f32],
+            w: &[W],
+            pre: Option<&PreAct>,
+            h: &mut [f32],
+        ) {
+            simd::product::<FI, FO, W>(first, fin, fout, x, w, pre, h)
+        }
+    };
+}
+
+macro_rules! mix_variant {
+    ($name:ident, $($feat:literal)?) => {
+        $(#[target_feature(enable = $feat)])?
+        #[allow(clippy::too_many_arguments)]
+        fn $name<const FI: usize, const FO: usize>(
+            first: usize,
+            fout: usize,
+            graph: &SagcGraph,
+            bias: &[f32],
+            h: &[f32],
+            y: &mut [f32],
+            add: bool,
+        ) {
+            simd::mix::<FO>(first, fout, graph, bias, h, y, add)
+        }
+    };
+}
+
+product_variant!(product_base,);
+mix_variant!(mix_base,);
+#[cfg(target_arch = "x86_64")]
+product_variant!(product_avx2, "avx2,fma");
+#[cfg(target_arch = "x86_64")]
+mix_variant!(mix_avx2, "avx2,fma");
+#[cfg(target_arch = "x86_64")]
+product_variant!(product_avx512, "avx512f,avx512vl,avx512bw,avx2,fma");
+#[cfg(target_arch = "x86_64")]
+mix_variant!(mix_avx512, "avx512f,avx512vl,avx512bw,avx2,fma");
+
+/// [`simd::product`] with the best available instruction set.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn product<W: Elem>(
+    isa: Isa,
+    first: usize,
+    fin: usize,
+    fout: usize,
+    x: &[f32],
+    w: &[W],
+    pre: Option<&PreAct>,
+    h: &mut [f32],
+) {
+    match isa {
+        Isa::Base => specialised!(fin, fout, product_base[W](first, fin, fout, x, w, pre, h)),
+        // SAFETY (both arms): `Isa::detect` only returns these after detecting every feature
+        // the target-feature function is compiled with.
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 => unsafe {
+            specialised!(fin, fout, product_avx2[W](first, fin, fout, x, w, pre, h))
+        },
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 => unsafe {
+            specialised!(fin, fout, product_avx512[W](first, fin, fout, x, w, pre, h))
+        },
+    }
+}
+
+/// [`simd::mix`] with the best available instruction set.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn mix(
+    isa: Isa,
+    first: usize,
+    fout: usize,
+    graph: &SagcGraph,
+    bias: &[f32],
+    h: &[f32],
+    y: &mut [f32],
+    add: bool,
+) {
+    match isa {
+        Isa::Base => specialised!(16, fout, mix_base [] (first, fout, graph, bias, h, y, add)),
+        // SAFETY (both arms): as in `product`.
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 => unsafe {
+            specialised!(16, fout, mix_avx2 [] (first, fout, graph, bias, h, y, add))
+        },
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 => unsafe {
+            specialised!(16, fout, mix_avx512 [] (first, fout, graph, bias, h, y, add))
+        },
+    }
+}

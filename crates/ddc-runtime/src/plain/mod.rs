@@ -1,0 +1,292 @@
+//! [`PlainSagcn`]: a SAGCN (see `ddc_learn::nets`) evaluated on plain slices for one sample,
+//! with f32 or bf16 weights and f32 accumulation, and no allocation per call.
+//!
+//! Each SAGC layer is two passes over the nodes: h_l = K_lᵀ ELU(BN(x_l)) (the pre-activation is
+//! fused into the product, batch norm folded into a scale and shift), then
+//! y_k = b_k + Σ_l a_kl h_l written (or, for the second convolution of a residual block, added)
+//! straight into the residual stream. At paper scale DeltaNet reads ~22 M kernel weights per
+//! frame, so the per-node product is memory bound; bf16 halves the bytes.
+
+mod isa;
+pub(crate) mod simd;
+
+use std::sync::Arc;
+
+use burn::nn::BatchNorm;
+use burn::tensor::Tensor;
+use ddc_learn::nets::{ResBlock, Sagcn};
+use ddc_learn::sagc::{Sagc, SagcTopology};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::{check, Result, RuntimeError};
+use isa::Isa;
+use simd::{Bf16, PreAct};
+
+/// Storage precision of the kernel weights (biases, batch norm and all arithmetic stay f32).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum Precision {
+    /// 4 bytes per weight, bit-identical weights.
+    #[default]
+    F32,
+    /// 2 bytes per weight (bfloat16, round to nearest even), widened to f32 on load.
+    Bf16,
+}
+
+/// Below this many multiply-adds a pass runs on the calling thread: splitting costs more.
+const PAR_WORK: usize = 1 << 16;
+
+fn values<const D: usize>(t: Tensor<D>) -> Result<Vec<f32>> {
+    t.into_data()
+        .try_into_vec::<f32>()
+        .map_err(|e| RuntimeError::Config(format!("weights are not f32: {e:?}")))
+}
+
+enum Kernels {
+    F32(Vec<f32>),
+    Bf16(Vec<Bf16>),
+}
+
+/// One exported SAGC layer with the pre-activation of its input.
+struct Layer {
+    fin: usize,
+    fout: usize,
+    kernels: Kernels,
+    bias: Vec<f32>,
+    topology: Arc<SagcTopology>,
+    pre: Option<PreAct>,
+}
+
+fn fold_norm(bn: &Option<BatchNorm>) -> Result<Option<(Vec<f32>, Vec<f32>)>> {
+    let Some(bn) = bn else { return Ok(None) };
+    let gamma = values(bn.gamma.val())?;
+    let beta = values(bn.beta.val())?;
+    let mean = values(bn.running_mean.value())?;
+    let var = values(bn.running_var.value())?;
+    let eps = bn.epsilon as f32;
+    let scale: Vec<f32> = gamma
+        .iter()
+        .zip(&var)
+        .map(|(g, v)| g / (v + eps).sqrt())
+        .collect();
+    let shift = beta
+        .iter()
+        .zip(&mean)
+        .zip(&scale)
+        .map(|((b, m), s)| b - m * s)
+        .collect();
+    Ok(Some((scale, shift)))
+}
+
+impl Layer {
+    fn export(s: &Sagc, pre: Option<PreAct>, precision: Precision) -> Result<Self> {
+        let (fin, fout) = s.features();
+        let w = values(s.kernels.val())?;
+        let kernels = match precision {
+            Precision::F32 => Kernels::F32(w),
+            Precision::Bf16 => Kernels::Bf16(
+                w.iter()
+                    .map(|&v| Bf16(half::bf16::from_f32(v).to_bits()))
+                    .collect(),
+            ),
+        };
+        Ok(Self {
+            fin,
+            fout,
+            kernels,
+            bias: values(s.bias.val())?,
+            topology: s.topology().clone(),
+            pre,
+        })
+    }
+
+    fn nodes(&self) -> usize {
+        self.topology.num_nodes()
+    }
+
+    fn weight_bytes(&self) -> usize {
+        let k = match &self.kernels {
+            Kernels::F32(w) => w.len() * 4,
+            Kernels::Bf16(w) => w.len() * 2,
+        };
+        k + self.bias.len() * 4
+    }
+
+    /// y (=, or += when `add`) SAGC(pre(x)); `x: [N, H]`, `h` scratch ≥ `[N, H']`, `y: [N, H']`.
+    fn run(&self, isa: Isa, x: &[f32], h: &mut [f32], y: &mut [f32], add: bool) {
+        let (n, fi, fo) = (self.nodes(), self.fin, self.fout);
+        let h = &mut h[..n * fo];
+        let pre = self.pre.as_ref();
+        rows(n, fo, fi * fo, h, |first, chunk| match &self.kernels {
+            Kernels::F32(w) => isa::product(isa, first, fi, fo, x, &w[..], pre, chunk),
+            Kernels::Bf16(w) => isa::product(isa, first, fi, fo, x, &w[..], pre, chunk),
+        });
+        match self.topology.graph() {
+            Some(graph) => {
+                let h = &*h;
+                let work = graph.nnz() / n.max(1) * fo;
+                rows(n, fo, work, y, |first, chunk| {
+                    isa::mix(isa, first, fo, graph, &self.bias, h, chunk, add)
+                });
+            }
+            None => {
+                // Dense block: Σ_l h_l is the same for every k; sum it into row 0 once.
+                let (s, rest) = h.split_at_mut(fo);
+                for row in rest.chunks_exact(fo) {
+                    s.iter_mut().zip(row).for_each(|(a, b)| *a += b);
+                }
+                for (yrow, b) in y.chunks_exact_mut(fo).zip(self.bias.chunks_exact(fo)) {
+                    for ((o, bv), sv) in yrow.iter_mut().zip(b).zip(&*s) {
+                        *o = if add { *o + bv + sv } else { bv + sv };
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Runs `f(first_row, rows)` over `out: [n, width]`, split across rayon's threads when the
+/// pass is large enough (`work` multiply-adds per row).
+fn rows(
+    n: usize,
+    width: usize,
+    work: usize,
+    out: &mut [f32],
+    f: impl Fn(usize, &mut [f32]) + Sync,
+) {
+    let threads = rayon::current_num_threads();
+    if threads <= 1 || n * work < PAR_WORK || width == 0 {
+        f(0, out);
+        return;
+    }
+    // A few chunks per thread balance uneven rows without much scheduling.
+    let per = n.div_ceil(threads * 4).max(16);
+    out.par_chunks_mut(per * width)
+        .enumerate()
+        .for_each(|(c, chunk)| f(c * per, chunk));
+}
+
+/// A SAGCN exported for single-sample inference on slices.
+pub struct PlainSagcn {
+    isa: Isa,
+    nodes: usize,
+    input: usize,
+    hidden: usize,
+    output: usize,
+    dense_skip: bool,
+    first: Layer,
+    before: Vec<[Layer; 2]>,
+    dense: Option<Layer>,
+    after: Vec<[Layer; 2]>,
+    last: Layer,
+    stream: Vec<f32>,
+    t: Vec<f32>,
+    h: Vec<f32>,
+    out: Vec<f32>,
+}
+
+impl PlainSagcn {
+    /// Exports the weights of `net` (batch norm folded with its running statistics) at the
+    /// given precision and allocates every buffer.
+    pub fn from_module(net: &Sagcn, precision: Precision) -> Result<Self> {
+        let c = net.config();
+        let alpha = c.elu_alpha as f32;
+        let pre = |bn: &Option<BatchNorm>| -> Result<Option<PreAct>> {
+            Ok(Some(PreAct {
+                norm: fold_norm(bn)?,
+                alpha,
+            }))
+        };
+        let block = |b: &ResBlock| -> Result<[Layer; 2]> {
+            Ok([
+                Layer::export(&b.conv1, pre(&b.bn1)?, precision)?,
+                Layer::export(&b.conv2, pre(&b.bn2)?, precision)?,
+            ])
+        };
+        let dense = match &net.dense {
+            Some(d) => Some(Layer::export(&d.conv, pre(&d.bn)?, precision)?),
+            None => None,
+        };
+        let nodes = net.num_nodes();
+        let wide = c.hidden.max(c.output);
+        Ok(Self {
+            isa: Isa::detect(),
+            nodes,
+            input: c.input,
+            hidden: c.hidden,
+            output: c.output,
+            dense_skip: c.dense_skip,
+            first: Layer::export(&net.input, None, precision)?,
+            before: net.before.iter().map(block).collect::<Result<_>>()?,
+            dense,
+            after: net.after.iter().map(block).collect::<Result<_>>()?,
+            last: Layer::export(&net.output, pre(&None)?, precision)?,
+            stream: vec![0.0; nodes * c.hidden],
+            t: vec![0.0; nodes * c.hidden],
+            h: vec![0.0; nodes * wide],
+            out: vec![0.0; nodes * c.output],
+        })
+    }
+
+    /// Number of graph nodes N.
+    pub fn nodes(&self) -> usize {
+        self.nodes
+    }
+
+    /// (H_input, H_output).
+    pub fn features(&self) -> (usize, usize) {
+        (self.input, self.output)
+    }
+
+    /// Bytes of kernels and biases read per call.
+    pub fn weight_bytes(&self) -> usize {
+        let blocks = self.before.iter().chain(&self.after);
+        let b: usize = blocks.flatten().map(Layer::weight_bytes).sum();
+        b + self.first.weight_bytes()
+            + self.last.weight_bytes()
+            + self.dense.as_ref().map_or(0, Layer::weight_bytes)
+    }
+
+    /// The instruction set the loops run with (`"avx512"`, `"avx2"` or `"baseline"`).
+    pub fn isa(&self) -> &'static str {
+        self.isa.name()
+    }
+
+    /// The output of the last [`Self::run`], `[N, H_output]`.
+    pub fn output(&self) -> &[f32] {
+        &self.out
+    }
+
+    /// Runs the network on `input: [N, H_input]`; returns `[N, H_output]`, valid until the
+    /// next call. Allocates nothing.
+    pub fn run(&mut self, input: &[f32]) -> Result<&[f32]> {
+        check(
+            "SAGCN input N·H_input",
+            self.nodes * self.input,
+            input.len(),
+        )?;
+        let isa = self.isa;
+        let (s, t, h) = (&mut self.stream, &mut self.t, &mut self.h);
+        self.first.run(isa, input, h, s, false);
+        for [c1, c2] in &self.before {
+            c1.run(isa, s, h, t, false);
+            c2.run(isa, t, h, s, true);
+        }
+        if let Some(d) = &self.dense {
+            if self.dense_skip {
+                d.run(isa, s, h, t, false);
+                s.iter_mut().zip(t.iter()).for_each(|(a, b)| *a += b);
+            } else {
+                d.run(isa, s, h, t, false);
+                s.copy_from_slice(t);
+            }
+        }
+        for [c1, c2] in &self.after {
+            c1.run(isa, s, h, t, false);
+            c2.run(isa, t, h, s, true);
+        }
+        self.last.run(isa, s, h, &mut self.out, false);
+        debug_assert_eq!(self.hidden, s.len() / self.nodes.max(1));
+        Ok(&self.out)
+    }
+}

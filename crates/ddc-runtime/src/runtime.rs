@@ -1,0 +1,293 @@
+//! [`GeometryRuntime`]: one frame of geometry inference with every buffer preallocated.
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use burn::tensor::Device;
+use ddc_character::{Character, Deformation, PoseBuffers, Skinning};
+use ddc_learn::nets::{Sagcn, SagcnConfig};
+use ddc_motion::{FeatureConfig, InputWorkspace, MotionInputs, NormaliseConfig};
+use glam::Vec3;
+use serde::{Deserialize, Serialize};
+
+use crate::plain::{PlainSagcn, Precision};
+use crate::{check, Result, RuntimeError};
+
+/// Options of a [`GeometryRuntime`]; the default is the paper's (F = 2, DQS, f32 weights).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RuntimeOptions {
+    /// Weight storage of both networks.
+    pub precision: Precision,
+    /// Frames before the current one, F.
+    pub frames_before: usize,
+    /// Feature options of the network inputs (must match training).
+    #[serde(skip)]
+    pub features: FeatureConfig,
+    /// Normalisation of the window (must match training).
+    pub normalise: NormaliseConfig,
+    /// Skinning of the final pose (Eq. 3).
+    #[serde(skip)]
+    pub skinning: Skinning,
+}
+
+impl Default for RuntimeOptions {
+    fn default() -> Self {
+        Self {
+            precision: Precision::F32,
+            frames_before: ddc_motion::DEFAULT_FRAMES_BEFORE,
+            features: FeatureConfig::default(),
+            normalise: NormaliseConfig::default(),
+            skinning: Skinning::Dqs,
+        }
+    }
+}
+
+/// Where a network's weights come from.
+#[derive(Clone, Copy, Debug)]
+pub enum NetSource<'a> {
+    /// An in-memory network.
+    Module(&'a Sagcn),
+    /// A burnpack file written by `Sagcn::save`, with the configuration it was trained with.
+    Checkpoint {
+        /// The network's configuration.
+        config: &'a SagcnConfig,
+        /// The `.bpk` file.
+        path: &'a Path,
+    },
+}
+
+/// Adjacency EGNet convolves over: the embedded graph's edges, `[K]` neighbour lists.
+pub fn egnet_adjacency(character: &Character) -> Vec<Vec<u32>> {
+    let a = &character.graph.neighbors;
+    (0..a.len()).map(|k| a.neighbors(k).to_vec()).collect()
+}
+
+/// Adjacency DeltaNet convolves over: the template mesh's edges, `[N]` neighbour lists.
+pub fn deltanet_adjacency(character: &Character) -> Result<Vec<Vec<u32>>> {
+    let a = ddc_character::Adjacency::from_mesh(&character.mesh)?;
+    Ok((0..a.len()).map(|i| a.neighbors(i).to_vec()).collect())
+}
+
+/// Wall time spent in each stage since the last [`GeometryRuntime::reset_stage_times`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct StageTimes {
+    /// Frames evaluated.
+    pub frames: u64,
+    /// Normalisation and M_eg / M_delta.
+    pub inputs: Duration,
+    /// EGNet.
+    pub egnet: Duration,
+    /// DeltaNet.
+    pub deltanet: Duration,
+    /// Eq. 2 + Eq. 3.
+    pub pose: Duration,
+}
+
+/// Motion window → network inputs → EGNet + DeltaNet → Eq. 2 + 3 → posed vertices `[N]`.
+///
+/// Streaming use: [`Self::push`] one DOF vector per frame (the first pushed pose pads the
+/// window). Offline: [`Self::frame`] with a whole motion. Neither allocates.
+pub struct GeometryRuntime {
+    character: Character,
+    inputs: MotionInputs,
+    ws: InputWorkspace,
+    eg_in: Vec<f32>,
+    delta_in: Vec<f32>,
+    egnet: PlainSagcn,
+    deltanet: Option<PlainSagcn>,
+    rotations: Vec<Vec3>,
+    translations: Vec<Vec3>,
+    displacements: Vec<Vec3>,
+    pose: PoseBuffers,
+    vertices: Vec<Vec3>,
+    skinning: Skinning,
+    times: StageTimes,
+}
+
+/// Exports a network, building and loading it first when it is a checkpoint.
+fn build(
+    src: NetSource<'_>,
+    adjacency: impl FnOnce() -> Result<Vec<Vec<u32>>>,
+    precision: Precision,
+) -> Result<PlainSagcn> {
+    match src {
+        NetSource::Module(net) => PlainSagcn::from_module(net, precision),
+        NetSource::Checkpoint { config, path } => {
+            let device = Device::flex();
+            let net = Sagcn::from_adjacency(config, &adjacency()?, &device)?.load(path)?;
+            PlainSagcn::from_module(&net, precision)
+        }
+    }
+}
+
+impl GeometryRuntime {
+    /// Exports EGNet (`[K, 6(F+1)]` → `[K, 6]`) and optionally DeltaNet (`[N, 3(F+1)]` →
+    /// `[N, 3]`) for `character`; without DeltaNet the displacements are zero (EGNet-only).
+    pub fn new(
+        character: Character,
+        egnet: NetSource<'_>,
+        deltanet: Option<NetSource<'_>>,
+        options: RuntimeOptions,
+    ) -> Result<Self> {
+        let f = options.frames_before;
+        let inputs = MotionInputs::new(&character, f, options.features, options.normalise)?;
+        let eg = build(egnet, || Ok(egnet_adjacency(&character)), options.precision)?;
+        let (k, n) = (character.graph.node_count(), character.vertex_count());
+        check("EGNet nodes (K)", k, eg.nodes())?;
+        check("EGNet input features 6(F+1)", 6 * (f + 1), eg.features().0)?;
+        check("EGNet output features", 6, eg.features().1)?;
+        let delta = match deltanet {
+            Some(src) => {
+                let d = build(src, || deltanet_adjacency(&character), options.precision)?;
+                check("DeltaNet nodes (N)", n, d.nodes())?;
+                check(
+                    "DeltaNet input features 3(F+1)",
+                    3 * (f + 1),
+                    d.features().0,
+                )?;
+                check("DeltaNet output features", 3, d.features().1)?;
+                Some(d)
+            }
+            None => None,
+        };
+        Ok(Self {
+            ws: inputs.workspace(&character),
+            eg_in: vec![0.0; inputs.eg_len(&character)],
+            delta_in: vec![0.0; inputs.delta_len(&character)],
+            inputs,
+            egnet: eg,
+            deltanet: delta,
+            rotations: vec![Vec3::ZERO; k],
+            translations: vec![Vec3::ZERO; k],
+            displacements: vec![Vec3::ZERO; n],
+            pose: PoseBuffers::new(&character),
+            vertices: vec![Vec3::ZERO; n],
+            skinning: options.skinning,
+            character,
+            times: StageTimes::default(),
+        })
+    }
+
+    /// Streaming: appends the current pose `dofs: [≤ D]` and evaluates the frame.
+    pub fn push(&mut self, dofs: &[f32]) -> Result<&[Vec3]> {
+        self.ws.push(dofs)?;
+        self.evaluate()
+    }
+
+    /// Offline: evaluates frame `t` of `frames: [T][≤ D]` (window with first-frame padding).
+    pub fn frame(&mut self, frames: &[Vec<f32>], t: usize) -> Result<&[Vec3]> {
+        self.ws.raw.fill(frames, t)?;
+        self.evaluate()
+    }
+
+    /// Empties the streaming window (the next push pads it again).
+    pub fn reset(&mut self) {
+        self.ws.raw.reset();
+    }
+
+    fn evaluate(&mut self) -> Result<&[Vec3]> {
+        let t0 = Instant::now();
+        self.inputs.geometry_from_workspace_into(
+            &self.character,
+            &mut self.ws,
+            &mut self.eg_in,
+            &mut self.delta_in,
+        )?;
+        let t1 = Instant::now();
+        let eg = self.egnet.run(&self.eg_in)?;
+        for ((row, a), t) in eg
+            .chunks_exact(6)
+            .zip(&mut self.rotations)
+            .zip(&mut self.translations)
+        {
+            *a = Vec3::new(row[0], row[1], row[2]);
+            *t = Vec3::new(row[3], row[4], row[5]);
+        }
+        let t2 = Instant::now();
+        if let Some(d) = &mut self.deltanet {
+            let out = d.run(&self.delta_in)?;
+            for (row, v) in out.chunks_exact(3).zip(&mut self.displacements) {
+                *v = Vec3::new(row[0], row[1], row[2]);
+            }
+        }
+        let t3 = Instant::now();
+        let deformation = Deformation {
+            rotations: &self.rotations,
+            translations: &self.translations,
+            displacements: if self.deltanet.is_some() {
+                &self.displacements
+            } else {
+                &[]
+            },
+        };
+        // θ, α, z of Eq. 1 are the unnormalised current frame (the root translation is DOFs).
+        self.character.pose_into(
+            self.ws.raw.current(),
+            Vec3::ZERO,
+            Some(&deformation),
+            self.skinning,
+            &mut self.pose,
+            &mut self.vertices,
+        )?;
+        let t4 = Instant::now();
+        let s = &mut self.times;
+        s.frames += 1;
+        s.inputs += t1 - t0;
+        s.egnet += t2 - t1;
+        s.deltanet += t3 - t2;
+        s.pose += t4 - t3;
+        Ok(&self.vertices)
+    }
+
+    /// The vertices of the last evaluated frame `[N]`.
+    pub fn vertices(&self) -> &[Vec3] {
+        &self.vertices
+    }
+
+    /// The last network outputs: A `[K]`, T `[K]`, D `[N]` (zero without DeltaNet).
+    pub fn deformation(&self) -> (&[Vec3], &[Vec3], &[Vec3]) {
+        (&self.rotations, &self.translations, &self.displacements)
+    }
+
+    /// The last network inputs M_eg `[K, 6(F+1)]` and M_delta `[N, 3(F+1)]`.
+    pub fn network_inputs(&self) -> (&[f32], &[f32]) {
+        (&self.eg_in, &self.delta_in)
+    }
+
+    /// The character.
+    pub fn character(&self) -> &Character {
+        &self.character
+    }
+
+    /// Kernel and bias bytes both networks read per frame.
+    pub fn weight_bytes(&self) -> usize {
+        self.egnet.weight_bytes() + self.deltanet.as_ref().map_or(0, PlainSagcn::weight_bytes)
+    }
+
+    /// The instruction set of the network loops.
+    pub fn isa(&self) -> &'static str {
+        self.egnet.isa()
+    }
+
+    /// Accumulated stage times.
+    pub fn stage_times(&self) -> StageTimes {
+        self.times
+    }
+
+    /// Zeroes the stage times.
+    pub fn reset_stage_times(&mut self) {
+        self.times = StageTimes::default();
+    }
+
+    /// Checks that `dofs` fits the character (for callers that validate up front).
+    pub fn check_dofs(&self, dofs: &[f32]) -> Result<()> {
+        if dofs.len() > self.character.dof_count() {
+            return Err(RuntimeError::Shape {
+                what: "DOFs per frame (≤ D)",
+                expected: self.character.dof_count(),
+                got: dofs.len(),
+            });
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,191 @@
+//! A procedural character of any size for tests and the paper-scale benchmark: a closed tube
+//! (`rings × segments` vertices plus two caps) on an 11-DOF skeleton whose root chain is
+//! tx, ty, tz (prismatic), ry, rz, rx (revolute), with a two-joint spine and a leg, and a
+//! synthetic walk.
+
+use ddc_character::{Character, CharacterParts, GraphParams};
+use ddc_core::{Dof, Joint, JointKind, Mesh, Skeleton, Skin};
+use glam::Vec3;
+
+use crate::Result;
+
+/// Size of a synthetic character.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SynthSpec {
+    /// Rings of vertices along the tube (≥ 2).
+    pub rings: usize,
+    /// Vertices per ring (≥ 3).
+    pub segments: usize,
+    /// Target embedded-graph nodes K.
+    pub nodes: usize,
+}
+
+impl SynthSpec {
+    /// The paper's scale: 74 × 75 + 2 = 5,552 vertices, ~500 graph nodes.
+    pub fn paper() -> Self {
+        Self {
+            rings: 74,
+            segments: 75,
+            nodes: 500,
+        }
+    }
+
+    /// A test character: 8 × 8 + 2 = 66 vertices, 10 nodes.
+    pub fn tiny() -> Self {
+        Self {
+            rings: 8,
+            segments: 8,
+            nodes: 10,
+        }
+    }
+}
+
+/// DOFs of the synthetic skeleton.
+pub const SYNTH_DOFS: usize = 11;
+
+fn joint(name: &str, kind: JointKind, parent: Option<usize>, offset: Vec3, axis: Vec3) -> Joint {
+    Joint {
+        name: name.into(),
+        kind,
+        parent,
+        offset,
+        axis,
+        scale: 1.0,
+    }
+}
+
+fn skeleton() -> Skeleton {
+    use JointKind::{Prismatic as P, Revolute as R};
+    let up = Vec3::new(0.0, 0.3, 0.0);
+    let joints = vec![
+        joint("root_tx", P, None, Vec3::new(0.0, 1.0, 0.0), Vec3::X),
+        joint("root_ty", P, Some(0), Vec3::ZERO, Vec3::Y),
+        joint("root_tz", P, Some(1), Vec3::ZERO, Vec3::Z),
+        joint("root_ry", R, Some(2), Vec3::ZERO, Vec3::Y),
+        joint("root_rz", R, Some(3), Vec3::ZERO, Vec3::Z),
+        joint("root_rx", R, Some(4), Vec3::ZERO, Vec3::X),
+        joint("spine1_rx", R, Some(5), Vec3::new(0.0, 0.1, 0.0), Vec3::X),
+        joint("spine1_rz", R, Some(6), Vec3::ZERO, Vec3::Z),
+        joint("spine2_rx", R, Some(7), up, Vec3::X),
+        joint("spine2_rz", R, Some(8), Vec3::ZERO, Vec3::Z),
+        joint("leg_rx", R, Some(5), Vec3::new(0.1, -0.2, 0.0), Vec3::X),
+    ];
+    let dofs = joints
+        .iter()
+        .enumerate()
+        .map(|(j, jt)| Dof {
+            name: jt.name.clone(),
+            limits: None,
+            joints: vec![(j, 1.0)],
+        })
+        .collect();
+    Skeleton {
+        joints,
+        dofs,
+        ..Default::default()
+    }
+}
+
+/// The tube from y = 0.6 to 1.6, radius 0.15, with its two cap centres last.
+fn tube(rings: usize, seg: usize) -> Mesh {
+    let r = 0.15f32;
+    let mut positions = Vec::with_capacity(rings * seg + 2);
+    for k in 0..rings {
+        let y = 0.6 + k as f32 / (rings - 1) as f32;
+        for s in 0..seg {
+            let a = std::f32::consts::TAU * s as f32 / seg as f32;
+            positions.push(Vec3::new(r * a.cos(), y, r * a.sin()));
+        }
+    }
+    let bottom = positions.len() as u32;
+    positions.push(Vec3::new(0.0, 0.6, 0.0));
+    let top = bottom + 1;
+    positions.push(Vec3::new(0.0, 1.6, 0.0));
+    let id = |k: usize, s: usize| (k * seg + s % seg) as u32;
+    let mut faces = Vec::with_capacity(2 * rings * seg);
+    for k in 0..rings - 1 {
+        for s in 0..seg {
+            let (a, b, c, d) = (id(k, s), id(k, s + 1), id(k + 1, s + 1), id(k + 1, s));
+            faces.push([a, d, b]);
+            faces.push([b, d, c]);
+        }
+    }
+    for s in 0..seg {
+        faces.push([bottom, id(0, s), id(0, s + 1)]);
+        faces.push([top, id(rings - 1, s + 1), id(rings - 1, s)]);
+    }
+    Mesh {
+        positions,
+        faces,
+        ..Default::default()
+    }
+}
+
+fn smoothstep(x: f32) -> f32 {
+    let t = x.clamp(0.0, 1.0);
+    t * t * (3.0 - 2.0 * t)
+}
+
+/// The synthetic character of `spec` (graph sampled with seed 1).
+pub fn character(spec: SynthSpec) -> Result<Character> {
+    if spec.rings < 2 || spec.segments < 3 {
+        return Err(crate::RuntimeError::Config(format!(
+            "a tube needs ≥ 2 rings of ≥ 3 vertices, got {} × {}",
+            spec.rings, spec.segments
+        )));
+    }
+    let mesh = tube(spec.rings, spec.segments);
+    let influences = mesh
+        .positions
+        .iter()
+        .map(|p| {
+            let s1 = smoothstep((p.y - 1.05) / 0.2);
+            let s2 = smoothstep((p.y - 1.35) / 0.2);
+            let leg = smoothstep((0.95 - p.y) / 0.3) * if p.x > 0.0 { 1.0 } else { 0.3 };
+            vec![(0u16, 1.0), (1u16, 2.0 * s1), (2u16, 3.0 * s2), (3u16, leg)]
+        })
+        .collect();
+    let skin = Skin {
+        bones: vec![
+            "root".into(),
+            "spine1".into(),
+            "spine2".into(),
+            "leg".into(),
+        ],
+        bone_joints: vec![5, 7, 9, 10],
+        influences,
+        inverse_bind: vec![],
+    };
+    Ok(Character::new(CharacterParts {
+        mesh,
+        skeleton: skeleton(),
+        skin,
+        graph_params: GraphParams {
+            target_nodes: spec.nodes,
+            seed: 1,
+        },
+        ..Default::default()
+    })?)
+}
+
+/// A walk of `frames` frames `[T][SYNTH_DOFS]`: the root moves and turns, spine and leg swing.
+pub fn walk(frames: usize) -> Vec<Vec<f32>> {
+    (0..frames)
+        .map(|i| {
+            let s = i as f32 * 0.2;
+            vec![
+                0.2 * s + 0.1,
+                0.03 * (3.0 * s).sin(),
+                0.5 * s.sin() - 0.2,
+                0.7 + 0.3 * s,
+                0.1 * s.sin(),
+                0.15 * (2.0 * s).cos(),
+                0.3 * s.sin(),
+                0.2 * s.cos(),
+                0.25 * (1.3 * s).sin(),
+                0.15 * (0.7 * s).cos(),
+                0.6 * (1.5 * s).sin(),
+            ]
+        })
+        .collect()
+}
