@@ -33,7 +33,11 @@ impl Camera {
     pub fn project(&self, p: Vec3) -> Vec3 {
         let c = self.to_camera(p);
         let (fx, fy, cx, cy, s) = self.focal_center();
-        Vec3::new(fx * c.x / c.z + s * c.y / c.z + cx, fy * c.y / c.z + cy, c.z)
+        Vec3::new(
+            fx * c.x / c.z + s * c.y / c.z + cx,
+            fy * c.y / c.z + cy,
+            c.z,
+        )
     }
 
     /// Camera centre in world coordinates.
