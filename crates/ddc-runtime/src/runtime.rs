@@ -86,7 +86,11 @@ pub struct StageTimes {
 /// Motion window → network inputs → EGNet + DeltaNet → Eq. 2 + 3 → posed vertices `[N]`.
 ///
 /// Streaming use: [`Self::push`] one DOF vector per frame (the first pushed pose pads the
-/// window). Offline: [`Self::frame`] with a whole motion. Neither allocates.
+/// window). Offline: [`Self::frame`] with a whole motion. Neither allocates when called from
+/// a rayon worker thread (run the frame loop inside `ThreadPool::install` or `rayon::scope`):
+/// from any other thread, each of rayon's parallel loops (here and in ddc-character /
+/// ddc-motion) goes through rayon's global injector queue, which allocates one block per 63
+/// jobs (measured: ~0.7 allocations per frame).
 pub struct GeometryRuntime {
     character: Character,
     inputs: MotionInputs,
