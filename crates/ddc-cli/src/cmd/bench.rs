@@ -20,6 +20,12 @@ enum Which {
         #[arg(long)]
         json: bool,
     },
+    /// Geometry runtime frames/s at paper scale (~5.5k vertices, ~500 nodes): plain f32,
+    /// bf16 weights, the same networks through burn, and the memory-bandwidth floor.
+    Geometry {
+        #[arg(long)]
+        json: bool,
+    },
     /// SAGC layer forward+backward at N ≈ 5000, B = 4, 16→16, 3-ring: the fused kernel against
     /// the burn-composed layer.
     Sagc {
@@ -49,6 +55,11 @@ pub fn run(args: &Args) -> Result<()> {
             m.insert("shade_pixels".into(), json!(s.pixels));
             m.insert("shade_vertices".into(), json!(s.verts));
             report::print(&m, *json);
+        }
+        Which::Geometry { json } => {
+            eprintln!("geometry runtime at paper scale (EGNet + DeltaNet + Eq. 2-3 + DQS) …");
+            let r = ddc_runtime::bench_geometry(&ddc_runtime::GeometryBenchConfig::default())?;
+            report::print(&to_map(serde_json::to_value(&r)?), *json);
         }
         Which::Sagc { json } => {
             eprintln!("SAGC layer forward+backward, kernel vs composed …");
