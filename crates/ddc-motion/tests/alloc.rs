@@ -32,7 +32,10 @@ fn per_frame_inputs_allocate_nothing() {
     // Run on a worker of a dedicated pool: rayon's parallel loops called from outside any pool
     // push jobs through the global injector, whose queue blocks are allocated now and then
     // (seen under load in the workspace test run); on a worker they stay on its local deque.
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
     pool.install(per_frame_inputs_allocate_nothing_on_a_worker);
 }
 
