@@ -14,10 +14,8 @@
 
 use std::path::Path;
 
-use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
-use burn::store::ModuleRecord;
-use burn::tensor::{Bytes, Device, Tensor, TensorData};
+use burn::tensor::{Device, Tensor, TensorData};
 use ddc_character::{Character, Skinning};
 use ddc_core::glam::Vec3;
 use ddc_core::Camera;
@@ -26,7 +24,7 @@ use serde::{Deserialize, Serialize};
 
 use super::eg::{scalar, silhouette_constants};
 use super::light::shade_views;
-use super::{EgView, LightView, StageError};
+use super::{io, EgView, LightView, StageError};
 use crate::losses::{chroma_loss, silhouette_loss, Laplacian, SilhouetteImage, SilhouetteOptions};
 use crate::model::{PoseTransforms, TensorCharacter};
 use crate::nets::{Sagcn, SagcnConfig};
@@ -358,44 +356,23 @@ impl StageDelta {
 
     /// Writes DeltaNet, the Adam state and the step count into folder `dir` (created).
     pub fn save(&self, dir: &Path) -> Result<(), StageError> {
-        let err = |p: &Path, e: &dyn std::fmt::Display| StageError::Checkpoint {
-            path: p.display().to_string(),
-            message: e.to_string(),
-        };
-        std::fs::create_dir_all(dir).map_err(|e| err(dir, &e))?;
+        io::create_dir(dir)?;
         self.net.save(&dir.join(NET_FILE))?;
-        let optim = dir.join(OPTIM_FILE);
-        self.optim.save(&optim).map_err(|e| err(&optim, &e))?;
-        let steps = dir.join(STEPS_FILE);
-        std::fs::write(&steps, self.steps.to_string()).map_err(|e| err(&steps, &e))
+        io::save_optim_and_steps(
+            &self.optim,
+            &dir.join(OPTIM_FILE),
+            self.steps,
+            &dir.join(STEPS_FILE),
+        )
     }
 
-    /// Restores what [`Self::save`] wrote; files are read into memory (see
-    /// [`super::StageEg::load`]).
+    /// Restores what [`Self::save`] wrote; files are read into memory (see [`super::io`]).
     pub fn load(mut self, dir: &Path) -> Result<StageDelta, StageError> {
-        let err = |p: &Path, e: &dyn std::fmt::Display| StageError::Checkpoint {
-            path: p.display().to_string(),
-            message: e.to_string(),
-        };
-        let read = |p: &Path| -> Result<Bytes, StageError> {
-            Ok(Bytes::from_bytes_vec(
-                std::fs::read(p).map_err(|e| err(p, &e))?,
-            ))
-        };
-        let net = dir.join(NET_FILE);
-        let record = ModuleRecord::from_bytes(read(&net)?).map_err(|e| err(&net, &e))?;
-        self.net = self
-            .net
-            .try_load_record(record)
-            .map_err(|e| err(&net, &e))?;
-        let optim = dir.join(OPTIM_FILE);
-        self.optim = self
-            .optim
-            .from_bytes(read(&optim)?)
-            .map_err(|e| err(&optim, &e))?;
-        let steps = dir.join(STEPS_FILE);
-        let text = std::fs::read_to_string(&steps).map_err(|e| err(&steps, &e))?;
-        self.steps = text.trim().parse().map_err(|e| err(&steps, &e))?;
+        self.net = io::load_module(self.net, &dir.join(NET_FILE))?;
+        let (optim, steps) =
+            io::load_optim_and_steps(self.optim, &dir.join(OPTIM_FILE), &dir.join(STEPS_FILE))?;
+        self.optim = optim;
+        self.steps = steps;
         Ok(self)
     }
 }

@@ -15,10 +15,8 @@
 
 use std::path::{Path, PathBuf};
 
-use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
-use burn::store::ModuleRecord;
-use burn::tensor::{Bytes, Device, Tensor, TensorData};
+use burn::tensor::{Device, Tensor, TensorData};
 use ddc_character::rigidity::neighbor_rigidity;
 use ddc_character::{Character, Skinning};
 use ddc_core::glam::Vec3;
@@ -26,7 +24,7 @@ use ddc_core::{Camera, Mesh};
 use ddc_render::{boundary_vertices, rasterize, BoundaryOptions, RasterOptions};
 use serde::{Deserialize, Serialize};
 
-use super::StageError;
+use super::{io, StageError};
 use crate::losses::{
     silhouette_loss, Arap, SilhouetteImage, SilhouetteOptions, SilhouetteStep, SilhouetteView,
 };
@@ -279,46 +277,24 @@ impl StageEg {
 
     /// Writes EGNet, the Adam state and the step count into folder `dir` (created).
     pub fn save(&self, dir: &Path) -> Result<(), StageError> {
-        let err = |p: &Path, e: &dyn std::fmt::Display| StageError::Checkpoint {
-            path: p.display().to_string(),
-            message: e.to_string(),
-        };
-        std::fs::create_dir_all(dir).map_err(|e| err(dir, &e))?;
+        io::create_dir(dir)?;
         self.net.save(&dir.join(NET_FILE))?;
-        let optim = dir.join(OPTIM_FILE);
-        self.optim.save(&optim).map_err(|e| err(&optim, &e))?;
-        let steps = steps_file(dir);
-        std::fs::write(&steps, self.steps.to_string()).map_err(|e| err(&steps, &e))
+        io::save_optim_and_steps(
+            &self.optim,
+            &dir.join(OPTIM_FILE),
+            self.steps,
+            &steps_file(dir),
+        )
     }
 
-    /// Restores what [`Self::save`] wrote (same character and configuration).
-    ///
-    /// The files are read into memory first: a burnpack loaded straight from its path reads
-    /// tensor bytes lazily, so overwriting or removing the checkpoint (the next `save` into
-    /// the same run folder) would break the loaded network.
+    /// Restores what [`Self::save`] wrote (same character and configuration); the files are
+    /// read into memory first (see [`super::io`]).
     pub fn load(mut self, dir: &Path) -> Result<StageEg, StageError> {
-        let err = |p: &Path, e: &dyn std::fmt::Display| StageError::Checkpoint {
-            path: p.display().to_string(),
-            message: e.to_string(),
-        };
-        let read = |p: &Path| -> Result<Bytes, StageError> {
-            let v = std::fs::read(p).map_err(|e| err(p, &e))?;
-            Ok(Bytes::from_bytes_vec(v))
-        };
-        let net = dir.join(NET_FILE);
-        let record = ModuleRecord::from_bytes(read(&net)?).map_err(|e| err(&net, &e))?;
-        self.net = self
-            .net
-            .try_load_record(record)
-            .map_err(|e| err(&net, &e))?;
-        let optim = dir.join(OPTIM_FILE);
-        self.optim = self
-            .optim
-            .from_bytes(read(&optim)?)
-            .map_err(|e| err(&optim, &e))?;
-        let steps = steps_file(dir);
-        let text = std::fs::read_to_string(&steps).map_err(|e| err(&steps, &e))?;
-        self.steps = text.trim().parse().map_err(|e| err(&steps, &e))?;
+        self.net = io::load_module(self.net, &dir.join(NET_FILE))?;
+        let (optim, steps) =
+            io::load_optim_and_steps(self.optim, &dir.join(OPTIM_FILE), &steps_file(dir))?;
+        self.optim = optim;
+        self.steps = steps;
         Ok(self)
     }
 

@@ -15,14 +15,13 @@ use std::path::Path;
 
 use burn::module::{Module, Param};
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
-use burn::store::ModuleRecord;
-use burn::tensor::{Bytes, Device, Int, Tensor, TensorData};
+use burn::tensor::{Device, Int, Tensor, TensorData};
 use ddc_core::glam::Vec3;
 use ddc_core::{Camera, Mesh};
 use ddc_render::{rasterize, RasterOptions, RgbImage};
 use serde::{Deserialize, Serialize};
 
-use super::StageError;
+use super::{io, StageError};
 
 const LIGHT_FILE: &str = "lighting.bpk";
 const OPTIM_FILE: &str = "lighting-adam.bpk";
@@ -210,11 +209,8 @@ impl StageLight {
 
     /// Writes the lighting table and the Adam state into folder `dir` (created).
     pub fn save(&self, dir: &Path) -> Result<(), StageError> {
-        let err = |p: &Path, e: &dyn std::fmt::Display| StageError::Checkpoint {
-            path: p.display().to_string(),
-            message: e.to_string(),
-        };
-        std::fs::create_dir_all(dir).map_err(|e| err(dir, &e))?;
+        let err = io::error;
+        io::create_dir(dir)?;
         // The table twice: burnpack for resuming (keeps the parameter id the Adam state is
         // keyed by), JSON for people and for stage `delta`'s configuration.
         let bpk = dir.join(LIGHT_FILE);
@@ -226,38 +222,22 @@ impl StageLight {
         let rows: Vec<Vec<f32>> = self.lighting()?.iter().map(|r| r.to_vec()).collect();
         let json = serde_json::to_string(&rows).map_err(|e| err(&table, &e))?;
         std::fs::write(&table, json).map_err(|e| err(&table, &e))?;
-        let optim = dir.join(OPTIM_FILE);
-        self.optim.save(&optim).map_err(|e| err(&optim, &e))?;
-        let steps = dir.join(STEPS_FILE);
-        std::fs::write(&steps, self.steps.to_string()).map_err(|e| err(&steps, &e))
+        io::save_optim_and_steps(
+            &self.optim,
+            &dir.join(OPTIM_FILE),
+            self.steps,
+            &dir.join(STEPS_FILE),
+        )
     }
 
     /// Restores what [`Self::save`] wrote (same camera count); files are read into memory
-    /// (see [`super::StageEg::load`]).
+    /// (see [`super::io`]).
     pub fn load(mut self, dir: &Path) -> Result<StageLight, StageError> {
-        let err = |p: &Path, e: &dyn std::fmt::Display| StageError::Checkpoint {
-            path: p.display().to_string(),
-            message: e.to_string(),
-        };
-        let read = |p: &Path| -> Result<Bytes, StageError> {
-            Ok(Bytes::from_bytes_vec(
-                std::fs::read(p).map_err(|e| err(p, &e))?,
-            ))
-        };
-        let bpk = dir.join(LIGHT_FILE);
-        let record = ModuleRecord::from_bytes(read(&bpk)?).map_err(|e| err(&bpk, &e))?;
-        self.lighting = self
-            .lighting
-            .try_load_record(record)
-            .map_err(|e| err(&bpk, &e))?;
-        let optim = dir.join(OPTIM_FILE);
-        self.optim = self
-            .optim
-            .from_bytes(read(&optim)?)
-            .map_err(|e| err(&optim, &e))?;
-        let steps = dir.join(STEPS_FILE);
-        let text = std::fs::read_to_string(&steps).map_err(|e| err(&steps, &e))?;
-        self.steps = text.trim().parse().map_err(|e| err(&steps, &e))?;
+        self.lighting = io::load_module(self.lighting, &dir.join(LIGHT_FILE))?;
+        let (optim, steps) =
+            io::load_optim_and_steps(self.optim, &dir.join(OPTIM_FILE), &dir.join(STEPS_FILE))?;
+        self.optim = optim;
+        self.steps = steps;
         Ok(self)
     }
 }

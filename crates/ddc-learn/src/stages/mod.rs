@@ -12,6 +12,7 @@
 pub mod delta;
 pub mod eg;
 pub mod features;
+mod io;
 pub mod light;
 
 pub use delta::{DeltaBatch, DeltaConfig, DeltaLosses, DeltaSample, DeltaView, StageDelta};
