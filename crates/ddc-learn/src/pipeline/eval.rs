@@ -90,8 +90,16 @@ pub fn evaluate_silhouettes(
         Some(_) => Some(load_stage_eg(&train, run)?),
         None => None,
     };
-    let character = train.load_character(&ddc_character::load::LoadOptions::default())?;
-    let inputs = motion_inputs(&character)?;
+    // The stage owns the character it was trained on; load it only without a stage.
+    let loaded;
+    let character = match &stage {
+        Some(stage) => stage.character(),
+        None => {
+            loaded = train.load_character(&ddc_character::load::LoadOptions::default())?;
+            &loaded
+        }
+    };
+    let inputs = motion_inputs(character)?;
     let mut rows = Vec::new();
     for split in EvalSplit::ALL {
         let options = LoadOptions {
@@ -116,7 +124,7 @@ pub fn evaluate_silhouettes(
             let eg = match &stage {
                 Some(stage) => {
                     let frames = window.dofs.to_vec();
-                    let (features, _) = inputs.geometry(&character, &frames, frames.len() - 1)?;
+                    let (features, _) = inputs.geometry(character, &frames, frames.len() - 1)?;
                     let sample = EgSample {
                         features,
                         dofs: dofs.clone(),

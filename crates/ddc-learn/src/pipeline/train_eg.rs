@@ -4,7 +4,8 @@ use super::{motion_inputs, PipelineError};
 use crate::capture::{Capture, LoadOptions, Rng};
 use crate::nets::SagcnConfig;
 use crate::stages::{silhouette_image, EgBatch, EgConfig, EgSample, EgView, StageEg, StageError};
-use crate::train::{plot_stage, RunDir, StepRecord, TrainConfig};
+use crate::train::checkpoint::checkpoint_path;
+use crate::train::{list_checkpoints, plot_stage, RunDir, StepRecord, TrainConfig};
 use burn::tensor::Device;
 use ddc_core::glam::Vec3;
 use std::collections::BTreeMap;
@@ -218,8 +219,9 @@ fn io_err(path: &Path, e: impl std::fmt::Display) -> PipelineError {
     }
 }
 
-/// Saves into `root/step_<n>` atomically (a temporary folder renamed into place) and keeps
-/// the newest `keep` checkpoints.
+/// Saves into [`checkpoint_path`] atomically (a temporary folder renamed into place) and keeps
+/// the newest `keep` checkpoints. The folder naming and listing are `train`'s, so every stage
+/// of a run has one checkpoint layout.
 fn save_checkpoint(
     stage: &StageEg,
     root: &Path,
@@ -227,37 +229,20 @@ fn save_checkpoint(
     keep: usize,
 ) -> Result<PathBuf, PipelineError> {
     std::fs::create_dir_all(root).map_err(|e| io_err(root, e))?;
-    let tmp = root.join(format!(".step_{step}.tmp"));
+    let tmp = root.join(format!(".tmp_step_{step:08}_{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&tmp);
     stage.save(&tmp)?;
-    let dir = root.join(format!("step_{step}"));
+    let dir = checkpoint_path(root, step);
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::rename(&tmp, &dir).map_err(|e| io_err(&dir, e))?;
-    let mut all = list_checkpoints(root)?;
-    all.sort();
-    while all.len() > keep.max(1) {
-        let (_, old) = all.remove(0);
+    let all = list_checkpoints(root)?;
+    for (_, old) in all.iter().take(all.len().saturating_sub(keep.max(1))) {
         let _ = std::fs::remove_dir_all(old);
     }
     Ok(dir)
 }
 
-fn list_checkpoints(root: &Path) -> Result<Vec<(u64, PathBuf)>, PipelineError> {
-    let Ok(entries) = std::fs::read_dir(root) else {
-        return Ok(Vec::new());
-    };
-    let mut out = Vec::new();
-    for e in entries {
-        let e = e.map_err(|e| io_err(root, e))?;
-        let name = e.file_name().to_string_lossy().into_owned();
-        if let Some(n) = name.strip_prefix("step_").and_then(|n| n.parse().ok()) {
-            out.push((n, e.path()));
-        }
-    }
-    Ok(out)
-}
-
 /// The newest complete checkpoint under `root`, if any.
 pub fn latest_checkpoint(root: &Path) -> Result<Option<(u64, PathBuf)>, PipelineError> {
-    Ok(list_checkpoints(root)?.into_iter().max())
+    Ok(list_checkpoints(root)?.pop())
 }
