@@ -8,14 +8,16 @@
 mod shading_common;
 
 use burn::tensor::Tensor;
-use ddc_core::glam::{Vec2, Vec3};
+use ddc_core::glam::Vec3;
 use ddc_learn::losses::{
-    chroma_loss, erode_mask, lighting_loss, photometric_loss, rgb_to_uv, silhouette_loss, Arap,
-    Laplacian, LossError, SilhouetteImage, SilhouetteOptions, SilhouetteStep, SilhouetteView,
-    BT601_UV,
+    boundary_edges, chroma_loss, erode_mask, lighting_loss, photometric_loss, rgb_to_uv,
+    silhouette_loss, Arap, Laplacian, LossError, SilhouetteImage, SilhouetteOptions,
+    SilhouetteStep, SilhouetteView, BT601_UV,
 };
 use ddc_render::procedural::look_at;
-use ddc_render::{boundary_vertices, BoundaryOptions, GrayImage, Mask};
+use ddc_render::{
+    boundary_vertices, boundary_vertices_on_rim, BoundaryOptions, GrayImage, Mask, RimFinder,
+};
 use shading_common::*;
 
 fn scalar(t: Tensor<1>) -> f64 {
@@ -180,12 +182,20 @@ fn silhouette_matches_naive() {
         .zip(&rasters)
         .map(|(c, r)| boundary_vertices(c, &mesh.positions, r, &BoundaryOptions::default()))
         .collect();
+    let mesh_edges = mesh.edges();
+    let segments: Vec<Vec<[u32; 2]>> = boundary
+        .iter()
+        .map(|b| boundary_edges(&mesh_edges, b))
+        .collect();
+    assert!(segments.iter().all(|s| s.len() > 10), "boundary segments");
     let views: Vec<SilhouetteView<'_>> = (0..3)
         .map(|v| SilhouetteView {
             camera: &cams[v],
             frame: 0,
             image: &images[v],
             boundary: &boundary[v],
+            edges: &segments[v],
+            model: None,
         })
         .collect();
     let n = mesh.vertex_count();
@@ -211,18 +221,30 @@ fn silhouette_matches_naive() {
     for v in 0..3 {
         for &i in &boundary[v] {
             let p = cams[v].project(mesh.positions[i as usize]);
-            let d = ddc_render::texture::sample_gray(&images[v].distance, p.x, p.y) as f64;
+            let d = ddc_render::texture::sample_gray(&images[v].signed, p.x, p.y) as f64;
             m2d += step.rho[k] as f64 * d * d;
             k += 1;
         }
+        // Nearest point over boundary vertices and boundary segments, in f64.
+        let uv = |i: u32| {
+            let p = cams[v].project(mesh.positions[i as usize]);
+            (p.x as f64, p.y as f64)
+        };
         for c in &images[v].contour {
-            let best = boundary[v]
+            let (cx, cy) = (c.x as f64, c.y as f64);
+            let mut best = boundary[v]
                 .iter()
                 .map(|&i| {
-                    let p = cams[v].project(mesh.positions[i as usize]);
-                    Vec2::new(p.x, p.y).distance_squared(*c) as f64
+                    let (x, y) = uv(i);
+                    (x - cx).powi(2) + (y - cy).powi(2)
                 })
                 .fold(f64::INFINITY, f64::min);
+            for &[a, b] in &segments[v] {
+                let ((ax, ay), (bx, by)) = (uv(a), uv(b));
+                let (ex, ey) = (bx - ax, by - ay);
+                let t = (((cx - ax) * ex + (cy - ay) * ey) / (ex * ex + ey * ey)).clamp(0.0, 1.0);
+                best = best.min((ax + t * ex - cx).powi(2) + (ay + t * ey - cy).powi(2));
+            }
             d2m += best;
         }
     }
@@ -239,6 +261,74 @@ fn silhouette_matches_naive() {
         1e-4,
     );
     rel_close("total", scalar(loss.total()), m2d + d2m, 1e-4);
+}
+
+/// Regression (the silhouette fit shrank the model at low resolution): with the model's
+/// scale `s` as the only unknown, the silhouette loss is lowest at the scale the image was
+/// rendered with. Measuring to contour-pixel centres (D_c = 0 half a pixel inside the edge)
+/// and pulling contour pixels to vertices only put the minimum several percent low at 40².
+#[test]
+fn regression_silhouette_minimum_is_not_biased_inwards() {
+    let dev = device();
+    let (mesh, cams, _) = scene(40, 4, 12);
+    let truth = 0.92f32;
+    let scaled = |s: f32| -> Vec<Vec3> { mesh.positions.iter().map(|p| *p * s).collect() };
+    let raster = |c: &ddc_core::Camera, p: &[Vec3]| {
+        ddc_render::rasterize(c, p, &mesh.faces, &Default::default())
+    };
+    let images: Vec<SilhouetteImage> = (cams.iter())
+        .map(|c| SilhouetteImage::from_mask(&raster(c, &scaled(truth)).mask()))
+        .collect();
+    let rims = RimFinder::new(&mesh.faces, mesh.vertex_count());
+    let mesh_edges = mesh.edges();
+    let loss_at = |s: f32| -> f64 {
+        let pos = scaled(s);
+        let normals = mesh.vertex_normals(&pos);
+        let rasters: Vec<_> = cams.iter().map(|c| raster(c, &pos)).collect();
+        let own: Vec<GrayImage> = (rasters.iter())
+            .map(|r| SilhouetteImage::from_mask(&r.mask()).signed)
+            .collect();
+        let boundary: Vec<Vec<u32>> = (cams.iter().zip(&rasters))
+            .map(|(c, r)| {
+                let rim = rims.rim(c, &pos);
+                boundary_vertices_on_rim(c, &pos, r, &rim, &Default::default())
+            })
+            .collect();
+        let segments: Vec<Vec<[u32; 2]>> = boundary
+            .iter()
+            .map(|b| boundary_edges(&mesh_edges, b))
+            .collect();
+        let views: Vec<SilhouetteView<'_>> = (0..cams.len())
+            .map(|v| SilhouetteView {
+                camera: &cams[v],
+                frame: 0,
+                image: &images[v],
+                boundary: &boundary[v],
+                edges: &segments[v],
+                model: Some(&own[v]),
+            })
+            .collect();
+        let n = mesh.vertex_count();
+        let opts = SilhouetteOptions::default();
+        let step = SilhouetteStep::new(&views, &pos, &normals, n, &opts, &dev).unwrap();
+        scalar(
+            silhouette_loss(t_points(&pos, &dev), &step)
+                .unwrap()
+                .total(),
+        )
+    };
+    let grid: Vec<f32> = (0..=60).map(|i| 0.85 + 0.0025 * i as f32).collect();
+    let losses: Vec<f64> = grid.iter().map(|&s| loss_at(s)).collect();
+    let best = (0..grid.len())
+        .min_by(|&a, &b| losses[a].total_cmp(&losses[b]))
+        .unwrap();
+    assert!(
+        (grid[best] - truth).abs() <= 0.01,
+        "loss is lowest at scale {} (loss {:.2}), the image's scale is {truth} (loss {:.2})",
+        grid[best],
+        losses[best],
+        loss_at(truth)
+    );
 }
 
 #[test]
@@ -268,6 +358,8 @@ fn rho_follows_normal_agreement() {
             frame: 0,
             image: &img,
             boundary: &b,
+            edges: &[],
+            model: None,
         }];
         let step = SilhouetteStep::new(
             &views,
@@ -295,7 +387,7 @@ fn silhouette_gradients_match_finite_differences() {
     // A distance image that is a bilinear polynomial of the pixel position: bilinear sampling
     // reproduces it exactly, so the loss is smooth across pixel cells and FD is meaningful.
     for img in &mut images {
-        img.distance = GrayImage::from_fn(32, 32, |x, y| {
+        img.signed = GrayImage::from_fn(32, 32, |x, y| {
             let (x, y) = (x as f32 + 0.5, y as f32 + 0.5);
             2.0 + 0.3 * x - 0.2 * y + 0.01 * x * y
         });
@@ -306,12 +398,19 @@ fn silhouette_gradients_match_finite_differences() {
         .zip(&rasters)
         .map(|(c, r)| boundary_vertices(c, &mesh.positions, r, &BoundaryOptions::default()))
         .collect();
+    let mesh_edges = mesh.edges();
+    let segments: Vec<Vec<[u32; 2]>> = boundary
+        .iter()
+        .map(|b| boundary_edges(&mesh_edges, b))
+        .collect();
     let views: Vec<SilhouetteView<'_>> = (0..3)
         .map(|v| SilhouetteView {
             camera: &cams[v],
             frame: 0,
             image: &images[v],
             boundary: &boundary[v],
+            edges: &segments[v],
+            model: None,
         })
         .collect();
     let n = mesh.vertex_count();

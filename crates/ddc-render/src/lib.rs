@@ -26,7 +26,7 @@ pub mod sh;
 pub mod shade;
 pub mod texture;
 
-pub use boundary::{boundary_vertices, BoundaryOptions};
+pub use boundary::{boundary_vertices, boundary_vertices_on_rim, BoundaryOptions, RimFinder};
 pub use camera::{project_with_jacobian, supersampled, Projection};
 pub use error::RenderError;
 pub use image::{GrayImage, Image, Mask, RgbImage};

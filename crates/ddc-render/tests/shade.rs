@@ -1,7 +1,9 @@
 //! Texture sampling, interpolation, shading, supersampling, boundary vertices and the golden
 //! render.
 
-use ddc_render::boundary::{boundary_vertices, BoundaryOptions};
+use ddc_render::boundary::{
+    boundary_vertices, boundary_vertices_on_rim, BoundaryOptions, RimFinder,
+};
 use ddc_render::interp::{interpolate_normals, interpolate_uvs, interpolate_vertex};
 use ddc_render::io::{read_rgb, write_rgb_png};
 use ddc_render::procedural::{checker_texture, look_at, uv_sphere};
@@ -336,6 +338,80 @@ fn boundary_vertices_of_a_sphere_lie_on_its_silhouette() {
     // A vertex on the far side projecting inside the disc is never a boundary vertex.
     let back = mesh.positions.iter().position(|p| p.z < -0.9).unwrap() as u32;
     assert!(!b.contains(&back));
+}
+
+#[test]
+fn rim_vertices_of_a_sphere_face_sideways() {
+    let mesh = uv_sphere(1.0, 40, 60);
+    let d = 3.5f32;
+    let eye = Vec3::new(0.3, 0.4, d);
+    let cam = look_at("c", 48, 48, 0.8, eye, Vec3::ZERO, Vec3::Y);
+    let rim = RimFinder::new(&mesh.faces, mesh.positions.len()).rim(&cam, &mesh.positions);
+    let n = rim.iter().filter(|&&r| r).count();
+    assert!(n >= 60, "only {n} rim vertices");
+    // On a sphere the contour generator is where the normal ⟂ the ray: cos ≈ R/|eye|… the
+    // 1-ring straddles it, so every rim vertex is within one ring spacing (4.5°) of it.
+    for (i, p) in mesh.positions.iter().enumerate() {
+        let ray = (*p - eye).normalize();
+        let cos = p.normalize().dot(ray);
+        if rim[i] {
+            assert!(cos.abs() < 0.16, "rim vertex {i}: cos(normal, ray) = {cos}");
+        } else if cos.abs() < 0.01 {
+            panic!("vertex {i} on the contour generator (cos {cos}) is not a rim vertex");
+        }
+    }
+    // At 48², the 3×3 window alone keeps camera-facing vertices; the rim filter drops them.
+    let r = rasterize(
+        &cam,
+        &mesh.positions,
+        &mesh.faces,
+        &RasterOptions::default(),
+    );
+    let all = boundary_vertices(&cam, &mesh.positions, &r, &BoundaryOptions::default());
+    let on_rim =
+        boundary_vertices_on_rim(&cam, &mesh.positions, &r, &rim, &BoundaryOptions::default());
+    assert!(on_rim.iter().all(|i| all.contains(i) && rim[*i as usize]));
+    assert!(
+        on_rim.len() >= 30 && on_rim.len() < all.len(),
+        "{} of {}",
+        on_rim.len(),
+        all.len()
+    );
+    // A wrong-length rim yields nothing rather than indexing out of bounds.
+    assert!(boundary_vertices_on_rim(
+        &cam,
+        &mesh.positions,
+        &r,
+        &rim[1..],
+        &BoundaryOptions::default()
+    )
+    .is_empty());
+}
+
+#[test]
+fn rim_includes_open_borders() {
+    // Two triangles of a square facing the camera: no fold, but every vertex is on the border.
+    let faces = [[0u32, 1, 2], [0, 2, 3]];
+    let p = [
+        Vec3::new(-1.0, -1.0, 0.0),
+        Vec3::new(1.0, -1.0, 0.0),
+        Vec3::new(1.0, 1.0, 0.0),
+        Vec3::new(-1.0, 1.0, 0.0),
+    ];
+    let cam = look_at(
+        "c",
+        32,
+        32,
+        0.8,
+        Vec3::new(0.0, 0.0, 4.0),
+        Vec3::ZERO,
+        Vec3::Y,
+    );
+    let finder = RimFinder::new(&faces, 5);
+    let mut q = p.to_vec();
+    q.push(Vec3::ZERO); // a fifth, unreferenced vertex
+    assert_eq!(finder.rim(&cam, &q), vec![true, true, true, true, false]);
+    assert_eq!(finder.rim(&cam, &p), vec![false; 4], "wrong vertex count");
 }
 
 fn test_light() -> ShLighting {

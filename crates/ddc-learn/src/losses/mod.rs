@@ -15,8 +15,8 @@ mod silhouette;
 pub use image::{chroma_loss, erode_mask, lighting_loss, photometric_loss, rgb_to_uv, BT601_UV};
 pub use regular::{euler_matrices, Arap, Laplacian};
 pub use silhouette::{
-    silhouette_loss, SilhouetteImage, SilhouetteLoss, SilhouetteOptions, SilhouetteStep,
-    SilhouetteView,
+    boundary_edges, silhouette_loss, SilhouetteImage, SilhouetteLoss, SilhouetteOptions,
+    SilhouetteStep, SilhouetteView,
 };
 
 use burn::tensor::{Device, Int, Tensor, TensorData};

@@ -1,10 +1,17 @@
 //! The bi-directional multi-view silhouette loss (Eq. 8 of the paper, `eq:lossSil`).
 //!
 //! Per view `c` it has two sums, both in pixels of the distance image `D_c`:
-//! * model → data: `Σ_{i ∈ B_c} ρ_{c,i} D_c(π_c(v_i))²`, boundary vertices pushed onto the
-//!   image contour, `D_c` sampled bilinearly at the projected vertex;
-//! * data → model: `Σ_{p : D_c(p) = 0} ‖π_c(v_p) − p‖²`, every contour pixel pulling the
-//!   boundary vertex whose projection is nearest to it.
+//! * model → data: `Σ_{i ∈ B_c} ρ_{c,i} D̃_c(π_c(v_i))²`, boundary vertices pushed onto the
+//!   image silhouette's edge, `D̃_c` the sub-pixel signed distance to it
+//!   ([`SilhouetteImage::signed`], D_c shifted by half a pixel) sampled bilinearly;
+//! * data → model: `Σ_p ‖π_c(v_p) − p‖²` over the points p of the edge next to every contour
+//!   pixel (`D_c(p) = 0`), each pulling the boundary vertex whose projection is nearest.
+//!
+//! The half-pixel shift, the segments and the model's own offset ([`SilhouetteView::model`])
+//! are deviations from the paper that matter at low resolution; see [`SilhouetteImage`] and
+//! [`boundary_edges`]. Together they make the loss vanish when the model's silhouette equals
+//! the image's, which the paper's form does not at 64–128² (tested as
+//! `regression_silhouette_minimum_is_not_biased_inwards`).
 //!
 //! The discrete choices (boundary set, ρ, nearest vertex) are made in plain Rust from the
 //! current geometry by [`SilhouetteStep::new`] and are constants of the step, as the paper's
@@ -19,33 +26,57 @@ use ddc_render::texture::sample_gray;
 use ddc_render::{dt, project_with_jacobian, GrayImage, Mask};
 
 /// One view's image silhouette, fixed for the whole training run.
+///
+/// The silhouette's edge runs *between* pixel centres: between a contour pixel (foreground,
+/// with a background 4-neighbour) and that neighbour. The paper's D_c is zero on the contour
+/// pixels themselves, half a pixel inside the edge, so minimising it shrinks the model by
+/// half a pixel on every side; at the 64–128² silhouettes a 2-core machine trains on, limbs
+/// are 3–6 pixels wide and that bias cost ~6 IoU points when a single frame was fitted (98.2
+/// → 92.4 %). The loss therefore measures distances to the edge: [`Self::signed`] is zero
+/// on it, and the data → model targets [`Self::contour`] are points on it.
 #[derive(Debug, Clone)]
 pub struct SilhouetteImage {
     /// `D_c`: distance in pixels to the nearest contour pixel ([`dt::contour_distance`]).
     pub distance: GrayImage,
-    /// `D_c` with the sign of the outside: `+D` outside the mask, `−D` inside. Its gradient
-    /// points out of the silhouette everywhere, including across the contour, which is what
-    /// the image normal of ρ needs (the unsigned `D_c` has a crease on the contour).
+    /// The sub-pixel signed distance to the silhouette's edge, `D_c − ½` outside the mask
+    /// and `−(D_c + ½)` inside: −½ on a contour pixel, +½ on its background neighbour, so the
+    /// bilinear sample vanishes on the edge between them. The model → data term samples its
+    /// square; its gradient (outward everywhere, no crease on the contour) is the image
+    /// normal of ρ.
     pub signed: GrayImage,
-    /// Centres of the contour pixels `{p : D_c(p) = 0}`, pixel units.
+    /// Points on the silhouette's edge, pixel units: the midpoint between every contour
+    /// pixel's centre and each of its background 4-neighbours' (the data → model targets).
     pub contour: Vec<Vec2>,
 }
 
 impl SilhouetteImage {
     /// From a foreground mask (the image silhouette of the view).
     pub fn from_mask(mask: &Mask) -> SilhouetteImage {
-        let distance = dt::contour_distance(mask);
+        Self::from_distance(mask, dt::contour_distance(mask))
+    }
+
+    /// From a foreground mask and its contour distance `D_c` ([`dt::contour_distance`] of
+    /// the same mask, e.g. cached on disk); `mask` and `distance` must have the same size.
+    pub fn from_distance(mask: &Mask, distance: GrayImage) -> SilhouetteImage {
         let mut signed = distance.clone();
         for (s, &fg) in signed.data.iter_mut().zip(&mask.data) {
-            if fg {
-                *s = -*s;
+            *s = if fg { -(*s + 0.5) } else { *s - 0.5 };
+        }
+        let (w, h) = (mask.width as i64, mask.height as i64);
+        let fg = |x: i64, y: i64| mask.data[(y * w + x) as usize];
+        let mut contour = Vec::new();
+        for (i, _) in (distance.data.iter().enumerate()).filter(|(_, &d)| d == 0.0) {
+            let (x, y) = (i as i64 % w, i as i64 / w);
+            for (dx, dy) in [(-1, 0), (1, 0), (0, -1), (0, 1)] {
+                let (nx, ny) = (x + dx, y + dy);
+                if (0..w).contains(&nx) && (0..h).contains(&ny) && !fg(nx, ny) {
+                    contour.push(Vec2::new(
+                        x as f32 + 0.5 + 0.5 * dx as f32,
+                        y as f32 + 0.5 + 0.5 * dy as f32,
+                    ));
+                }
             }
         }
-        let w = mask.width as usize;
-        let contour = (distance.data.iter().enumerate())
-            .filter(|(_, &d)| d == 0.0)
-            .map(|(i, _)| Vec2::new((i % w) as f32 + 0.5, (i / w) as f32 + 0.5))
-            .collect();
         SilhouetteImage {
             distance,
             signed,
@@ -88,13 +119,17 @@ pub struct SilhouetteStep {
     m2d_rows: Tensor<1, Int>,
     m2d_layer: Tensor<1, Int>,
     m2d_rho: Tensor<2>,
+    m2d_offset: Tensor<2>,
     d2m_rows: Tensor<1, Int>,
+    d2m_rows_b: Tensor<1, Int>,
+    d2m_t: Tensor<2>,
     d2m_target: Tensor<2>,
     /// ρ per model→data term, in order (views, then boundary list order).
     pub rho: Vec<f32>,
     /// Vertex (within its frame) of each model→data term.
     pub m2d_vertex: Vec<u32>,
-    /// Vertex pulled by each contour pixel, in order (views, then contour order).
+    /// Vertex pulled by each contour point, in order (views, then contour order): the end
+    /// of the nearest boundary segment nearer to the point.
     pub d2m_vertex: Vec<u32>,
 }
 
@@ -110,6 +145,38 @@ pub struct SilhouetteView<'a> {
     /// `B_c`: boundary vertices of the current model in this view
     /// ([`ddc_render::boundary_vertices`]).
     pub boundary: &'a [u32],
+    /// Mesh edges with both ends in `boundary` ([`boundary_edges`]): the projected model
+    /// silhouette as segments. Each contour point pulls the nearest point of the nearest
+    /// segment (its two ends, blended linearly), or the nearest boundary vertex when that is
+    /// nearer or there are no segments. Empty: vertices only, as in the paper.
+    pub edges: &'a [[u32; 2]],
+    /// The model's own sub-pixel signed distance image (the [`SilhouetteImage::signed`] of
+    /// the current model's raster mask, same size as `image`). With it each model → data
+    /// term aims its vertex at the signed distance from the image's edge that the vertex
+    /// has from the model's own edge, `ρ (D̃_c(π(v)) − D̃_model(π(v)))²`, instead of at the
+    /// edge itself; `None`: at the edge, as in the paper.
+    ///
+    /// Why: the rim of a coarse mesh zigzags, and its inner vertices project up to a pixel
+    /// inside the model's own silhouette; pulled onto the image's edge they inflate the
+    /// model (the loss of a sphere at 40² was lowest 3 % too large). With the offset, a
+    /// model whose silhouette equals the image's has no model → data loss and no gradient.
+    pub model: Option<&'a GrayImage>,
+}
+
+/// The mesh edges `edges` (any order of ends) whose both ends are in `boundary` (sorted).
+///
+/// Why segments: with vertices alone, the data → model term is far from zero even when the
+/// model's silhouette matches the image exactly — a contour point between two boundary
+/// vertices is half a vertex spacing from either, which at 64² is ~0.75 px² per point
+/// (553 px² over 5 views of a frame the template fits with IoU 1.0) — and its gradient
+/// pulls every vertex towards the centroid of its points, inside a convex contour.
+pub fn boundary_edges(edges: &[(u32, u32)], boundary: &[u32]) -> Vec<[u32; 2]> {
+    let has = |i: u32| boundary.binary_search(&i).is_ok();
+    edges
+        .iter()
+        .filter(|(a, b)| has(*a) && has(*b))
+        .map(|&(a, b)| [a, b])
+        .collect()
 }
 
 impl SilhouetteStep {
@@ -166,7 +233,7 @@ impl SilhouetteStep {
             }
             let contour_ok = img.distance.data.iter().all(|d| d.is_finite());
             dist.extend(
-                img.distance
+                img.signed
                     .data
                     .iter()
                     .map(|&d| if d.is_finite() { d } else { 0.0 }),
@@ -196,7 +263,10 @@ impl SilhouetteStep {
             m2d_rows: ints(&out.m2d_rows, device),
             m2d_layer: ints(&out.m2d_layer, device),
             m2d_rho: floats(out.rho.clone(), [q, 1], device),
+            m2d_offset: floats(out.offset, [q, 1], device),
             d2m_rows: ints(&out.d2m_rows, device),
+            d2m_rows_b: ints(&out.d2m_rows_b, device),
+            d2m_t: floats(out.d2m_t, [r, 1], device),
             d2m_target: floats(out.d2m_target, [r, 2], device),
             rho: out.rho,
             m2d_vertex: out.m2d_vertex,
@@ -218,7 +288,7 @@ impl SilhouetteStep {
 /// The two halves of the silhouette loss, scalars `[1]` in squared pixels.
 #[derive(Debug, Clone)]
 pub struct SilhouetteLoss {
-    /// `Σ_c Σ_{i ∈ B_c} ρ_{c,i} D_c(π_c(v_i))²`.
+    /// `Σ_c Σ_{i ∈ B_c} ρ_{c,i} D̃_c(π_c(v_i))²`.
     pub model_to_data: Tensor<1>,
     /// `Σ_c Σ_p ‖π_c(v_p) − p‖²`.
     pub data_to_model: Tensor<1>,
@@ -265,12 +335,14 @@ pub fn silhouette_loss(
             step.m2d_layer.clone(),
             xy,
         );
-        (d.square() * step.m2d_rho.clone()).sum()
+        ((d - step.m2d_offset.clone()).square() * step.m2d_rho.clone()).sum()
     };
     let data_to_model = if step.d2m_vertex.is_empty() {
         zero()
     } else {
-        let xy = xy_of(step.d2m_rows.clone());
+        let (xa, xb) = (xy_of(step.d2m_rows.clone()), xy_of(step.d2m_rows_b.clone()));
+        let t = step.d2m_t.clone();
+        let xy = xa.clone() + (xb - xa) * t;
         (xy - step.d2m_target.clone()).square().sum()
     };
     Ok(SilhouetteLoss {
@@ -286,7 +358,10 @@ struct Terms {
     m2d_layer: Vec<u32>,
     m2d_vertex: Vec<u32>,
     rho: Vec<f32>,
+    offset: Vec<f32>,
     d2m_rows: Vec<u32>,
+    d2m_rows_b: Vec<u32>,
+    d2m_t: Vec<f32>,
     d2m_vertex: Vec<u32>,
     d2m_target: Vec<f32>,
 }
@@ -326,20 +401,49 @@ impl Terms {
             self.m2d_layer.push(v as u32);
             self.m2d_vertex.push(i);
             self.rho.push(rho);
+            let own = view.model.map_or(0.0, |m| sample_gray(m, p.uv.x, p.uv.y));
+            self.offset.push(if own.is_finite() { own } else { 0.0 });
             cand.push((i, p.uv));
         }
         if cand.is_empty() {
             return Ok(());
         }
-        // Brute-force nearest neighbour: |contour| · |B_c| is ~10⁶ at the paper's 350² DT.
+        let mut uv = vec![None; n];
+        for &(i, p) in &cand {
+            uv[i as usize] = Some(p);
+        }
+        let segments: Vec<([u32; 2], Vec2, Vec2)> = (view.edges.iter())
+            .filter(|e| e.iter().all(|&i| (i as usize) < n))
+            .filter_map(|&[a, b]| Some(([a, b], uv[a as usize]?, uv[b as usize]?)))
+            .collect();
+        // Brute force: |contour| · |B_c| is ~10⁶ at the paper's 350² DT.
         for &p in &view.image.contour {
-            let best = cand
-                .iter()
-                .min_by(|a, b| a.1.distance_squared(p).total_cmp(&b.1.distance_squared(p)))
-                .map(|c| c.0);
-            if let Some(i) = best {
-                self.d2m_rows.push((v * n) as u32 + i);
-                self.d2m_vertex.push(i);
+            // (squared distance, end a, end b, t)
+            let mut best = (f32::INFINITY, 0u32, 0u32, 0.0f32);
+            for &(i, q) in &cand {
+                let d = q.distance_squared(p);
+                if d < best.0 {
+                    best = (d, i, i, 0.0);
+                }
+            }
+            for &([a, b], qa, qb) in &segments {
+                let ab = qb - qa;
+                let len2 = ab.length_squared();
+                if len2 <= 1e-12 {
+                    continue;
+                }
+                let t = ((p - qa).dot(ab) / len2).clamp(0.0, 1.0);
+                let d = (qa + ab * t).distance_squared(p);
+                if d < best.0 {
+                    best = (d, a, b, t);
+                }
+            }
+            let (_, a, b, t) = best;
+            if best.0.is_finite() {
+                self.d2m_rows.push((v * n) as u32 + a);
+                self.d2m_rows_b.push((v * n) as u32 + b);
+                self.d2m_t.push(t);
+                self.d2m_vertex.push(if t <= 0.5 { a } else { b });
                 self.d2m_target.extend([p.x, p.y]);
             }
         }

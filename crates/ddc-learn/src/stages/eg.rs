@@ -21,12 +21,13 @@ use ddc_character::rigidity::neighbor_rigidity;
 use ddc_character::{Character, Skinning};
 use ddc_core::glam::Vec3;
 use ddc_core::{Camera, Mesh};
-use ddc_render::{boundary_vertices, rasterize, BoundaryOptions, RasterOptions};
+use ddc_render::{boundary_vertices_on_rim, rasterize, BoundaryOptions, RasterOptions, RimFinder};
 use serde::{Deserialize, Serialize};
 
 use super::{io, StageError};
 use crate::losses::{
-    silhouette_loss, Arap, SilhouetteImage, SilhouetteOptions, SilhouetteStep, SilhouetteView,
+    boundary_edges, silhouette_loss, Arap, SilhouetteImage, SilhouetteOptions, SilhouetteStep,
+    SilhouetteView,
 };
 use crate::model::{PoseTransforms, TensorCharacter};
 use crate::nets::{split_egnet_output, Sagcn, SagcnConfig};
@@ -370,7 +371,8 @@ impl StageEg {
 
 /// The silhouette loss's constants from the detached current geometry `verts: [B, N, 3]` of
 /// `mesh`'s topology: per view, the mesh rasterized at the distance image's resolution, its
-/// boundary vertices, ρ and the nearest boundary vertex of each contour pixel.
+/// boundary vertices (on the rim: [`boundary_vertices_on_rim`]) and the mesh edges between
+/// them, ρ and the nearest boundary segment of each contour point.
 pub(crate) fn silhouette_constants(
     mesh: &Mesh,
     views: &[EgView<'_>],
@@ -385,7 +387,11 @@ pub(crate) fn silhouette_constants(
         .chunks(n.max(1))
         .flat_map(|frame| mesh.vertex_normals(frame))
         .collect();
+    let rims = RimFinder::new(&mesh.faces, n);
+    let edges = mesh.edges();
     let mut boundaries = Vec::with_capacity(views.len());
+    let mut segments = Vec::with_capacity(views.len());
+    let mut own = Vec::with_capacity(views.len());
     for (i, v) in views.iter().enumerate() {
         if v.sample >= b {
             return Err(StageError::Batch(format!(
@@ -397,16 +403,22 @@ pub(crate) fn silhouette_constants(
         let cam = v.camera.rescaled(w, h);
         let frame = &positions[v.sample * n..(v.sample + 1) * n];
         let raster = rasterize(&cam, frame, &mesh.faces, &RasterOptions::default());
-        boundaries.push(boundary_vertices(&cam, frame, &raster, boundary));
+        let rim = rims.rim(&cam, frame);
+        let b = boundary_vertices_on_rim(&cam, frame, &raster, &rim, boundary);
+        segments.push(boundary_edges(&edges, &b));
+        boundaries.push(b);
+        own.push(SilhouetteImage::from_mask(&raster.mask()).signed);
     }
     let sil_views: Vec<SilhouetteView<'_>> = views
         .iter()
-        .zip(&boundaries)
-        .map(|(v, b)| SilhouetteView {
+        .zip(boundaries.iter().zip(&segments).zip(&own))
+        .map(|(v, ((b, e), m))| SilhouetteView {
             camera: v.camera,
             frame: v.sample as u32,
             image: v.image,
             boundary: b,
+            edges: e,
+            model: Some(m),
         })
         .collect();
     Ok(SilhouetteStep::new(

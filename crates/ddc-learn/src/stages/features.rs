@@ -8,7 +8,7 @@
 use super::StageError;
 use crate::losses::SilhouetteImage;
 use ddc_character::{Character, PoseBuffers, Skinning};
-use ddc_core::glam::{Affine3A, Mat3, Quat, Vec2, Vec3};
+use ddc_core::glam::{Affine3A, Mat3, Quat, Vec3};
 use ddc_render::{GrayImage, Mask};
 
 /// Features per node and frame in M_eg: rotation vector (3) and posed position (3).
@@ -64,22 +64,7 @@ pub fn silhouette_image(mask: &Mask, distance: &GrayImage) -> Result<SilhouetteI
             distance.size()
         )));
     }
-    let mut signed = distance.clone();
-    for (s, &fg) in signed.data.iter_mut().zip(&mask.data) {
-        if fg {
-            *s = -*s;
-        }
-    }
-    let w = distance.width.max(1) as usize;
-    let contour = (distance.data.iter().enumerate())
-        .filter(|(_, &d)| d == 0.0)
-        .map(|(i, _)| Vec2::new((i % w) as f32 + 0.5, (i / w) as f32 + 0.5))
-        .collect();
-    Ok(SilhouetteImage {
-        distance: distance.clone(),
-        signed,
-        contour,
-    })
+    Ok(SilhouetteImage::from_distance(mask, distance.clone()))
 }
 
 /// M_delta `[N, 3(F+1)]` (row-major) of a window of `F+1` DOF vectors, oldest first: the
