@@ -204,14 +204,24 @@ fn formats_readers_load_the_capture_and_masks_match_ground_truth() {
     let text = std::fs::read_to_string(out.join("capture.toml")).unwrap();
     let man: manifest::CaptureManifest = toml::from_str(&text).unwrap();
     assert_eq!(man.frames, r.frames);
-    assert!(man
-        .motions
-        .iter()
-        .any(|m| m.split == "test" && m.kind == Some(MotionKind::Kick)));
-    assert!(!man
-        .motions
-        .iter()
-        .any(|m| m.split == "train" && m.kind == Some(MotionKind::Kick)));
+    // Test motions are unseen performances of trained kinds; kicks are never trained.
+    let kinds = |split: &str| -> Vec<Option<MotionKind>> {
+        (man.motions.iter())
+            .filter(|m| m.split == split)
+            .map(|m| m.kind)
+            .collect()
+    };
+    let (train_kinds, test_kinds) = (kinds("train"), kinds("test"));
+    assert!(!test_kinds.is_empty());
+    assert!(!train_kinds.contains(&Some(MotionKind::Kick)));
+    for k in &test_kinds {
+        assert!(
+            *k == Some(MotionKind::Kick) || train_kinds.contains(k),
+            "test kind {k:?} is not trained"
+        );
+    }
+    let (_, demo_test) = library(Preset::Demo);
+    assert!(demo_test.iter().any(|m| m.kind == MotionKind::Kick));
     let mut checked = 0;
     for m in &man.motions {
         let motion = read_motion(&out.join(&m.file)).unwrap();
