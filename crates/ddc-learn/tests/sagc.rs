@@ -4,7 +4,7 @@
 use std::sync::Arc;
 
 use burn::tensor::{Device, Distribution, Tensor, TensorData};
-use ddc_learn::sagc::kernel::{self, SagcDims};
+use ddc_learn::sagc::kernel::{self, SagcDims, SagcGradsMut};
 use ddc_learn::sagc::mesh::{grid_adjacency, ring_graph};
 use ddc_learn::sagc::{Sagc, SagcConfig, SagcError, SagcGraph, SagcImpl, SagcTopology};
 
@@ -82,18 +82,53 @@ fn naive(topo: &SagcTopology, d: &SagcDims, x: &[f32], w: &[f32], bias: &[f32]) 
 
 #[test]
 fn kernel_forward_matches_naive_sparse_and_dense() {
-    for topo in [small_topology(), SagcTopology::dense(30)] {
+    // (3, 5, 4): row-by-row loops; H' = 16 on rings: node-major passes, batches that fill
+    // groups of four exactly, partly, and not at all.
+    for (batch, fin, fout) in [(3, 5, 4), (4, 16, 16), (5, 16, 16), (6, 7, 16), (1, 16, 16)] {
+        for topo in [small_topology(), SagcTopology::dense(30)] {
+            let d = SagcDims {
+                batch,
+                nodes: 30,
+                fin,
+                fout,
+            };
+            let x = values(batch * 30 * fin, 1);
+            let w = values(30 * fin * fout, 2);
+            let b = values(30 * fout, 3);
+            let y = kernel::forward(&topo, &d, &x, &w, &b).expect("forward");
+            let what = format!("kernel vs naive, {d:?}");
+            assert_close(&what, &y, &naive(&topo, &d, &x, &w, &b), 1e-5);
+        }
+    }
+}
+
+#[test]
+fn kernel_into_buffers_overwrites_stale_contents() {
+    // The op reuses gradient buffers without clearing them; backward_into must overwrite.
+    for (batch, fin, fout) in [(5, 16, 16), (2, 3, 4)] {
+        let topo = small_topology();
         let d = SagcDims {
-            batch: 3,
+            batch,
             nodes: 30,
-            fin: 5,
-            fout: 4,
+            fin,
+            fout,
         };
-        let x = values(3 * 30 * 5, 1);
-        let w = values(30 * 5 * 4, 2);
-        let b = values(30 * 4, 3);
-        let y = kernel::forward(&topo, &d, &x, &w, &b).expect("forward");
-        assert_close("kernel vs naive", &y, &naive(&topo, &d, &x, &w, &b), 1e-5);
+        let x = values(batch * 30 * fin, 11);
+        let w = values(30 * fin * fout, 12);
+        let g = values(batch * 30 * fout, 13);
+        let want = kernel::backward(&topo, &d, &x, &w, &g).expect("backward");
+        let mut gx = vec![f32::NAN; want.x.len()];
+        let mut gk = vec![7.0; want.kernels.len()];
+        let mut gb = vec![-3.0; want.bias.len()];
+        let grads = SagcGradsMut {
+            x: &mut gx,
+            kernels: &mut gk,
+            bias: &mut gb,
+        };
+        kernel::backward_into(&topo, &d, &x, &w, &g, grads).expect("backward_into");
+        assert_close("dL/dx into stale buffer", &gx, &want.x, 0.0);
+        assert_close("dL/dK into stale buffer", &gk, &want.kernels, 0.0);
+        assert_close("dL/db into stale buffer", &gb, &want.bias, 0.0);
     }
 }
 
@@ -101,17 +136,22 @@ fn kernel_forward_matches_naive_sparse_and_dense() {
 fn kernel_gradients_match_central_differences() {
     // L = Σ y ⊙ g is linear in each of x, w, bias separately, so a central difference with a
     // large step is exact up to rounding.
-    for topo in [small_topology(), SagcTopology::dense(30)] {
+    let cases = [
+        (small_topology(), 2, 3, 4),
+        (SagcTopology::dense(30), 2, 3, 4),
+        (small_topology(), 5, 3, 16),
+    ];
+    for (topo, batch, fin, fout) in cases {
         let d = SagcDims {
-            batch: 2,
+            batch,
             nodes: 30,
-            fin: 3,
-            fout: 4,
+            fin,
+            fout,
         };
-        let x = values(2 * 30 * 3, 4);
-        let w = values(30 * 3 * 4, 5);
-        let b = values(30 * 4, 6);
-        let g = values(2 * 30 * 4, 7);
+        let x = values(batch * 30 * fin, 4);
+        let w = values(30 * fin * fout, 5);
+        let b = values(30 * fout, 6);
+        let g = values(batch * 30 * fout, 7);
         let loss = |x: &[f32], w: &[f32], b: &[f32]| -> f64 {
             let y = kernel::forward(&topo, &d, x, w, b).expect("forward");
             y.iter()
@@ -186,6 +226,51 @@ fn fused_vs_composed(topo: SagcTopology, batch: usize, fin: usize, fout: usize) 
 #[test]
 fn fused_op_matches_composed_sparse() {
     fused_vs_composed(small_topology(), 3, 5, 4);
+}
+
+#[test]
+fn fused_op_matches_composed_node_major() {
+    // H' = 16 on rings: the node-major passes (groups of four batch rows and a remainder).
+    fused_vs_composed(small_topology(), 5, 16, 16);
+    fused_vs_composed(small_topology(), 6, 7, 16);
+    fused_vs_composed(small_topology(), 1, 16, 16);
+}
+
+#[test]
+fn fused_op_results_survive_later_calls() {
+    // The op's output and gradient buffers are pooled: tensors a caller still holds must keep
+    // their values while the op runs again, and reused buffers must give fresh results.
+    let topo = Arc::new(small_topology());
+    let device = Device::flex().autodiff();
+    let layer = Sagc::new(&SagcConfig::new(16, 16), topo, &device);
+    let input = |seed| {
+        Tensor::<3>::from_data(
+            TensorData::new(values(4 * 30 * 16, seed), [4, 30, 16]),
+            &device,
+        )
+        .require_grad()
+    };
+    let step = |x: &Tensor<3>| {
+        let y = layer.forward(x.clone()).expect("forward");
+        let grads = y.clone().sum().backward();
+        let gx = x.grad(&grads).expect("dL/dx");
+        let gk = layer.kernels.grad(&grads).expect("dL/dK");
+        (y, gx, gk)
+    };
+    let x1 = input(21);
+    let (y1, gx1, gk1) = step(&x1);
+    let (v1, g1, k1) = (data(y1.clone()), gx1.to_data(), data(gk1.clone()));
+    for seed in [22, 23, 24] {
+        let x = input(seed);
+        let _ = step(&x);
+    }
+    assert_close("held output", &data(y1), &v1, 0.0);
+    assert_close("held dL/dK", &data(gk1), &k1, 0.0);
+    assert_eq!(gx1.to_data(), g1, "held dL/dx changed");
+    // After the held tensors are gone, the buffers are reused: same results as before.
+    let (y, _, gk) = step(&x1);
+    assert_close("output on a reused buffer", &data(y), &v1, 0.0);
+    assert_close("dL/dK on a reused buffer", &data(gk), &k1, 0.0);
 }
 
 #[test]

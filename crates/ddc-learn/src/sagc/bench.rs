@@ -26,14 +26,15 @@ pub struct BenchConfig {
 }
 
 impl Default for BenchConfig {
-    /// N = 71² = 5041 vertices, 3-ring (≈37 neighbours per row), B = 4, 16 → 16, 7 runs.
+    /// N = 71² = 5041 vertices, 3-ring (≈37 neighbours per row), B = 4, 16 → 16, 15 runs
+    /// (the median of 15 interleaved runs is stable on a shared machine; 7 was not).
     fn default() -> Self {
         Self {
             side: 71,
             rings: 3,
             batch: 4,
             features: 16,
-            runs: 7,
+            runs: 15,
         }
     }
 }

@@ -4,11 +4,16 @@
 //! burn `Linear` convention `d_input × d_output`, so that K_l f_l is an axpy over contiguous
 //! rows), biases `bias: [N, H']`, outputs `y: [B, N, H']`.
 //!
-//! Forward is two passes: first h_l = K_l f_l for every (b, l) (each kernel is read once per
-//! batch row, the work is a dense 16×16 product), then each output row gathers its
-//! neighbours' h rows (one cache line each for H' = 16). Backward scatters through the
-//! transposed CSR that [`SagcTopology`] precomputed, so every output element has exactly one
-//! writer and rayon needs no atomics.
+//! Forward is two passes: first h_l = K_l f_l for every node l and all batch rows at once
+//! (each kernel is read once per call, the rows' accumulators stay in registers), then each
+//! node k reads its neighbour list once and gathers the neighbours' h blocks for all batch
+//! rows (h is kept node-major, `[N, B, H']`, so a block is contiguous). Backward is one pass
+//! over the source nodes l: dL/dh_l is gathered through the transposed CSR that
+//! [`SagcTopology`] precomputed, and dL/dx_l, dL/dK_l and dL/db_l follow while it is still in
+//! registers, so every output element has exactly one writer and rayon needs no atomics.
+//!
+//! The node-major paths cover H' = 16 on sparse rings (every hidden layer of the networks);
+//! other widths and the dense block run the row-by-row loops.
 
 use rayon::prelude::*;
 
@@ -17,6 +22,75 @@ use super::SagcError;
 
 /// Rows handed to one rayon task: large enough to amortise scheduling, small enough to balance.
 const ROWS_PER_TASK: usize = 64;
+
+/// Batch rows handled together per node: their accumulators (4 × H' values) fit the vector
+/// registers, and each kernel row and neighbour index is loaded once for the group.
+const GROUP: usize = 4;
+
+/// An output buffer that rayon tasks write through in disjoint rows (the node-major passes
+/// write `[B, N, ·]` outputs, whose rows for one node are not one contiguous range).
+#[derive(Clone, Copy)]
+struct SharedRows {
+    ptr: *mut f32,
+    len: usize,
+}
+
+// SAFETY: the pointer is only dereferenced through `rows`, whose callers write disjoint ranges.
+unsafe impl Send for SharedRows {}
+// SAFETY: as above.
+unsafe impl Sync for SharedRows {}
+
+impl SharedRows {
+    fn new(s: &mut [f32]) -> Self {
+        Self {
+            ptr: s.as_mut_ptr(),
+            len: s.len(),
+        }
+    }
+
+    /// `len` values from `start`.
+    ///
+    /// # Safety
+    /// No other live reference may overlap `start..start + len` while the result is used, and
+    /// the buffer given to [`Self::new`] must outlive it.
+    #[inline(always)]
+    unsafe fn rows<'a>(self, start: usize, len: usize) -> &'a mut [f32] {
+        assert!(start + len <= self.len, "row range out of bounds");
+        // SAFETY: in bounds (checked above); exclusivity is the caller's contract.
+        unsafe { std::slice::from_raw_parts_mut(self.ptr.add(start), len) }
+    }
+}
+
+/// The first `N` values of `s` as an array reference (one bounds check instead of `N`).
+#[inline(always)]
+fn arr<const N: usize>(s: &[f32]) -> &[f32; N] {
+    match s[..N].try_into() {
+        Ok(a) => a,
+        Err(_) => unreachable!("slice of length N"),
+    }
+}
+
+/// Mutable [`arr`].
+#[inline(always)]
+fn arr_mut<const N: usize>(s: &mut [f32]) -> &mut [f32; N] {
+    match (&mut s[..N]).try_into() {
+        Ok(a) => a,
+        Err(_) => unreachable!("slice of length N"),
+    }
+}
+
+/// Σ_o a[o] b[o] for 16-wide rows, reduced as a tree (vector halves, then pairs) so that it
+/// compiles to a few shuffles rather than a serial chain of scalar adds.
+#[inline(always)]
+fn dot16(a: &[f32; 16], b: &[f32; 16]) -> f32 {
+    let mut s = [0f32; 8];
+    for o in 0..8 {
+        s[o] = a[o] * b[o] + a[o + 8] * b[o + 8];
+    }
+    let q = [s[0] + s[4], s[1] + s[5], s[2] + s[6], s[3] + s[7]];
+    let p = [q[0] + q[2], q[1] + q[3]];
+    p[0] + p[1]
+}
 
 /// Sizes of one SAGC application.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -211,9 +285,244 @@ pub fn forward_into(
     if b * n * fo == 0 {
         return Ok(());
     }
+    if node_major(topo, d) {
+        match d.fin {
+            16 => forward_nodes::<16>(topo, d, x, w, bias, h, y),
+            _ => forward_nodes::<0>(topo, d, x, w, bias, h, y),
+        }
+        return Ok(());
+    }
     specialised!(d, per_node_product(d, x, w, h));
     specialised!(d, mix_forward(topo, d, bias, h, y));
     Ok(())
+}
+
+/// Whether the node-major passes apply: sparse rings and H' = 16.
+fn node_major(topo: &SagcTopology, d: &SagcDims) -> bool {
+    d.fout == 16 && matches!(topo.mixing, Mixing::Sparse { .. })
+}
+
+/// Calls `$f::<FI, 16, NB>` for a group of `$nb` ∈ 1..=4 batch rows.
+macro_rules! grouped {
+    ($nb:expr, $f:ident::<$fi:ident>($($arg:expr),*)) => {
+        match $nb {
+            4 => $f::<$fi, 16, 4>($($arg),*),
+            3 => $f::<$fi, 16, 3>($($arg),*),
+            2 => $f::<$fi, 16, 2>($($arg),*),
+            _ => $f::<$fi, 16, 1>($($arg),*),
+        }
+    };
+}
+
+/// h[l, b0 + j, :] = K_l x[b0 + j, l, :] for `NB` batch rows; `hl` is node l's block of h.
+#[inline(always)]
+fn product_group<const FI: usize, const FO: usize, const NB: usize>(
+    d: &SagcDims,
+    l: usize,
+    b0: usize,
+    x: &[f32],
+    wl: &[f32],
+    hl: &mut [f32],
+) {
+    let (n, fi) = (d.nodes, width::<FI>(d.fin));
+    let mut acc = [[0f32; FO]; NB];
+    for i in 0..fi {
+        let wrow = arr::<FO>(&wl[i * FO..]);
+        for (j, a) in acc.iter_mut().enumerate() {
+            let xi = x[((b0 + j) * n + l) * fi + i];
+            for o in 0..FO {
+                a[o] += xi * wrow[o];
+            }
+        }
+    }
+    for (j, a) in acc.iter().enumerate() {
+        arr_mut::<FO>(&mut hl[(b0 + j) * FO..]).copy_from_slice(a);
+    }
+}
+
+/// y[b0 + j, k, :] = b_k + Σ_l a_kl h[l, b0 + j, :] for `NB` batch rows.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn mix_group<const FI: usize, const FO: usize, const NB: usize>(
+    d: &SagcDims,
+    k: usize,
+    b0: usize,
+    nb: &[u32],
+    a: &[f32],
+    bias: &[f32],
+    h: &[f32],
+    y: SharedRows,
+) {
+    let (bt, n) = (d.batch, d.nodes);
+    let mut acc = [[0f32; FO]; NB];
+    for (&l, &akl) in nb.iter().zip(a) {
+        let hl = &h[(l as usize * bt + b0) * FO..];
+        for (j, s) in acc.iter_mut().enumerate() {
+            let hrow = arr::<FO>(&hl[j * FO..]);
+            for o in 0..FO {
+                s[o] += akl * hrow[o];
+            }
+        }
+    }
+    let bk = arr::<FO>(&bias[k * FO..]);
+    for (j, s) in acc.iter().enumerate() {
+        // SAFETY: row (b0 + j, k) is written only by the task that owns node k.
+        let yrow = unsafe { y.rows(((b0 + j) * n + k) * FO, FO) };
+        let yrow = arr_mut::<FO>(yrow);
+        for o in 0..FO {
+            yrow[o] = bk[o] + s[o];
+        }
+    }
+}
+
+multiversion! {
+/// Both forward passes in node-major order (H' = 16, sparse rings); `h: [N, B, 16]` scratch.
+fn forward_nodes / forward_nodes_base / forward_nodes_avx2 <const FI: usize> (
+    topo: &SagcTopology,
+    d: &SagcDims,
+    x: &[f32],
+    w: &[f32],
+    bias: &[f32],
+    h: &mut [f32],
+    y: &mut [f32],
+) {
+    const FO: usize = 16;
+    let Mixing::Sparse { graph, .. } = &topo.mixing else {
+        return;
+    };
+    let (bt, n, fi) = (d.batch, d.nodes, width::<FI>(d.fin));
+    h.par_chunks_mut(bt * FO * ROWS_PER_TASK)
+        .enumerate()
+        .for_each(|(c, chunk)| {
+            for (r, hl) in chunk.chunks_mut(bt * FO).enumerate() {
+                let l = c * ROWS_PER_TASK + r;
+                let wl = &w[l * fi * FO..(l + 1) * fi * FO];
+                for b0 in (0..bt).step_by(GROUP) {
+                    grouped!(GROUP.min(bt - b0), product_group::<FI>(d, l, b0, x, wl, hl));
+                }
+            }
+        });
+    let h = &*h;
+    let out = SharedRows::new(y);
+    (0..n.div_ceil(ROWS_PER_TASK))
+        .into_par_iter()
+        .for_each(|c| {
+            for k in c * ROWS_PER_TASK..n.min((c + 1) * ROWS_PER_TASK) {
+                let (nb, a) = graph.row(k);
+                for b0 in (0..bt).step_by(GROUP) {
+                    grouped!(GROUP.min(bt - b0), mix_group::<FI>(d, k, b0, nb, a, bias, h, out));
+                }
+            }
+        });
+}
+}
+
+/// For `NB` batch rows at source node l: gh_j = Σ_k a_kl gy[b0 + j, k, :] over the transposed
+/// neighbour list (`targets`, `weights`), then dL/dK_l += Σ_j x_jᵀ gh_j, dL/db_l += Σ_j
+/// gy[b0 + j, l, :] and dL/dx[b0 + j, l, :] = K_l gh_j.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn backward_group<const FI: usize, const FO: usize, const NB: usize>(
+    d: &SagcDims,
+    l: usize,
+    b0: usize,
+    (targets, weights): (&[u32], &[f32]),
+    (x, wl, gy): (&[f32], &[f32], &[f32]),
+    gw: &mut [f32],
+    gb: &mut [f32],
+    gx: SharedRows,
+) {
+    let (n, fi) = (d.nodes, width::<FI>(d.fin));
+    let mut gh = [[0f32; FO]; NB];
+    for (&k, &a) in targets.iter().zip(weights) {
+        for (j, g) in gh.iter_mut().enumerate() {
+            let row = arr::<FO>(&gy[((b0 + j) * n + k as usize) * FO..]);
+            for o in 0..FO {
+                g[o] += a * row[o];
+            }
+        }
+    }
+    for i in 0..fi {
+        let gwr = arr_mut::<FO>(&mut gw[i * FO..]);
+        for (j, g) in gh.iter().enumerate() {
+            let xi = x[((b0 + j) * n + l) * fi + i];
+            for o in 0..FO {
+                gwr[o] += xi * g[o];
+            }
+        }
+    }
+    let gb = arr_mut::<FO>(gb);
+    for j in 0..NB {
+        let row = arr::<FO>(&gy[((b0 + j) * n + l) * FO..]);
+        for o in 0..FO {
+            gb[o] += row[o];
+        }
+    }
+    for (j, g) in gh.iter().enumerate() {
+        // SAFETY: row (b0 + j, l) is written only by the task that owns node l.
+        let gxr = unsafe { gx.rows(((b0 + j) * n + l) * fi, fi) };
+        for (i, v) in gxr.iter_mut().enumerate() {
+            *v = dot_row::<FO>(arr::<FO>(&wl[i * FO..]), g);
+        }
+    }
+}
+
+/// [`dot16`] for the node-major width (the only one [`node_major`] admits).
+#[inline(always)]
+fn dot_row<const FO: usize>(a: &[f32; FO], b: &[f32; FO]) -> f32 {
+    match (
+        <&[f32; 16]>::try_from(&a[..]),
+        <&[f32; 16]>::try_from(&b[..]),
+    ) {
+        (Ok(a), Ok(b)) => dot16(a, b),
+        _ => dot::<FO>(a, b),
+    }
+}
+
+multiversion! {
+/// The backward pass in one node-major sweep (H' = 16, sparse rings); overwrites `grads`.
+fn backward_nodes / backward_nodes_base / backward_nodes_avx2 <const FI: usize> (
+    topo: &SagcTopology,
+    d: &SagcDims,
+    x: &[f32],
+    w: &[f32],
+    gy: &[f32],
+    grads: &mut SagcGradsMut<'_>,
+) {
+    const FO: usize = 16;
+    let Mixing::Sparse {
+        t_offsets,
+        t_targets,
+        t_weights,
+        ..
+    } = &topo.mixing
+    else {
+        return;
+    };
+    let (bt, fi) = (d.batch, width::<FI>(d.fin));
+    let gx = SharedRows::new(grads.x);
+    grads
+        .kernels
+        .par_chunks_mut(fi * FO * ROWS_PER_TASK)
+        .zip(grads.bias.par_chunks_mut(FO * ROWS_PER_TASK))
+        .enumerate()
+        .for_each(|(c, (gw, gb))| {
+            for (r, (gwl, gbl)) in gw.chunks_mut(fi * FO).zip(gb.chunks_mut(FO)).enumerate() {
+                let l = c * ROWS_PER_TASK + r;
+                let (s, e) = (t_offsets[l] as usize, t_offsets[l + 1] as usize);
+                let t = (&t_targets[s..e], &t_weights[s..e]);
+                let wl = &w[l * fi * FO..(l + 1) * fi * FO];
+                gwl.fill(0.0);
+                gbl.fill(0.0);
+                for b0 in (0..bt).step_by(GROUP) {
+                    grouped!(
+                        GROUP.min(bt - b0),
+                        backward_group::<FI>(d, l, b0, t, (x, wl, gy), gwl, gbl, gx)
+                    );
+                }
+            }
+        });
+}
 }
 
 multiversion! {
@@ -273,7 +582,8 @@ thread_local! {
     static SCRATCH: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
-fn with_scratch<R>(len: usize, f: impl FnOnce(&mut [f32]) -> R) -> R {
+/// Runs `f` on this thread's scratch buffer of `len` values (contents unspecified).
+pub(crate) fn with_scratch<R>(len: usize, f: impl FnOnce(&mut [f32]) -> R) -> R {
     let mut buf = SCRATCH.with(|s| std::mem::take(&mut *s.borrow_mut()));
     buf.resize(len, 0.0);
     let r = f(&mut buf[..len]);
@@ -303,34 +613,87 @@ pub fn backward(
     w: &[f32],
     gy: &[f32],
 ) -> Result<SagcGrads, SagcError> {
-    check_topology(topo, d)?;
     let (b, n, fi, fo) = (d.batch, d.nodes, d.fin, d.fout);
-    d.check("x", x.len(), b * n * fi)?;
-    d.check("kernels", w.len(), n * fi * fo)?;
-    d.check("grad of y", gy.len(), b * n * fo)?;
     let mut grads = SagcGrads {
         x: vec![0f32; b * n * fi],
         kernels: vec![0f32; n * fi * fo],
         bias: vec![0f32; n * fo],
     };
-    if b * n * fo == 0 {
-        return Ok(grads);
-    }
-    with_scratch(b * n * fo, |gh| {
-        specialised!(d, backward_into(topo, d, x, w, gy, gh, &mut grads))
-    });
+    backward_into(
+        topo,
+        d,
+        x,
+        w,
+        gy,
+        SagcGradsMut {
+            x: &mut grads.x,
+            kernels: &mut grads.kernels,
+            bias: &mut grads.bias,
+        },
+    )?;
     Ok(grads)
 }
 
+/// Caller-owned gradient buffers for [`backward_into`]; their previous contents are ignored.
+#[derive(Debug)]
+pub struct SagcGradsMut<'a> {
+    /// dL/dx, `[B, N, H]`.
+    pub x: &'a mut [f32],
+    /// dL/dw, `[N, H, H']`.
+    pub kernels: &'a mut [f32],
+    /// dL/dbias, `[N, H']`.
+    pub bias: &'a mut [f32],
+}
+
+/// Backward pass of Eq. 4 into caller-owned buffers (overwritten, so they may be reused
+/// without clearing); allocates nothing on the node-major path (H' = 16, sparse rings).
+pub fn backward_into(
+    topo: &SagcTopology,
+    d: &SagcDims,
+    x: &[f32],
+    w: &[f32],
+    gy: &[f32],
+    mut grads: SagcGradsMut<'_>,
+) -> Result<(), SagcError> {
+    check_topology(topo, d)?;
+    let (b, n, fi, fo) = (d.batch, d.nodes, d.fin, d.fout);
+    d.check("x", x.len(), b * n * fi)?;
+    d.check("kernels", w.len(), n * fi * fo)?;
+    d.check("grad of y", gy.len(), b * n * fo)?;
+    d.check("grad of x", grads.x.len(), b * n * fi)?;
+    d.check("grad of kernels", grads.kernels.len(), n * fi * fo)?;
+    d.check("grad of bias", grads.bias.len(), n * fo)?;
+    if b * n * fo == 0 {
+        grads.x.fill(0.0);
+        grads.kernels.fill(0.0);
+        grads.bias.fill(0.0);
+        return Ok(());
+    }
+    if node_major(topo, d) {
+        match d.fin {
+            16 => backward_nodes::<16>(topo, d, x, w, gy, &mut grads),
+            _ => backward_nodes::<0>(topo, d, x, w, gy, &mut grads),
+        }
+        return Ok(());
+    }
+    // The row-by-row loops accumulate into dL/dw and dL/dbias.
+    grads.kernels.fill(0.0);
+    grads.bias.fill(0.0);
+    with_scratch(b * n * fo, |gh| {
+        specialised!(d, backward_rows(topo, d, x, w, gy, gh, &mut grads))
+    });
+    Ok(())
+}
+
 multiversion! {
-fn backward_into / backward_into_base / backward_into_avx2 <const FI: usize, const FO: usize> (
+fn backward_rows / backward_rows_base / backward_rows_avx2 <const FI: usize, const FO: usize> (
     topo: &SagcTopology,
     d: &SagcDims,
     x: &[f32],
     w: &[f32],
     gy: &[f32],
     gh: &mut [f32],
-    grads: &mut SagcGrads,
+    grads: &mut SagcGradsMut<'_>,
 ) {
     let (b, n, fi, fo) = (d.batch, d.nodes, width::<FI>(d.fin), width::<FO>(d.fout));
     // gh[b, l, :] = dL/dh_l = Σ_{k : l ∈ N(k)} a_kl gy[b, k, :].

@@ -26,7 +26,7 @@ use burn::tensor::{DType, Device, Distribution, Tensor};
 use serde::{Deserialize, Serialize};
 
 pub use graph::{SagcGraph, SagcTopology};
-pub use kernel::{SagcDims, SagcGrads};
+pub use kernel::{SagcDims, SagcGrads, SagcGradsMut};
 use op::SagcBackend;
 
 /// Errors of the SAGC layer and kernel.
