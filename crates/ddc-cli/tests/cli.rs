@@ -137,3 +137,59 @@ fn synth_tiny_writes_a_capture_the_readers_load() {
     assert_eq!(v["ssim"].as_f64().unwrap(), 1.0, "{v}");
     assert_eq!(v["mse"].as_f64().unwrap(), 0.0, "{v}");
 }
+
+#[test]
+fn train_all_stages_then_eval_json_has_delta_rows_and_vertex_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let cap = dir.path().join("capture");
+    let run = dir.path().join("run");
+    let (cap_s, run_s) = (cap.to_str().unwrap(), run.to_str().unwrap());
+    let (ok, _, stderr) = ddc(&["synth", "--preset", "tiny", "--seed", "4", "--out", cap_s]);
+    assert!(ok, "ddc synth failed: {stderr}");
+    let config = dir.path().join("short.toml");
+    std::fs::write(
+        &config,
+        "preset = \"tiny\"\n[egnet]\niterations = 6\n[lighting]\niterations = 5\n\
+         [deltanet]\niterations = 5\n[deltanet.weights]\nchroma = 0.0\n",
+    )
+    .unwrap();
+    let train = |stage: &str, extra: &[&str]| {
+        let mut args = vec!["train", "--data", cap_s, "--out", run_s, "--stage", stage];
+        args.extend_from_slice(extra);
+        ddc(&args)
+    };
+    // Light needs a finished eg stage.
+    let (ok, _, stderr) = train("light", &["--config", config.to_str().unwrap()]);
+    assert!(!ok && stderr.contains("eg"), "{stderr}");
+    let (ok, _, stderr) = train("all", &["--config", config.to_str().unwrap(), "--resume"]);
+    assert!(ok, "ddc train --stage all failed: {stderr}");
+    for stage in ["eg", "light", "delta"] {
+        assert!(stderr.contains(&format!("{stage}: ")), "{stderr}");
+        assert!(run.join("plots").join(format!("{stage}.png")).is_file());
+    }
+    // The run's config keeps the TOML's chroma weight; a finished stage runs no steps again.
+    let toml = std::fs::read_to_string(run.join("config.toml")).unwrap();
+    assert!(toml.contains("chroma = 0.0"), "{toml}");
+    let (ok, _, stderr) = train("delta", &[]);
+    assert!(ok && stderr.contains("delta: 0 steps run"), "{stderr}");
+
+    let (ok, stdout, stderr) = ddc(&[
+        "eval", "--run", run_s, "--data", cap_s, "--every", "6", "--json",
+    ]);
+    assert!(ok, "ddc eval failed: {stderr}");
+    let v: Value = serde_json::from_str(stdout.trim()).unwrap();
+    let rows = v["rows"].as_array().unwrap();
+    for method in ["skinning", "eg", "eg+delta", "static"] {
+        let of: Vec<&Value> = rows.iter().filter(|r| r["method"] == method).collect();
+        assert_eq!(of.len(), 4, "{method}: one row per split in {v}");
+        for r in of {
+            for key in ["amviou", "mse", "ssim", "vertex_err_mm"] {
+                assert!(r.get(key).is_some(), "{key} missing in {r}");
+            }
+            let has_geometry = method != "static";
+            assert_eq!(r["amviou"].is_number(), has_geometry, "{r}");
+            assert_eq!(r["vertex_err_mm"]["mean"].is_number(), has_geometry, "{r}");
+            assert_eq!(r["mse"].is_number(), method != "skinning", "{r}");
+        }
+    }
+}

@@ -1,4 +1,5 @@
-//! `ddc demo [--preset tiny|demo] [--out DIR]`: synthesise → train the geometry → evaluate.
+//! `ddc demo [--preset tiny|demo] [--out DIR]`: synthesise → train the geometry stages (eg,
+//! light, delta) → evaluate.
 
 use super::{eval, train};
 use anyhow::{bail, Result};
@@ -49,11 +50,13 @@ pub fn run(args: &Args) -> Result<()> {
         report.frames,
         report.test_deviation.0 * 100.0
     );
-    eprintln!("== training stage eg into {}", run_dir.display());
     let mut config = train::make_config(&args.preset, None, &capture)?;
     config.seed = args.seed;
     let run = RunDir::create(&run_dir, &config)?;
-    train::train_stage_eg(&capture, &run)?;
+    for stage in train::stages("all")? {
+        eprintln!("== training stage {stage} into {}", run_dir.display());
+        train::train_stage(&capture, &run, stage)?;
+    }
     eprintln!("== evaluating");
     let rows = eval::evaluate(&run_dir, &capture, 2)?;
     eval::print_rows(&rows, false);

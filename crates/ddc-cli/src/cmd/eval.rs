@@ -1,7 +1,8 @@
-//! `ddc eval --run RUN --data DIR [--every N] [--json]`: AMVIoU (%) per method and split.
+//! `ddc eval --run RUN --data DIR [--every N] [--json]`: per method and split, AMVIoU (%),
+//! static-texture MSE / SSIM and the vertex error against ground truth (mm).
 
 use anyhow::Result;
-use ddc_learn::pipeline::{evaluate_silhouettes, EvalRow};
+use ddc_learn::pipeline::{evaluate as evaluate_run, EvalRow};
 use ddc_learn::train::RunDir;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
@@ -18,7 +19,7 @@ pub struct Args {
     #[arg(long, default_value_t = 5)]
     pub every: usize,
     /// Print one JSON object whose `rows` is a list of {method, split, amviou, mse, ssim,
-    /// vertex_err_mm} (null where a value does not apply).
+    /// vertex_err_mm: {mean, p95}} (null where a value does not apply).
     #[arg(long)]
     pub json: bool,
 }
@@ -31,37 +32,48 @@ pub fn run(args: &Args) -> Result<()> {
 
 pub fn evaluate(run: &Path, data: &Path, every: usize) -> Result<Vec<EvalRow>> {
     let run = RunDir::open(run)?;
-    Ok(evaluate_silhouettes(data, &run, every)?)
+    Ok(evaluate_run(data, &run, every)?)
+}
+
+/// The JSON object `{"rows": [...]}` of `rows`.
+pub fn rows_json(rows: &[EvalRow]) -> Value {
+    let rows: Vec<Value> = rows
+        .iter()
+        .map(|r| {
+            json!({
+                "method": r.method.name(),
+                "split": r.split.name(),
+                "amviou": r.amviou,
+                "mse": r.mse,
+                "ssim": r.ssim,
+                "vertex_err_mm": r.vertex_err_mm.map(|v| json!({"mean": v.mean, "p95": v.p95})),
+                "views": r.views,
+            })
+        })
+        .collect();
+    json!({ "rows": rows })
 }
 
 pub fn print_rows(rows: &[EvalRow], as_json: bool) {
     if as_json {
-        let rows: Vec<Value> = rows
-            .iter()
-            .map(|r| {
-                json!({
-                    "method": r.method.name(),
-                    "split": r.split.name(),
-                    "amviou": r.amviou,
-                    "mse": Value::Null,
-                    "ssim": Value::Null,
-                    "vertex_err_mm": Value::Null,
-                })
-            })
-            .collect();
-        println!("{}", json!({ "rows": rows }));
+        println!("{}", rows_json(rows));
         return;
     }
+    let f = |v: Option<f64>, p: usize| v.map_or("-".to_string(), |x| format!("{x:.p$}"));
     println!(
-        "{:<10} {:<28} {:>9} {:>7}",
-        "method", "split", "AMVIoU %", "views"
+        "{:<10} {:<28} {:>9} {:>9} {:>7} {:>9} {:>9} {:>6}",
+        "method", "split", "AMVIoU %", "MSE", "SSIM", "err mm", "p95 mm", "views"
     );
     for r in rows {
         println!(
-            "{:<10} {:<28} {:>9.2} {:>7}",
+            "{:<10} {:<28} {:>9} {:>9} {:>7} {:>9} {:>9} {:>6}",
             r.method.name(),
             r.split.name(),
-            r.amviou,
+            f(r.amviou, 2),
+            f(r.mse, 1),
+            f(r.ssim, 4),
+            f(r.vertex_err_mm.map(|v| v.mean), 1),
+            f(r.vertex_err_mm.map(|v| v.p95), 1),
             r.views
         );
     }

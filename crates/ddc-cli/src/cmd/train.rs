@@ -1,8 +1,9 @@
-//! `ddc train --data DIR --out RUN [--stage eg] [--preset P] [--config FILE] [--resume]`
+//! `ddc train --data DIR --out RUN [--stage eg|light|delta|all] [--preset P] [--config FILE]
+//! [--resume]`
 
 use crate::progress;
 use anyhow::{bail, Context, Result};
-use ddc_learn::pipeline::{train_eg, EgProgress};
+use ddc_learn::pipeline::{trainer, StageProgress, StageSummary, STAGES};
 use ddc_learn::train::{Preset, RunDir, TrainConfig};
 use std::path::{Path, PathBuf};
 
@@ -14,8 +15,9 @@ pub struct Args {
     /// The run folder: config.toml, metrics.jsonl, checkpoints/, plots/.
     #[arg(long)]
     pub out: PathBuf,
-    /// Which stage to train. Only the geometry stage `eg` is implemented so far.
-    #[arg(long, default_value = "eg")]
+    /// Which stage to train: eg (EGNet), light (SH lighting per camera, after eg), delta
+    /// (DeltaNet, after eg and light) or all (eg → light → delta).
+    #[arg(long, default_value = "all")]
     pub stage: String,
     /// Preset defaults for the schedule: tiny, demo or paper.
     #[arg(long, default_value = "demo")]
@@ -53,14 +55,28 @@ pub fn make_config(preset: &str, config: Option<&Path>, data: &Path) -> Result<T
     Ok(cfg)
 }
 
-pub fn run(args: &Args) -> Result<()> {
-    if args.stage != "eg" {
-        bail!(
-            "stage {:?} is not implemented yet; available: eg",
-            args.stage
-        );
+/// The stages `--stage` names, in training order.
+pub fn stages(name: &str) -> Result<&'static [&'static str]> {
+    match name {
+        "all" => Ok(&STAGES),
+        _ => match STAGES.iter().position(|s| *s == name) {
+            Some(i) => Ok(&STAGES[i..=i]),
+            None => bail!("unknown stage {name:?} (eg, light, delta, all)"),
+        },
     }
-    let run = if args.resume {
+}
+
+pub fn run(args: &Args) -> Result<()> {
+    let stages = stages(&args.stage)?;
+    // A later stage builds on the earlier ones of the same run folder.
+    let resume = args.resume || (stages[0] != "eg" && args.out.join("config.toml").exists());
+    let run = if resume && args.config.is_some() {
+        // The given config must be the run's (RunDir refuses a different one).
+        RunDir::create(
+            &args.out,
+            &make_config(&args.preset, args.config.as_deref(), &args.data)?,
+        )?
+    } else if resume {
         RunDir::open(&args.out)?
     } else {
         if args.out.join("config.toml").exists() {
@@ -74,28 +90,51 @@ pub fn run(args: &Args) -> Result<()> {
             &make_config(&args.preset, args.config.as_deref(), &args.data)?,
         )?
     };
-    train_stage_eg(&args.data, &run)
+    for stage in stages {
+        train_stage(&args.data, &run, stage)?;
+    }
+    Ok(())
 }
 
-/// Trains stage `eg` with a progress bar (loss, it/s, ETA).
-pub fn train_stage_eg(data: &Path, run: &RunDir) -> Result<()> {
-    let bar = progress::bar("eg", run.config().egnet.iterations);
-    let mut on_step = |p: EgProgress| {
+/// Trains one stage (`eg`, `light` or `delta`) with a progress bar (loss, it/s, ETA).
+pub fn train_stage(data: &Path, run: &RunDir, stage: &str) -> Result<StageSummary> {
+    let Some((train, total)) = trainer(stage, run.config()) else {
+        bail!("unknown stage {stage:?} (eg, light, delta)");
+    };
+    let bar = progress::bar(stage, total);
+    let mut first = true;
+    let mut on_step = |p: &StageProgress| {
+        if first {
+            // A resumed stage starts where its checkpoint left off; the ETA counts from here.
+            bar.set_position(p.step - 1);
+            bar.reset_eta();
+            first = false;
+        }
         bar.set_position(p.step);
+        let terms: Vec<String> = p
+            .terms
+            .iter()
+            .map(|(k, v)| format!("{k} {v:.3e}"))
+            .collect();
         bar.set_message(format!(
-            "loss {:.4} (sil {:.1} arap {:.2e}) {:.1} it/s",
-            p.loss, p.silhouette, p.arap, p.iters_per_sec
+            "loss {:.4e} ({}) {:.2} it/s",
+            p.loss,
+            terms.join(" "),
+            p.iters_per_sec
         ));
     };
-    let summary = train_eg(data, run, &mut on_step)?;
+    let summary = train(data, run, &mut on_step)?;
     bar.finish();
     eprintln!(
-        "eg: {} steps run ({} skipped), loss {} → {}, checkpoint {}",
+        "{stage}: {} steps run ({} skipped) in {:.1} s, loss {} → {}, checkpoint {}",
         summary.steps_run,
         summary.skipped,
-        summary.first_loss.map_or("-".into(), |l| format!("{l:.4}")),
-        summary.last_loss.map_or("-".into(), |l| format!("{l:.4}")),
+        summary.seconds,
+        summary
+            .first_loss
+            .map_or("-".into(), |l| format!("{l:.4e}")),
+        summary.last_loss.map_or("-".into(), |l| format!("{l:.4e}")),
         summary.checkpoint.display()
     );
-    Ok(())
+    Ok(summary)
 }

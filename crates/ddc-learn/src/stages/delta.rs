@@ -230,6 +230,18 @@ impl StageDelta {
         Ok(self.net.forward(x)?)
     }
 
+    /// V_fi `[B, N, 3]` of the samples (Eq. 14: their A, T, DeltaNet's D, their poses; no
+    /// update).
+    pub fn fine_vertices(&self, samples: &[DeltaSample]) -> Result<Tensor<3>, StageError> {
+        let d = self.predict(samples)?;
+        let (a, t) = (
+            self.node_params(samples, true)?,
+            self.node_params(samples, false)?,
+        );
+        let pose = self.pose(samples)?;
+        Ok(self.model.forward(a, t, Some(d), &pose)?)
+    }
+
     /// One Adam step on `batch`; returns the losses before the update.
     pub fn step(&mut self, batch: &DeltaBatch<'_>) -> Result<DeltaLosses, StageError> {
         let samples = &batch.samples;
