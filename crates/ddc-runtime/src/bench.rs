@@ -1,5 +1,6 @@
 //! [`bench_geometry`]: frames per second of the geometry runtime at a given scale (the paper's
-//! by default), with f32 and bf16 weights and through burn, against the memory-bandwidth floor.
+//! by default), with f32 and bf16 weights, batched, and through burn, against the
+//! memory-bandwidth floor.
 
 use std::time::Instant;
 
@@ -36,10 +37,16 @@ pub struct GeometryBenchConfig {
     pub burn_frames: usize,
     /// Size of the buffer streamed for the bandwidth measurement, MiB.
     pub bandwidth_mib: usize,
+    /// Frames per batch of the batched (offline) measurement.
+    pub batch: usize,
 }
 
+/// The frame rate the issue asks for.
+pub const GOAL_FPS: f64 = 300.0;
+
 impl Default for GeometryBenchConfig {
-    /// Paper scale: 5,552 vertices, ~500 nodes; 3 rounds of 100 frames, 10 burn frames.
+    /// Paper scale: 5,552 vertices, ~500 nodes; 3 rounds of 100 frames, 10 burn frames,
+    /// batches of 8 frames.
     fn default() -> Self {
         let p = SynthSpec::paper();
         Self {
@@ -50,6 +57,7 @@ impl Default for GeometryBenchConfig {
             rounds: 3,
             burn_frames: 10,
             bandwidth_mib: 512,
+            batch: 8,
         }
     }
 }
@@ -80,6 +88,13 @@ pub struct GeometryBench {
     pub fps: f64,
     /// Frames per second, bf16 weights (median round).
     pub fps_bf16: f64,
+    /// Frames per second with f32 weights, evaluating `batch` frames per call (offline
+    /// throughput: each weight read once per batch; median round).
+    pub fps_batched: f64,
+    /// Frames per batch of `fps_batched`.
+    pub batch: usize,
+    /// Largest per-vertex distance between batched and single-frame evaluation, metres.
+    pub batched_max_abs_m: f64,
     /// Frames per second with both networks run through burn (Flex, no autodiff).
     pub fps_burn: f64,
     /// Streaming read bandwidth, GB/s (best of three passes over the buffer).
@@ -89,6 +104,12 @@ pub struct GeometryBench {
     pub memory_floor_fps: f64,
     /// The same for the bf16 weights.
     pub memory_floor_fps_bf16: f64,
+    /// The same for f32 weights read once per batch of `batch` frames.
+    pub memory_floor_fps_batched: f64,
+    /// The goal, frames per second.
+    pub goal_fps: f64,
+    /// Which of `fps`, `fps_bf16`, `fps_batched` reach `goal_fps` in this run.
+    pub meets_goal: Vec<String>,
     /// Kernel and bias bytes per frame, f32.
     pub weight_bytes: usize,
     /// Kernel and bias bytes per frame, bf16.
@@ -104,6 +125,8 @@ pub struct GeometryBench {
     pub stages_f32: StageMs,
     /// Stage times with bf16 weights.
     pub stages_bf16: StageMs,
+    /// Stage times per frame of the batched run.
+    pub stages_batched: StageMs,
     /// Instruction set of the plain loops.
     pub isa: String,
     /// Rayon threads.
@@ -172,6 +195,29 @@ fn time_runtime(
             rt.push(&motion[(r * frames + i) % motion.len()])?;
         }
         fps.push(frames.max(1) as f64 / t.elapsed().as_secs_f64());
+    }
+    Ok(median(fps))
+}
+
+/// Median fps over `rounds` rounds of `frames` frames evaluated `batch` at a time.
+fn time_batched(
+    rt: &mut GeometryRuntime,
+    motion: &[Vec<f32>],
+    frames: usize,
+    rounds: usize,
+    batch: usize,
+) -> Result<f64> {
+    let span = motion.len().saturating_sub(batch).max(1);
+    rt.frames(motion, 0, batch)?;
+    rt.reset_stage_times();
+    let calls = frames.max(1).div_ceil(batch);
+    let mut fps = Vec::new();
+    for r in 0..rounds.max(1) {
+        let t = Instant::now();
+        for i in 0..calls {
+            rt.frames(motion, (r * frames + i * batch) % span, batch)?;
+        }
+        fps.push((calls * batch) as f64 / t.elapsed().as_secs_f64());
     }
     Ok(median(fps))
 }
@@ -276,9 +322,31 @@ pub fn bench_geometry(config: &GeometryBenchConfig) -> Result<GeometryBench> {
         Some(NetSource::Module(&deltanet)),
         options(Precision::Bf16),
     )?;
+    let batch = config.batch.max(1);
+    let mut rtb = GeometryRuntime::new(
+        character.clone(),
+        NetSource::Module(&egnet),
+        Some(NetSource::Module(&deltanet)),
+        options(Precision::F32),
+    )?
+    .with_batch_capacity(batch);
     let fps = time_runtime(&mut rt32, &motion, config.frames, config.rounds)?;
     let fps_bf16 = time_runtime(&mut rt16, &motion, config.frames, config.rounds)?;
+    let fps_batched = time_batched(&mut rtb, &motion, config.frames, config.rounds, batch)?;
     let (stages_f32, stages_bf16) = (stage_ms(&rt32), stage_ms(&rt16));
+    let stages_batched = stage_ms(&rtb);
+
+    // Batched against single-frame evaluation of the same frames.
+    let mut batched_max = 0f64;
+    for t0 in (0..motion.len().saturating_sub(batch)).step_by(5 * batch) {
+        let many = rtb.frames(&motion, t0, batch)?;
+        for (j, chunk) in many.chunks_exact(character.vertex_count()).enumerate() {
+            let one = rt32.frame(&motion, t0 + j)?;
+            for (p, q) in chunk.iter().zip(one) {
+                batched_max = batched_max.max(p.distance(*q) as f64);
+            }
+        }
+    }
 
     // Accuracy: the same frames through both, against each other and against skinning.
     let (mut max, mut sum, mut def, mut count) = (0f64, 0f64, 0f64, 0usize);
@@ -306,16 +374,31 @@ pub fn bench_geometry(config: &GeometryBenchConfig) -> Result<GeometryBench> {
     let fps_burn = time_burn(&character, &egnet, &deltanet, &motion, config.burn_frames)?;
     let memory_gbs = memory_bandwidth_gbs(config.bandwidth_mib);
     let (wb, wb16) = (rt32.weight_bytes(), rt16.weight_bytes());
+    let meets_goal = [
+        ("fps", fps),
+        ("fps_bf16", fps_bf16),
+        ("fps_batched", fps_batched),
+    ]
+    .iter()
+    .filter(|(_, v)| *v >= GOAL_FPS)
+    .map(|(k, _)| k.to_string())
+    .collect();
     Ok(GeometryBench {
         vertices: character.vertex_count(),
         nodes: character.graph.node_count(),
         parameters,
         fps,
         fps_bf16,
+        fps_batched,
+        batch,
+        batched_max_abs_m: batched_max,
         fps_burn,
         memory_gbs,
         memory_floor_fps: memory_gbs * 1e9 / wb as f64,
         memory_floor_fps_bf16: memory_gbs * 1e9 / wb16 as f64,
+        memory_floor_fps_batched: memory_gbs * 1e9 / wb as f64 * batch as f64,
+        goal_fps: GOAL_FPS,
+        meets_goal,
         weight_bytes: wb,
         weight_bytes_bf16: wb16,
         bf16_max_abs_m: max,
@@ -323,6 +406,7 @@ pub fn bench_geometry(config: &GeometryBenchConfig) -> Result<GeometryBench> {
         deformation_mean_m: def / count.max(1) as f64,
         stages_f32,
         stages_bf16,
+        stages_batched,
         isa: rt32.isa().to_string(),
         threads: rayon::current_num_threads(),
     })

@@ -91,12 +91,19 @@ pub struct StageTimes {
 /// from any other thread, each of rayon's parallel loops (here and in ddc-character /
 /// ddc-motion) goes through rayon's global injector queue, which allocates one block per 63
 /// jobs (measured: ~0.7 allocations per frame).
+///
+/// Offline throughput: [`Self::frames`] evaluates a batch of consecutive frames (up to
+/// [`Self::with_batch_capacity`]) with each network weight read once per batch instead of once
+/// per frame, with the same per-frame results and, likewise, no allocation.
 pub struct GeometryRuntime {
     character: Character,
     inputs: MotionInputs,
     ws: InputWorkspace,
     eg_in: Vec<f32>,
     delta_in: Vec<f32>,
+    eg_batch: Vec<f32>,
+    delta_batch: Vec<f32>,
+    batch_vertices: Vec<Vec3>,
     egnet: PlainSagcn,
     deltanet: Option<PlainSagcn>,
     rotations: Vec<Vec3>,
@@ -106,6 +113,18 @@ pub struct GeometryRuntime {
     vertices: Vec<Vec3>,
     skinning: Skinning,
     times: StageTimes,
+}
+
+/// Writes sample `j`'s rows `src: [nodes, width]` into the node-major batch
+/// `dst: [nodes, batch, width]`.
+fn interleave(src: &[f32], width: usize, batch: usize, j: usize, dst: &mut [f32]) {
+    if width == 0 {
+        return;
+    }
+    for (l, row) in src.chunks_exact(width).enumerate() {
+        let at = (l * batch + j) * width;
+        dst[at..at + width].copy_from_slice(row);
+    }
 }
 
 /// Exports a network, building and loading it first when it is a checkpoint.
@@ -158,6 +177,9 @@ impl GeometryRuntime {
             ws: inputs.workspace(&character),
             eg_in: vec![0.0; inputs.eg_len(&character)],
             delta_in: vec![0.0; inputs.delta_len(&character)],
+            eg_batch: vec![0.0; inputs.eg_len(&character)],
+            delta_batch: vec![0.0; inputs.delta_len(&character)],
+            batch_vertices: vec![Vec3::ZERO; n],
             inputs,
             egnet: eg,
             deltanet: delta,
@@ -182,6 +204,108 @@ impl GeometryRuntime {
     pub fn frame(&mut self, frames: &[Vec<f32>], t: usize) -> Result<&[Vec3]> {
         self.ws.raw.fill(frames, t)?;
         self.evaluate()
+    }
+
+    /// Allocates the buffers for [`Self::frames`] batches of up to `capacity` frames (≥ 1).
+    pub fn with_batch_capacity(mut self, capacity: usize) -> Self {
+        let c = capacity.max(1);
+        self.egnet = self.egnet.with_batch_capacity(c);
+        self.deltanet = self.deltanet.map(|d| d.with_batch_capacity(c));
+        self.eg_batch.resize(self.eg_in.len() * c, 0.0);
+        self.delta_batch.resize(self.delta_in.len() * c, 0.0);
+        self.batch_vertices
+            .resize(self.character.vertex_count() * c, Vec3::ZERO);
+        self
+    }
+
+    /// The largest batch [`Self::frames`] accepts (1 unless [`Self::with_batch_capacity`]).
+    pub fn batch_capacity(&self) -> usize {
+        self.egnet.batch_capacity()
+    }
+
+    /// Offline, batched: evaluates frames `t0 .. t0 + count` of `frames: [T][≤ D]` (each with
+    /// its own window, first-frame padding as in [`Self::frame`]) and returns their vertices,
+    /// frame after frame, `[count · N]`, valid until the next call. Both networks run once for
+    /// the batch (node-major `[nodes, count, features]`), so each weight is read once per batch
+    /// rather than once per frame; the per-frame results equal [`Self::frame`]'s. Allocates
+    /// nothing. [`Self::vertices`] and [`Self::deformation`] are not updated by it.
+    pub fn frames(&mut self, frames: &[Vec<f32>], t0: usize, count: usize) -> Result<&[Vec3]> {
+        let capacity = self.batch_capacity();
+        if count == 0 || count > capacity {
+            return Err(RuntimeError::Shape {
+                what: "frames per batch (1 ..= batch capacity)",
+                expected: capacity,
+                got: count,
+            });
+        }
+        let t0_time = Instant::now();
+        let (k, n) = (self.rotations.len(), self.displacements.len());
+        let (ge, gd) = (self.eg_in.len() / k.max(1), self.delta_in.len() / n.max(1));
+        for j in 0..count {
+            self.ws.raw.fill(frames, t0 + j)?;
+            self.inputs.geometry_from_workspace_into(
+                &self.character,
+                &mut self.ws,
+                &mut self.eg_in,
+                &mut self.delta_in,
+            )?;
+            interleave(&self.eg_in, ge, count, j, &mut self.eg_batch);
+            interleave(&self.delta_in, gd, count, j, &mut self.delta_batch);
+        }
+        let t1 = Instant::now();
+        let eg = self
+            .egnet
+            .run_batch(&self.eg_batch[..k * count * ge], count)?;
+        let t2 = Instant::now();
+        let delta = match &mut self.deltanet {
+            Some(d) => Some(d.run_batch(&self.delta_batch[..n * count * gd], count)?),
+            None => None,
+        };
+        let t3 = Instant::now();
+        for j in 0..count {
+            for (i, (a, t)) in self
+                .rotations
+                .iter_mut()
+                .zip(&mut self.translations)
+                .enumerate()
+            {
+                let row = &eg[(i * count + j) * 6..(i * count + j + 1) * 6];
+                *a = Vec3::new(row[0], row[1], row[2]);
+                *t = Vec3::new(row[3], row[4], row[5]);
+            }
+            if let Some(out) = delta {
+                for (i, v) in self.displacements.iter_mut().enumerate() {
+                    let row = &out[(i * count + j) * 3..(i * count + j + 1) * 3];
+                    *v = Vec3::new(row[0], row[1], row[2]);
+                }
+            }
+            let deformation = Deformation {
+                rotations: &self.rotations,
+                translations: &self.translations,
+                displacements: if delta.is_some() {
+                    &self.displacements
+                } else {
+                    &[]
+                },
+            };
+            self.ws.raw.fill(frames, t0 + j)?;
+            self.character.pose_into(
+                self.ws.raw.current(),
+                Vec3::ZERO,
+                Some(&deformation),
+                self.skinning,
+                &mut self.pose,
+                &mut self.batch_vertices[j * n..(j + 1) * n],
+            )?;
+        }
+        let t4 = Instant::now();
+        let s = &mut self.times;
+        s.frames += count as u64;
+        s.inputs += t1 - t0_time;
+        s.egnet += t2 - t1;
+        s.deltanet += t3 - t2;
+        s.pose += t4 - t3;
+        Ok(&self.batch_vertices[..count * n])
     }
 
     /// Empties the streaming window (the next push pads it again).

@@ -59,16 +59,18 @@ fn steady_state_frames_allocate_nothing() {
             Some(NetSource::Module(&delta)),
             options,
         )
-        .expect("runtime");
+        .expect("runtime")
+        .with_batch_capacity(4);
         // The frame loop runs on a rayon worker (as a real-time loop would, e.g. inside
         // `ThreadPool::install`): rayon's parallel loops called from outside the pool go
         // through its global injector queue, which allocates a block every 63 jobs.
-        let (streamed, offline) = rayon::scope(|_| {
+        let counts = rayon::scope(|_| {
             // Warm-up: thread-locals and deques are a one-time cost.
             for f in motion.iter().take(3) {
                 rt.push(f).expect("warm-up");
             }
-            let (mut streamed, mut offline) = (0, 0);
+            rt.frames(&motion, 0, 4).expect("warm-up batch");
+            let (mut streamed, mut offline, mut batched) = (0, 0, 0);
             for (t, f) in motion.iter().enumerate() {
                 streamed += allocations(|| {
                     rt.push(f).expect("push");
@@ -76,16 +78,23 @@ fn steady_state_frames_allocate_nothing() {
                 offline += allocations(|| {
                     rt.frame(&motion, t).expect("frame");
                 });
+                if t + 4 <= motion.len() {
+                    batched += allocations(|| {
+                        rt.frames(&motion, t, 1 + t % 4).expect("batch");
+                    });
+                }
             }
-            (streamed, offline)
+            (streamed, offline, batched)
         });
+        let (streamed, offline, batched) = counts;
         println!(
-            "{precision:?}: allocations in {} frames: push {streamed}, frame {offline}",
+            "{precision:?}: allocations in {} frames: push {streamed}, frame {offline}, \
+             batches {batched}",
             motion.len()
         );
         assert_eq!(
-            (streamed, offline),
-            (0, 0),
+            (streamed, offline, batched),
+            (0, 0, 0),
             "{precision:?}: the per-frame path allocated"
         );
     }

@@ -288,6 +288,7 @@ fn bench_runs_at_small_scale() {
         rounds: 1,
         burn_frames: 2,
         bandwidth_mib: 8,
+        batch: 3,
     };
     let b = bench_geometry(&cfg).expect("bench");
     println!("{b:?}");
@@ -295,6 +296,16 @@ fn bench_runs_at_small_scale() {
     assert!(b.fps > 0.0 && b.fps_bf16 > 0.0 && b.fps_burn > 0.0 && b.memory_gbs > 0.0);
     assert!(b.weight_bytes_bf16 < b.weight_bytes);
     assert!(b.bf16_max_abs_m.is_finite() && b.bf16_mean_abs_m <= b.bf16_max_abs_m);
+    assert!(b.fps_batched > 0.0 && b.batch == 3);
+    assert!(
+        b.batched_max_abs_m < 1e-5,
+        "batched vs single {}",
+        b.batched_max_abs_m
+    );
+    assert!(b.memory_floor_fps_batched > b.memory_floor_fps);
+    for name in &b.meets_goal {
+        assert!(["fps", "fps_bf16", "fps_batched"].contains(&name.as_str()));
+    }
 }
 
 #[test]
@@ -302,4 +313,120 @@ fn bench_runs_at_small_scale() {
 fn bench_geometry_paper_scale() {
     let b = bench_geometry(&GeometryBenchConfig::default()).expect("bench");
     println!("{}", serde_json::to_string_pretty(&b).expect("json"));
+}
+
+/// Largest |a − b| over two vertex lists, with its index; fails above `tol`.
+fn assert_vertices_close(what: &str, a: &[Vec3], b: &[Vec3], tol: f32) {
+    assert_eq!(a.len(), b.len(), "{what}: lengths");
+    let (mut worst, mut at) = (0f32, 0);
+    for (i, (p, q)) in a.iter().zip(b).enumerate() {
+        let d = p.distance(*q);
+        if d > worst {
+            (worst, at) = (d, i);
+        }
+    }
+    println!("{what}: largest difference {worst:.3e} at vertex {at}");
+    assert!(
+        worst <= tol,
+        "{what}: vertex {at}: {} vs {}, difference {worst}",
+        a[at],
+        b[at]
+    );
+}
+
+/// A batch of frames through the batched networks gives each frame's single-frame vertices.
+#[test]
+fn batched_frames_equal_single_frames() {
+    let c = synth::character(SPEC).expect("character");
+    let (eg, d) = nets(&c);
+    let motion = synth::walk(14);
+    let n = c.vertex_count();
+    for precision in [Precision::F32, Precision::Bf16] {
+        let options = RuntimeOptions {
+            precision,
+            ..RuntimeOptions::default()
+        };
+        let new = || {
+            GeometryRuntime::new(
+                c.clone(),
+                NetSource::Module(&eg),
+                Some(NetSource::Module(&d)),
+                options,
+            )
+            .expect("runtime")
+        };
+        let mut single = new();
+        let mut batched = new().with_batch_capacity(5);
+        assert_eq!(batched.batch_capacity(), 5);
+        // Full batches and a partial one, including the padded first frames.
+        for (t0, count) in [(0, 5), (5, 5), (10, 3), (2, 1)] {
+            let many = batched.frames(&motion, t0, count).expect("batch").to_vec();
+            assert_eq!(many.len(), count * n);
+            for j in 0..count {
+                let one = single.frame(&motion, t0 + j).expect("frame");
+                assert_vertices_close(
+                    &format!("{precision:?} frame {} of batch at {t0}", t0 + j),
+                    &many[j * n..(j + 1) * n],
+                    one,
+                    1e-6,
+                );
+            }
+        }
+        assert!(batched.frames(&motion, 0, 6).is_err(), "above capacity");
+        assert!(batched.frames(&motion, 0, 0).is_err(), "empty batch");
+        assert!(single.frames(&motion, 0, 2).is_err(), "capacity 1");
+        assert!(
+            single.frames(&motion, 0, 1).is_ok(),
+            "capacity 1 runs one frame"
+        );
+    }
+}
+
+/// `run_batch` on node-major samples equals `run` on each sample.
+#[test]
+fn plain_batch_equals_single_samples() {
+    let c = synth::character(SPEC).expect("character");
+    let (eg, d) = nets(&c);
+    let device = Device::flex();
+    for net in [&eg, &d] {
+        let (n, hi, ho) = (net.num_nodes(), net.config().input, net.config().output);
+        let batch = 3;
+        let samples: Vec<Vec<f32>> = (0..batch)
+            .map(|_| {
+                data(Tensor::<2>::random(
+                    [n, hi],
+                    Distribution::Normal(0.0, 1.0),
+                    &device,
+                ))
+            })
+            .collect();
+        let mut packed = vec![0f32; n * batch * hi];
+        for (j, s) in samples.iter().enumerate() {
+            for l in 0..n {
+                let at = (l * batch + j) * hi;
+                packed[at..at + hi].copy_from_slice(&s[l * hi..(l + 1) * hi]);
+            }
+        }
+        let mut plain = PlainSagcn::from_module(net, Precision::F32)
+            .expect("plain")
+            .with_batch_capacity(batch);
+        let got = plain.run_batch(&packed, batch).expect("batch").to_vec();
+        for (j, s) in samples.iter().enumerate() {
+            let want = plain.run(s).expect("run").to_vec();
+            let got_j: Vec<f32> = (0..n)
+                .flat_map(|l| got[(l * batch + j) * ho..(l * batch + j + 1) * ho].to_vec())
+                .collect();
+            assert_close(
+                &format!("sample {j} batched vs single"),
+                &got_j,
+                &want,
+                1e-6,
+            );
+        }
+        assert!(
+            plain.run_batch(&packed, batch + 1).is_err(),
+            "above capacity"
+        );
+        assert!(plain.run_batch(&packed[1..], batch).is_err(), "short input");
+    }
 }

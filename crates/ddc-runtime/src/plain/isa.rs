@@ -47,12 +47,16 @@ impl Isa {
     }
 }
 
-/// Picks the const-generic instance for the common feature counts.
+/// Picks the const-generic instance for the common feature counts (the hidden width 16 and
+/// the output widths).
 macro_rules! specialised {
     ($fi:expr, $fo:expr, $f:ident [$($g:ty),*] ($($arg:expr),*)) => {
         match ($fi, $fo) {
             (16, 16) => $f::<16, 16, $($g),*>($($arg),*),
             (_, 16) => $f::<0, 16, $($g),*>($($arg),*),
+            // The output layers: 6 (EGNet's A, T) and 3 (DeltaNet's D).
+            (16, 6) => $f::<16, 6, $($g),*>($($arg),*),
+            (16, 3) => $f::<16, 3, $($g),*>($($arg),*),
             (16, _) => $f::<16, 0, $($g),*>($($arg),*),
             _ => $f::<0, 0, $($g),*>($($arg),*),
         }
@@ -67,12 +71,13 @@ macro_rules! product_variant {
             first: usize,
             fin: usize,
             fout: usize,
+            batch: usize,
             x: &[f32],
             w: &[W],
             pre: Option<&PreAct>,
             h: &mut [f32],
         ) {
-            simd::product::<FI, FO, W>(first, fin, fout, x, w, pre, h)
+            simd::product::<FI, FO, W>(first, fin, fout, batch, x, w, pre, h)
         }
     };
 }
@@ -84,13 +89,14 @@ macro_rules! mix_variant {
         fn $name<const FI: usize, const FO: usize>(
             first: usize,
             fout: usize,
+            batch: usize,
             graph: &SagcGraph,
             bias: &[f32],
             h: &[f32],
             y: &mut [f32],
             add: bool,
         ) {
-            simd::mix::<FO>(first, fout, graph, bias, h, y, add)
+            simd::mix::<FO>(first, fout, batch, graph, bias, h, y, add)
         }
     };
 }
@@ -113,22 +119,35 @@ pub(crate) fn product<W: Elem>(
     first: usize,
     fin: usize,
     fout: usize,
+    batch: usize,
     x: &[f32],
     w: &[W],
     pre: Option<&PreAct>,
     h: &mut [f32],
 ) {
     match isa {
-        Isa::Base => specialised!(fin, fout, product_base[W](first, fin, fout, x, w, pre, h)),
+        Isa::Base => specialised!(
+            fin,
+            fout,
+            product_base[W](first, fin, fout, batch, x, w, pre, h)
+        ),
         // SAFETY (both arms): `Isa::detect` only returns these after detecting every feature
         // the target-feature function is compiled with.
         #[cfg(target_arch = "x86_64")]
         Isa::Avx2 => unsafe {
-            specialised!(fin, fout, product_avx2[W](first, fin, fout, x, w, pre, h))
+            specialised!(
+                fin,
+                fout,
+                product_avx2[W](first, fin, fout, batch, x, w, pre, h)
+            )
         },
         #[cfg(target_arch = "x86_64")]
         Isa::Avx512 => unsafe {
-            specialised!(fin, fout, product_avx512[W](first, fin, fout, x, w, pre, h))
+            specialised!(
+                fin,
+                fout,
+                product_avx512[W](first, fin, fout, batch, x, w, pre, h)
+            )
         },
     }
 }
@@ -139,6 +158,7 @@ pub(crate) fn mix(
     isa: Isa,
     first: usize,
     fout: usize,
+    batch: usize,
     graph: &SagcGraph,
     bias: &[f32],
     h: &[f32],
@@ -146,15 +166,17 @@ pub(crate) fn mix(
     add: bool,
 ) {
     match isa {
-        Isa::Base => specialised!(16, fout, mix_base [] (first, fout, graph, bias, h, y, add)),
+        Isa::Base => {
+            specialised!(16, fout, mix_base [] (first, fout, batch, graph, bias, h, y, add))
+        }
         // SAFETY (both arms): as in `product`.
         #[cfg(target_arch = "x86_64")]
         Isa::Avx2 => unsafe {
-            specialised!(16, fout, mix_avx2 [] (first, fout, graph, bias, h, y, add))
+            specialised!(16, fout, mix_avx2 [] (first, fout, batch, graph, bias, h, y, add))
         },
         #[cfg(target_arch = "x86_64")]
         Isa::Avx512 => unsafe {
-            specialised!(16, fout, mix_avx512 [] (first, fout, graph, bias, h, y, add))
+            specialised!(16, fout, mix_avx512 [] (first, fout, batch, graph, bias, h, y, add))
         },
     }
 }

@@ -1,11 +1,14 @@
-//! [`PlainSagcn`]: a SAGCN (see `ddc_learn::nets`) evaluated on plain slices for one sample,
-//! with f32 or bf16 weights and f32 accumulation, and no allocation per call.
+//! [`PlainSagcn`]: a SAGCN (see `ddc_learn::nets`) evaluated on plain slices for one sample
+//! or a batch of samples, with f32 or bf16 weights and f32 accumulation, and no allocation per
+//! call.
 //!
 //! Each SAGC layer is two passes over the nodes: h_l = K_lᵀ ELU(BN(x_l)) (the pre-activation is
 //! fused into the product, batch norm folded into a scale and shift), then
 //! y_k = b_k + Σ_l a_kl h_l written (or, for the second convolution of a residual block, added)
 //! straight into the residual stream. At paper scale DeltaNet reads ~22 M kernel weights per
-//! frame, so the per-node product is memory bound; bf16 halves the bytes.
+//! frame, so the per-node product is memory bound; bf16 halves the bytes, and a batch of B
+//! frames ([`PlainSagcn::run_batch`], activations node-major `[N, B, H]`) reads them once for
+//! all B.
 
 mod isa;
 pub(crate) mod simd;
@@ -112,32 +115,38 @@ impl Layer {
         k + self.bias.len() * 4
     }
 
-    /// y (=, or += when `add`) SAGC(pre(x)); `x: [N, H]`, `h` scratch ≥ `[N, H']`, `y: [N, H']`.
-    fn run(&self, isa: Isa, x: &[f32], h: &mut [f32], y: &mut [f32], add: bool) {
+    /// y (=, or += when `add`) SAGC(pre(x)) for `batch` samples, node-major: `x: [N, B, H]`,
+    /// `h` scratch ≥ `[N, B, H']`, `y: [N, B, H']`.
+    fn run(&self, isa: Isa, batch: usize, x: &[f32], h: &mut [f32], y: &mut [f32], add: bool) {
         let (n, fi, fo) = (self.nodes(), self.fin, self.fout);
-        let h = &mut h[..n * fo];
+        let width = fo * batch;
+        let h = &mut h[..n * width];
         let pre = self.pre.as_ref();
-        rows(n, fo, fi * fo, h, |first, chunk| match &self.kernels {
-            Kernels::F32(w) => isa::product(isa, first, fi, fo, x, &w[..], pre, chunk),
-            Kernels::Bf16(w) => isa::product(isa, first, fi, fo, x, &w[..], pre, chunk),
+        rows(n, width, fi * width, h, |first, chunk| {
+            match &self.kernels {
+                Kernels::F32(w) => isa::product(isa, first, fi, fo, batch, x, &w[..], pre, chunk),
+                Kernels::Bf16(w) => isa::product(isa, first, fi, fo, batch, x, &w[..], pre, chunk),
+            }
         });
         match self.topology.graph() {
             Some(graph) => {
                 let h = &*h;
-                let work = graph.nnz() / n.max(1) * fo;
-                rows(n, fo, work, y, |first, chunk| {
-                    isa::mix(isa, first, fo, graph, &self.bias, h, chunk, add)
+                let work = graph.nnz() / n.max(1) * width;
+                rows(n, width, work, y, |first, chunk| {
+                    isa::mix(isa, first, fo, batch, graph, &self.bias, h, chunk, add)
                 });
             }
             None => {
                 // Dense block: Σ_l h_l is the same for every k; sum it into row 0 once.
-                let (s, rest) = h.split_at_mut(fo);
-                for row in rest.chunks_exact(fo) {
+                let (s, rest) = h.split_at_mut(width);
+                for row in rest.chunks_exact(width) {
                     s.iter_mut().zip(row).for_each(|(a, b)| *a += b);
                 }
-                for (yrow, b) in y.chunks_exact_mut(fo).zip(self.bias.chunks_exact(fo)) {
-                    for ((o, bv), sv) in yrow.iter_mut().zip(b).zip(&*s) {
-                        *o = if add { *o + bv + sv } else { bv + sv };
+                for (yk, b) in y.chunks_exact_mut(width).zip(self.bias.chunks_exact(fo)) {
+                    for (yrow, sb) in yk.chunks_exact_mut(fo).zip(s.chunks_exact(fo)) {
+                        for ((o, bv), sv) in yrow.iter_mut().zip(b).zip(sb) {
+                            *o = if add { *o + bv + sv } else { bv + sv };
+                        }
                     }
                 }
             }
@@ -166,10 +175,12 @@ fn rows(
         .for_each(|(c, chunk)| f(c * per, chunk));
 }
 
-/// A SAGCN exported for single-sample inference on slices.
+/// A SAGCN exported for inference on slices, one sample ([`Self::run`]) or a batch of up to
+/// [`Self::batch_capacity`] samples ([`Self::run_batch`]).
 pub struct PlainSagcn {
     isa: Isa,
     nodes: usize,
+    capacity: usize,
     input: usize,
     hidden: usize,
     output: usize,
@@ -212,6 +223,7 @@ impl PlainSagcn {
         Ok(Self {
             isa: Isa::detect(),
             nodes,
+            capacity: 1,
             input: c.input,
             hidden: c.hidden,
             output: c.output,
@@ -233,6 +245,24 @@ impl PlainSagcn {
         self.nodes
     }
 
+    /// Allocates the buffers for batches of up to `capacity` samples (at least 1).
+    pub fn with_batch_capacity(mut self, capacity: usize) -> Self {
+        let capacity = capacity.max(1);
+        let (n, c) = (self.nodes, capacity);
+        let wide = self.hidden.max(self.output);
+        self.stream.resize(n * c * self.hidden, 0.0);
+        self.t.resize(n * c * self.hidden, 0.0);
+        self.h.resize(n * c * wide, 0.0);
+        self.out.resize(n * c * self.output, 0.0);
+        self.capacity = capacity;
+        self
+    }
+
+    /// The largest batch [`Self::run_batch`] accepts.
+    pub fn batch_capacity(&self) -> usize {
+        self.capacity
+    }
+
     /// (H_input, H_output).
     pub fn features(&self) -> (usize, usize) {
         (self.input, self.output)
@@ -252,41 +282,55 @@ impl PlainSagcn {
         self.isa.name()
     }
 
-    /// The output of the last [`Self::run`], `[N, H_output]`.
+    /// The output of the last [`Self::run`], `[N, H_output]` (the first sample's after a
+    /// batch: [`Self::run_batch`] returns all of them).
     pub fn output(&self) -> &[f32] {
-        &self.out
+        &self.out[..self.nodes * self.output]
     }
 
     /// Runs the network on `input: [N, H_input]`; returns `[N, H_output]`, valid until the
     /// next call. Allocates nothing.
     pub fn run(&mut self, input: &[f32]) -> Result<&[f32]> {
-        check(
-            "SAGCN input N·H_input",
-            self.nodes * self.input,
-            input.len(),
-        )?;
+        self.run_batch(input, 1)
+    }
+
+    /// Runs the network on `batch` samples at once, node-major: `input: [N, B, H_input]`
+    /// (node l's rows of all samples are adjacent); returns `[N, B, H_output]`, valid until
+    /// the next call. Each weight is read once for the batch. Allocates nothing.
+    pub fn run_batch(&mut self, input: &[f32], batch: usize) -> Result<&[f32]> {
+        if batch == 0 || batch > self.capacity {
+            return Err(RuntimeError::Shape {
+                what: "SAGCN batch (1 ..= capacity)",
+                expected: self.capacity,
+                got: batch,
+            });
+        }
+        let nb = self.nodes * batch;
+        check("SAGCN input N·B·H_input", nb * self.input, input.len())?;
         let isa = self.isa;
-        let (s, t, h) = (&mut self.stream, &mut self.t, &mut self.h);
-        self.first.run(isa, input, h, s, false);
+        let s = &mut self.stream[..nb * self.hidden];
+        let t = &mut self.t[..nb * self.hidden];
+        let h = &mut self.h[..];
+        let out = &mut self.out[..nb * self.output];
+        let b = batch;
+        self.first.run(isa, b, input, h, s, false);
         for [c1, c2] in &self.before {
-            c1.run(isa, s, h, t, false);
-            c2.run(isa, t, h, s, true);
+            c1.run(isa, b, s, h, t, false);
+            c2.run(isa, b, t, h, s, true);
         }
         if let Some(d) = &self.dense {
+            d.run(isa, b, s, h, t, false);
             if self.dense_skip {
-                d.run(isa, s, h, t, false);
                 s.iter_mut().zip(t.iter()).for_each(|(a, b)| *a += b);
             } else {
-                d.run(isa, s, h, t, false);
                 s.copy_from_slice(t);
             }
         }
         for [c1, c2] in &self.after {
-            c1.run(isa, s, h, t, false);
-            c2.run(isa, t, h, s, true);
+            c1.run(isa, b, s, h, t, false);
+            c2.run(isa, b, t, h, s, true);
         }
-        self.last.run(isa, s, h, &mut self.out, false);
-        debug_assert_eq!(self.hidden, s.len() / self.nodes.max(1));
-        Ok(&self.out)
+        self.last.run(isa, b, s, h, out, false);
+        Ok(&self.out[..nb * self.output])
     }
 }

@@ -2,8 +2,11 @@
 //! [`super::isa`] compiles them three times (baseline, AVX2 + FMA, AVX-512) and picks one at
 //! run time.
 //!
-//! Layouts (batch 1, row-major): activations `[N, H]`, kernels `[N, H, H']` (row l holds K_lᵀ,
-//! as in `ddc_learn::sagc::kernel`), biases `[N, H']`.
+//! Layouts (row-major): activations node-major `[N, B, H]` for a batch of B frames (B = 1 is
+//! the single-frame `[N, H]`), kernels `[N, H, H']` (row l holds K_lᵀ, as in
+//! `ddc_learn::sagc::kernel`), biases `[N, H']`. Node-major activations let a batch read each
+//! kernel once (the B products of node l run while K_l is in L1) and gather each neighbour's B
+//! rows as one contiguous block.
 
 use ddc_learn::sagc::SagcGraph;
 
@@ -76,14 +79,16 @@ pub(crate) fn elu(v: f32, alpha: f32) -> f32 {
 /// Inputs handled per pass of the product: the pre-activated chunk lives on the stack.
 const CHUNK: usize = 16;
 
-/// h[r] = K_lᵀ pre(x[l]) for the rows l = `first + r` covered by `h: [rows, H']`.
-/// `FI`/`FO` are the feature counts when known at compile time (0: use `fin`/`fout`).
+/// h[r, b] = K_lᵀ pre(x[l, b]) for the nodes l = `first + r` covered by `h: [rows, B, H']`
+/// and the `batch` frames b. `FI`/`FO` are the feature counts when known at compile time (0:
+/// use `fin`/`fout`).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn product<const FI: usize, const FO: usize, W: Elem>(
     first: usize,
     fin: usize,
     fout: usize,
+    batch: usize,
     x: &[f32],
     w: &[W],
     pre: Option<&PreAct>,
@@ -92,41 +97,57 @@ pub(crate) fn product<const FI: usize, const FO: usize, W: Elem>(
     let fi = if FI > 0 { FI } else { fin };
     let fo = if FO > 0 { FO } else { fout };
     let mut t = [0f32; CHUNK];
-    for (r, hrow) in h.chunks_exact_mut(fo).enumerate() {
+    for (r, hl) in h.chunks_exact_mut(fo * batch).enumerate() {
         let l = first + r;
-        let xrow = &x[l * fi..(l + 1) * fi];
         let wl = &w[l * fi * fo..(l + 1) * fi * fo];
-        let hrow = &mut hrow[..fo];
-        hrow.fill(0.0);
-        for c0 in (0..fi).step_by(CHUNK) {
-            let c = CHUNK.min(fi - c0);
-            let t = &mut t[..c];
-            t.copy_from_slice(&xrow[c0..c0 + c]);
-            if let Some(p) = pre {
-                if let Some((scale, shift)) = &p.norm {
-                    for ((v, s), b) in t.iter_mut().zip(&scale[c0..]).zip(&shift[c0..]) {
-                        *v = *v * s + b;
+        for (b, hrow) in hl.chunks_exact_mut(fo).enumerate() {
+            let xrow = &x[(l * batch + b) * fi..(l * batch + b + 1) * fi];
+            let hrow = &mut hrow[..fo];
+            // With a constant width the row accumulates in registers (a row in memory makes
+            // every step wait for the previous store).
+            let mut acc = [0f32; 16];
+            let hacc: &mut [f32] = if FO > 0 && FO <= 16 {
+                &mut acc[..FO]
+            } else {
+                hrow.fill(0.0);
+                &mut *hrow
+            };
+            for c0 in (0..fi).step_by(CHUNK) {
+                let c = CHUNK.min(fi - c0);
+                let t = &mut t[..c];
+                t.copy_from_slice(&xrow[c0..c0 + c]);
+                if let Some(p) = pre {
+                    if let Some((scale, shift)) = &p.norm {
+                        for ((v, s), b) in t.iter_mut().zip(&scale[c0..]).zip(&shift[c0..]) {
+                            *v = *v * s + b;
+                        }
+                    }
+                    for v in t.iter_mut() {
+                        *v = elu(*v, p.alpha);
                     }
                 }
-                for v in t.iter_mut() {
-                    *v = elu(*v, p.alpha);
+                for (i, &ti) in t.iter().enumerate() {
+                    let wrow = &wl[(c0 + i) * fo..(c0 + i + 1) * fo];
+                    for (y, wv) in hacc.iter_mut().zip(wrow) {
+                        *y += ti * wv.f();
+                    }
                 }
             }
-            for (i, &ti) in t.iter().enumerate() {
-                let wrow = &wl[(c0 + i) * fo..(c0 + i + 1) * fo];
-                for (y, wv) in hrow.iter_mut().zip(wrow) {
-                    *y += ti * wv.f();
-                }
+            if FO > 0 && FO <= 16 {
+                hrow.copy_from_slice(&acc[..FO]);
             }
         }
     }
 }
 
-/// y[r] (=, or += when `add`) b_k + Σ_l a_kl h[l] for the rows k = `first + r` of `y`.
+/// y[r, b] (=, or += when `add`) b_k + Σ_l a_kl h[l, b] for the nodes k = `first + r` of
+/// `y: [rows, B, H']` and the `batch` frames b.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn mix<const FO: usize>(
     first: usize,
     fout: usize,
+    batch: usize,
     graph: &SagcGraph,
     bias: &[f32],
     h: &[f32],
@@ -134,6 +155,56 @@ pub(crate) fn mix<const FO: usize>(
     add: bool,
 ) {
     let fo = if FO > 0 { FO } else { fout };
+    if batch > 1 {
+        // Each neighbour contributes one contiguous block of B rows.
+        let width = fo * batch;
+        for (r, yk) in y.chunks_exact_mut(width).enumerate() {
+            let k = first + r;
+            let b = &bias[k * fo..(k + 1) * fo];
+            for yrow in yk.chunks_exact_mut(fo) {
+                if add {
+                    yrow.iter_mut().zip(b).for_each(|(o, v)| *o += v);
+                } else {
+                    yrow.copy_from_slice(b);
+                }
+            }
+            let (nb, a) = graph.row(k);
+            for (&l, &akl) in nb.iter().zip(a) {
+                let l = l as usize;
+                let hl = &h[l * width..(l + 1) * width];
+                for (o, v) in yk.iter_mut().zip(hl) {
+                    *o += akl * v;
+                }
+            }
+        }
+        return;
+    }
+    if FO > 0 && FO <= 16 {
+        // One frame, constant width: the sum stays in registers.
+        for (r, yrow) in y.chunks_exact_mut(FO).enumerate() {
+            let k = first + r;
+            let b = &bias[k * FO..(k + 1) * FO];
+            // Four partial sums over alternate neighbours: four independent add chains
+            // instead of one that waits ~4 cycles per neighbour.
+            let mut acc = [[0f32; 16]; 4];
+            let (nb, a) = graph.row(k);
+            for (ls, als) in nb.chunks(4).zip(a.chunks(4)) {
+                for ((&l, &akl), part) in ls.iter().zip(als).zip(acc.iter_mut()) {
+                    let l = l as usize;
+                    let hrow = &h[l * FO..(l + 1) * FO];
+                    for (o, v) in part[..FO].iter_mut().zip(hrow) {
+                        *o += akl * v;
+                    }
+                }
+            }
+            let [a0, a1, a2, a3] = &acc;
+            for o in 0..FO {
+                let s = (a0[o] + a1[o]) + (a2[o] + a3[o]);
+                yrow[o] = if add { yrow[o] + b[o] + s } else { b[o] + s };
+            }
+        }
+        return;
+    }
     for (r, yrow) in y.chunks_exact_mut(fo).enumerate() {
         let k = first + r;
         let yrow = &mut yrow[..fo];
