@@ -21,7 +21,8 @@ enum Which {
         json: bool,
     },
     /// Geometry runtime frames/s at paper scale (~5.5k vertices, ~500 nodes): plain f32,
-    /// bf16 weights, the same networks through burn, and the memory-bandwidth floor.
+    /// bf16 weights, batches of 8 frames (offline), the same networks through burn, and the
+    /// memory-bandwidth floor.
     Geometry {
         #[arg(long)]
         json: bool,
@@ -60,6 +61,23 @@ pub fn run(args: &Args) -> Result<()> {
             eprintln!("geometry runtime at paper scale (EGNet + DeltaNet + Eq. 2-3 + DQS) …");
             let r = ddc_runtime::bench_geometry(&ddc_runtime::GeometryBenchConfig::default())?;
             report::print(&to_map(serde_json::to_value(&r)?), *json);
+            let verdict = if r.meets_goal.is_empty() {
+                "met by none of fps, fps_bf16, fps_batched".to_string()
+            } else {
+                format!("met by {}", r.meets_goal.join(", "))
+            };
+            eprintln!(
+                "goal {} fps: {verdict} (fps {:.0} f32, fps_bf16 {:.0}, fps_batched {:.0} with {} \
+                 frames per batch; memory floor {:.0} / {:.0} bf16 / {:.0} batched)",
+                r.goal_fps,
+                r.fps,
+                r.fps_bf16,
+                r.fps_batched,
+                r.batch,
+                r.memory_floor_fps,
+                r.memory_floor_fps_bf16,
+                r.memory_floor_fps_batched
+            );
         }
         Which::Sagc { json } => {
             eprintln!("SAGC layer forward+backward, kernel vs composed …");
