@@ -193,3 +193,54 @@ fn train_all_stages_then_eval_json_has_delta_rows_and_vertex_errors() {
         }
     }
 }
+
+/// Rows of `ddc eval --json`-style output as (method, split) → row.
+fn eval_row<'a>(rows: &'a [Value], method: &str, split: &str) -> &'a Value {
+    rows.iter()
+        .find(|r| r["method"] == method && r["split"] == split)
+        .unwrap_or_else(|| panic!("no {method} row for {split}"))
+}
+
+#[test]
+fn demo_tiny_runs_end_to_end() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("demo");
+    let t0 = std::time::Instant::now();
+    let (ok, stdout, stderr) = ddc(&[
+        "demo",
+        "--preset",
+        "tiny",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(ok, "ddc demo failed: {stderr}");
+    println!(
+        "ddc demo --preset tiny: {:.1} s",
+        t0.elapsed().as_secs_f64()
+    );
+    for stage in ["eg", "light", "delta"] {
+        assert!(
+            stderr.contains(&format!("== training stage {stage}")),
+            "{stderr}"
+        );
+        assert!(out.join("run/checkpoints").join(stage).is_dir());
+    }
+    let v: Value = serde_json::from_str(stdout.trim()).unwrap();
+    let rows = v["rows"].as_array().unwrap();
+    for split in ["test-motion/train-camera", "test-motion/test-camera"] {
+        let skin = eval_row(rows, "skinning", split)["amviou"]
+            .as_f64()
+            .unwrap();
+        let eg = eval_row(rows, "eg", split)["amviou"].as_f64().unwrap();
+        let delta = eval_row(rows, "eg+delta", split)["amviou"]
+            .as_f64()
+            .unwrap();
+        println!("{split}: skinning {skin:.2} eg {eg:.2} eg+delta {delta:.2}");
+        // At tiny's 64² the garment moves less than a pixel from skinning (1.7 cm at ~3 cm
+        // per pixel), so there is nothing for EGNet to win here; the acceptance that it beats
+        // skinning is `demo_preset_acceptance` (ignored: minutes). Here: it does no harm.
+        assert!(eg > skin - 1.5, "{split}: eg {eg} vs skinning {skin}");
+        assert!(delta > eg - 1.5, "{split}: eg+delta {delta} vs eg {eg}");
+    }
+}

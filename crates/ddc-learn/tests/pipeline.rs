@@ -87,7 +87,7 @@ fn stages_resume_bit_identically_and_evaluate_against_ground_truth() {
                 .collect();
             let want: &[&str] = match stage {
                 "light" => &["lighting"],
-                _ => &["chroma", "laplacian", "silhouette"],
+                _ => &["chroma", "displacement", "laplacian", "silhouette"],
             };
             assert_eq!(names, want, "{stage} logs each loss term");
             let uninterrupted = losses(&run, stage);

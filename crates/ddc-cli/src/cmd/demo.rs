@@ -19,6 +19,9 @@ pub struct Args {
     /// Replace an earlier demo in --out.
     #[arg(long)]
     overwrite: bool,
+    /// Print the evaluation as JSON (as `ddc eval --json`) instead of the table.
+    #[arg(long)]
+    json: bool,
 }
 
 pub fn run(args: &Args) -> Result<()> {
@@ -59,6 +62,6 @@ pub fn run(args: &Args) -> Result<()> {
     }
     eprintln!("== evaluating");
     let rows = eval::evaluate(&run_dir, &capture, 2)?;
-    eval::print_rows(&rows, false);
+    eval::print_rows(&rows, args.json);
     Ok(())
 }

@@ -21,6 +21,8 @@ use std::path::Path;
 /// near zero (`output_gain = 1e-3`), so training starts at V_fi ≈ V_co, as stage `eg` starts
 /// at skinning.
 pub fn delta_config(config: &TrainConfig) -> DeltaConfig {
+    // The config's chroma weight is the paper's, for 0–255 colours; ours are 0–1.
+    const CHROMA_SCALE: f64 = 255.0 * 255.0;
     let w = &config.deltanet.weights;
     DeltaConfig {
         net: SagcnConfig {
@@ -28,9 +30,10 @@ pub fn delta_config(config: &TrainConfig) -> DeltaConfig {
             ..SagcnConfig::deltanet(2)
         },
         learning_rate: config.deltanet.lr,
-        chroma_weight: w.chroma as f32,
+        chroma_weight: (w.chroma * CHROMA_SCALE) as f32,
         silhouette_weight: w.silhouette as f32,
         laplacian_weight: w.laplacian as f32,
+        displacement_weight: w.displacement as f32,
         ..DeltaConfig::default()
     }
 }
@@ -130,6 +133,7 @@ pub fn train_delta(
                 ("chroma", l.chroma),
                 ("silhouette", l.silhouette),
                 ("laplacian", l.laplacian),
+                ("displacement", l.displacement),
             ],
         })
     };

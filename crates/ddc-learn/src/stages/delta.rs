@@ -50,6 +50,12 @@ pub struct DeltaConfig {
     pub silhouette_weight: f32,
     /// Weight of the Laplacian loss.
     pub laplacian_weight: f32,
+    /// Weight of the displacement penalty `Σ_i ‖d_i‖²` (metres², canonical space; not in the
+    /// paper, default 0). The Laplacian loss is blind to smooth offsets, and a vertex that is
+    /// rarely on a silhouette rim (inside the thighs, under the arms) is then held by nothing
+    /// but the chroma term: with 8 cameras per step at 128², DeltaNet moved such regions by
+    /// decimetres. A small pull towards V_co keeps them where stage `eg` put them.
+    pub displacement_weight: f32,
     /// Pose with LBS instead of DQS.
     pub linear_skinning: bool,
     /// Depth tolerance of the boundary-vertex test, metres.
@@ -67,6 +73,7 @@ impl Default for DeltaConfig {
             chroma_weight: 0.03775,
             silhouette_weight: 500.0,
             laplacian_weight: 1e5,
+            displacement_weight: 0.0,
             linear_skinning: false,
             boundary_depth_eps: BoundaryOptions::default().depth_eps,
             rho_min_cos: SilhouetteOptions::default().min_cos,
@@ -122,6 +129,8 @@ pub struct DeltaLosses {
     pub chroma: f32,
     /// L_sil, both directions.
     pub silhouette: f32,
+    /// `Σ_i ‖d_i‖²` (metres²).
+    pub displacement: f32,
     /// L_lap.
     pub laplacian: f32,
     /// Covered pixels over all views.
@@ -253,7 +262,8 @@ impl StageDelta {
         );
         let pose = self.pose(samples)?;
         let coarse = self.model.forward(a.clone(), t.clone(), None, &pose)?;
-        let fine = self.model.forward(a, t, Some(d), &pose)?;
+        let fine = self.model.forward(a, t, Some(d.clone()), &pose)?;
+        let disp = d.square().sum();
         let eg_views: Vec<EgView<'_>> = batch
             .views
             .iter()
@@ -300,16 +310,18 @@ impl StageDelta {
         let chroma = chroma_loss(rendered, target)?;
         let lap = self.laplacian.loss(fine, coarse)?;
         let per = 1.0 / b as f32;
-        let (chroma, sil, lap) = (chroma * per, sil * per, lap * per);
+        let (chroma, sil, lap, disp) = (chroma * per, sil * per, lap * per, disp * per);
         let c = &self.config;
         let total = chroma.clone() * c.chroma_weight
             + sil.clone() * c.silhouette_weight
-            + lap.clone() * c.laplacian_weight;
+            + lap.clone() * c.laplacian_weight
+            + disp.clone() * c.displacement_weight;
         let losses = DeltaLosses {
             total: scalar(&total)?,
             chroma: scalar(&chroma)?,
             silhouette: scalar(&sil)?,
             laplacian: scalar(&lap)?,
+            displacement: scalar(&disp)?,
             pixels,
         };
         if !losses.total.is_finite() {

@@ -114,12 +114,27 @@ pub struct LightingWeights {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DeltanetWeights {
-    /// Chroma term (paper 0.03775).
+    /// Chroma term (paper 0.03775), for colours on the paper's 0–255 scale: the images are
+    /// 0–1 here, so the stage multiplies it by 255² (at 0.03775 on 0–1 colours the term was
+    /// ~1e-5 of the loss and a chroma-trained DeltaNet no better than a silhouette-only one).
     pub chroma: f64,
     /// Silhouette term (paper 500).
     pub silhouette: f64,
     /// Laplacian term (paper 100000).
     pub laplacian: f64,
+    /// Displacement penalty Σ‖d_i‖² in metres² (not in the paper: 0 in `paper`; see
+    /// `DeltaConfig::displacement_weight`).
+    #[serde(default)]
+    pub displacement: f64,
+}
+
+/// The DeltaNet weights of the CPU presets: the paper's plus the displacement penalty (see
+/// `DeltaConfig::displacement_weight`), which the sparse camera sampling of 2 cores needs.
+fn cpu_delta(paper: DeltanetWeights) -> DeltanetWeights {
+    DeltanetWeights {
+        displacement: 1e6,
+        ..paper
+    }
 }
 
 /// TexNet loss weights.
@@ -167,6 +182,7 @@ impl TrainConfig {
             chroma: 0.03775,
             silhouette: 500.0,
             laplacian: 1e5,
+            displacement: 0.0,
         };
         let tx = TexnetWeights { photometric: 1.0 };
         let (res, cams, every, lr) = match preset {
@@ -178,17 +194,22 @@ impl TrainConfig {
             Preset::Tiny => (
                 stage(50, 2, lr, eg),
                 stage(20, 2, lr, li),
-                stage(50, 2, lr, de),
+                stage(50, 2, 1e-4, cpu_delta(de.clone())),
                 stage(20, 2, lr, tx),
             ),
             // EGNet: 2400 steps of 2 frames × 8 cameras at lr 3e-4 (measured on the demo
             // capture: test-motion AMVIoU 93.9 % against skinning's 93.2 %; at lr 1e-3 or with
             // 4 cameras per step it gains less, and 3000 × 8 frames × 12 cameras would take
             // about an hour on 2 cores).
+            // Lighting: 200 steps reach the loss 500 do (418 vs 428). DeltaNet: 600 steps of
+            // 2 frames at lr 1e-4 with the displacement penalty (measured at 300 steps:
+            // test-motion AMVIoU 93.97–94.23 % against eg's 93.98–94.22 %, static-texture MSE
+            // 1681 against 1700 for a silhouette-only DeltaNet; without the penalty and at
+            // lr 1e-3 DeltaNet moved vertices by 5–8 cm and lost 0.5 points).
             Preset::Demo => (
                 stage(2400, 2, 3e-4, eg),
-                stage(500, 4, lr, li),
-                stage(2000, 4, lr, de),
+                stage(200, 4, lr, li),
+                stage(600, 2, 1e-4, cpu_delta(de.clone())),
                 stage(1000, 4, lr, tx),
             ),
             Preset::Paper => (
@@ -274,7 +295,7 @@ impl TrainConfig {
                 self.deltanet.lr,
                 {
                     let d = &self.deltanet.weights;
-                    w(&[d.chroma, d.silhouette, d.laplacian])
+                    w(&[d.chroma, d.silhouette, d.laplacian, d.displacement])
                 },
             ),
             (
