@@ -46,7 +46,7 @@ pub const GOAL_FPS: f64 = 300.0;
 
 impl Default for GeometryBenchConfig {
     /// Paper scale: 5,552 vertices, ~500 nodes; 3 rounds of 100 frames, 10 burn frames,
-    /// batches of 8 frames.
+    /// batches of 16 frames.
     fn default() -> Self {
         let p = SynthSpec::paper();
         Self {
@@ -57,7 +57,7 @@ impl Default for GeometryBenchConfig {
             rounds: 3,
             burn_frames: 10,
             bandwidth_mib: 512,
-            batch: 8,
+            batch: 16,
         }
     }
 }

@@ -385,12 +385,23 @@ fn batched_frames_equal_single_frames() {
 /// `run_batch` on node-major samples equals `run` on each sample.
 #[test]
 fn plain_batch_equals_single_samples() {
+    batch_equals_single_samples(3, Precision::F32);
+}
+
+/// The same above the kernels' row blocks (16 samples per product pass, 8 per neighbour
+/// sum) and with bf16 weights.
+#[test]
+fn plain_large_batch_equals_single_samples() {
+    batch_equals_single_samples(19, Precision::F32);
+    batch_equals_single_samples(19, Precision::Bf16);
+}
+
+fn batch_equals_single_samples(batch: usize, precision: Precision) {
     let c = synth::character(SPEC).expect("character");
     let (eg, d) = nets(&c);
     let device = Device::flex();
     for net in [&eg, &d] {
         let (n, hi, ho) = (net.num_nodes(), net.config().input, net.config().output);
-        let batch = 3;
         let samples: Vec<Vec<f32>> = (0..batch)
             .map(|_| {
                 data(Tensor::<2>::random(
@@ -407,7 +418,7 @@ fn plain_batch_equals_single_samples() {
                 packed[at..at + hi].copy_from_slice(&s[l * hi..(l + 1) * hi]);
             }
         }
-        let mut plain = PlainSagcn::from_module(net, Precision::F32)
+        let mut plain = PlainSagcn::from_module(net, precision)
             .expect("plain")
             .with_batch_capacity(batch);
         let got = plain.run_batch(&packed, batch).expect("batch").to_vec();

@@ -21,7 +21,7 @@ enum Which {
         json: bool,
     },
     /// Geometry runtime frames/s at paper scale (~5.5k vertices, ~500 nodes): plain f32,
-    /// bf16 weights, batches of 8 frames (offline), the same networks through burn, and the
+    /// bf16 weights, batches of 16 frames (offline), the same networks through burn, and the
     /// memory-bandwidth floor.
     Geometry {
         #[arg(long)]

@@ -4,7 +4,18 @@
 
 use ddc_learn::sagc::SagcGraph;
 
-use super::simd::{self, Elem, PreAct};
+#[cfg(target_arch = "x86_64")]
+use super::avx512;
+use super::simd::{self, Bf16, Elem, PreAct};
+
+/// A stored weight type every kernel handles.
+#[cfg(target_arch = "x86_64")]
+pub(crate) trait Weight: Elem + avx512::Load16 {}
+/// A stored weight type every kernel handles.
+#[cfg(not(target_arch = "x86_64"))]
+pub(crate) trait Weight: Elem {}
+impl Weight for f32 {}
+impl Weight for Bf16 {}
 
 /// The instruction set the loops were compiled for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -114,7 +125,7 @@ mix_variant!(mix_avx512, "avx512f,avx512vl,avx512bw,avx2,fma");
 
 /// [`simd::product`] with the best available instruction set.
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn product<W: Elem>(
+pub(crate) fn product<W: Weight>(
     isa: Isa,
     first: usize,
     fin: usize,
@@ -140,6 +151,10 @@ pub(crate) fn product<W: Elem>(
                 fout,
                 product_avx2[W](first, fin, fout, batch, x, w, pre, h)
             )
+        },
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 if fin == 16 && fout == 16 => unsafe {
+            avx512::product16(first, batch, x, w, pre, h)
         },
         #[cfg(target_arch = "x86_64")]
         Isa::Avx512 => unsafe {
@@ -174,6 +189,8 @@ pub(crate) fn mix(
         Isa::Avx2 => unsafe {
             specialised!(16, fout, mix_avx2 [] (first, fout, batch, graph, bias, h, y, add))
         },
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 if fout == 16 => unsafe { avx512::mix16(first, batch, graph, bias, h, y, add) },
         #[cfg(target_arch = "x86_64")]
         Isa::Avx512 => unsafe {
             specialised!(16, fout, mix_avx512 [] (first, fout, batch, graph, bias, h, y, add))

@@ -10,6 +10,8 @@
 //! frames ([`PlainSagcn::run_batch`], activations node-major `[N, B, H]`) reads them once for
 //! all B.
 
+#[cfg(target_arch = "x86_64")]
+mod avx512;
 mod isa;
 pub(crate) mod simd;
 

@@ -1,0 +1,56 @@
+//! Batched geometry throughput at paper scale: `cargo run --release -p ddc-runtime --example
+//! batched -- [batch] [frames]` prints frames/s and per-frame stage times.
+
+use std::time::Instant;
+
+use burn::tensor::Device;
+use ddc_learn::nets::{Sagcn, SagcnConfig};
+use ddc_runtime::runtime::{deltanet_adjacency, egnet_adjacency, NetSource, RuntimeOptions};
+use ddc_runtime::synth::{self, SynthSpec};
+use ddc_runtime::GeometryRuntime;
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let mut args = std::env::args().skip(1);
+    let batch: usize = args.next().map_or(Ok(8), |a| a.parse())?;
+    let frames: usize = args.next().map_or(Ok(160), |a| a.parse())?;
+    let character = synth::character(SynthSpec::paper())?;
+    let device = Device::flex();
+    let egnet = Sagcn::from_adjacency(
+        &SagcnConfig::egnet(2),
+        &egnet_adjacency(&character),
+        &device,
+    )?;
+    let deltanet = Sagcn::from_adjacency(
+        &SagcnConfig::deltanet(2),
+        &deltanet_adjacency(&character)?,
+        &device,
+    )?;
+    let motion = synth::walk(frames + batch + 8);
+    let mut rt = GeometryRuntime::new(
+        character,
+        NetSource::Module(&egnet),
+        Some(NetSource::Module(&deltanet)),
+        RuntimeOptions::default(),
+    )?
+    .with_batch_capacity(batch);
+    rt.frames(&motion, 0, batch)?;
+    for _ in 0..3 {
+        rt.reset_stage_times();
+        let t = Instant::now();
+        let calls = frames.div_ceil(batch);
+        for i in 0..calls {
+            rt.frames(&motion, i * batch % frames.max(1), batch)?;
+        }
+        let s = rt.stage_times();
+        let per = |d: std::time::Duration| d.as_secs_f64() * 1e3 / s.frames as f64;
+        println!(
+            "B={batch}: {:.1} fps  inputs {:.3} egnet {:.3} deltanet {:.3} pose {:.3} ms/frame",
+            (calls * batch) as f64 / t.elapsed().as_secs_f64(),
+            per(s.inputs),
+            per(s.egnet),
+            per(s.deltanet),
+            per(s.pose)
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,242 @@
+//! Register-blocked AVX-512 kernels for the 16 → 16 SAGC layers that make up almost all of
+//! the work (any batch size, B = 1 included, so that a batch gives bit-identical rows to
+//! single frames):
+//!
+//! * product: node l's 16×16 kernel is loaded once into 16 zmm registers; for each of its B
+//!   input rows the pre-activation ELU(x·scale + shift) is applied once (one vector), spilled
+//!   to a 64-byte stack slot and each element broadcast into two independent FMA chains.
+//! * mix: for output node k the B rows are processed 8 at a time, each with 2 partial sums
+//!   over alternate neighbours (16 accumulators in registers), streaming each neighbour's
+//!   contiguous `[B, 16]` block.
+
+#![allow(unsafe_op_in_unsafe_fn)]
+
+use std::arch::x86_64::*;
+
+use ddc_learn::sagc::SagcGraph;
+
+use super::simd::{Bf16, PreAct};
+
+/// A stored weight type the kernel can widen 16 at a time.
+pub(crate) trait Load16: Copy {
+    /// Loads 16 consecutive weights at `p` as f32.
+    ///
+    /// # Safety
+    /// `p .. p + 16` must be readable and AVX-512F available.
+    unsafe fn load16(p: *const Self) -> __m512;
+}
+
+impl Load16 for f32 {
+    #[inline(always)]
+    unsafe fn load16(p: *const f32) -> __m512 {
+        _mm512_loadu_ps(p)
+    }
+}
+
+impl Load16 for Bf16 {
+    #[inline(always)]
+    unsafe fn load16(p: *const Bf16) -> __m512 {
+        let raw = _mm256_loadu_si256(p as *const __m256i);
+        _mm512_castsi512_ps(_mm512_slli_epi32(_mm512_cvtepu16_epi32(raw), 16))
+    }
+}
+
+/// e^x for x ≤ 0, 16 lanes: the polynomial of [`super::simd::exp_nonpositive`].
+#[inline(always)]
+unsafe fn exp_nonpositive(x: __m512) -> __m512 {
+    let x = _mm512_min_ps(_mm512_max_ps(x, _mm512_set1_ps(-87.0)), _mm512_setzero_ps());
+    let n = _mm512_roundscale_ps(
+        _mm512_fmadd_ps(
+            x,
+            _mm512_set1_ps(std::f32::consts::LOG2_E),
+            _mm512_set1_ps(0.5),
+        ),
+        _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC,
+    );
+    let r = _mm512_fnmadd_ps(n, _mm512_set1_ps(0.693_359_4), x);
+    let r = _mm512_fnmadd_ps(n, _mm512_set1_ps(-2.121_944_4e-4), r);
+    let mut p = _mm512_set1_ps(1.987_569_1e-4);
+    p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(1.398_199_9e-3));
+    p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(8.333_452e-3));
+    p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(4.166_579_6e-2));
+    p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(1.666_666_5e-1));
+    p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(5e-1));
+    let y = _mm512_fmadd_ps(
+        _mm512_mul_ps(p, r),
+        r,
+        _mm512_add_ps(r, _mm512_set1_ps(1.0)),
+    );
+    let e = _mm512_slli_epi32(
+        _mm512_add_epi32(_mm512_cvtps_epi32(n), _mm512_set1_epi32(127)),
+        23,
+    );
+    _mm512_mul_ps(y, _mm512_castsi512_ps(e))
+}
+
+/// h[r, b] = K_lᵀ pre(x[l, b]) for the nodes l = `first + r` of `h: [rows, B, 16]`, with
+/// 16 input and 16 output features.
+///
+/// # Safety
+/// AVX-512F must be available; `x` holds `[N, B, 16]`, `w` `[N, 16, 16]` for every node
+/// touched.
+#[target_feature(enable = "avx512f,avx512vl,avx512bw,avx2,fma")]
+pub(crate) unsafe fn product16<W: Load16>(
+    first: usize,
+    batch: usize,
+    x: &[f32],
+    w: &[W],
+    pre: Option<&PreAct>,
+    h: &mut [f32],
+) {
+    let rows = h.len() / (16 * batch);
+    assert!(x.len() >= (first + rows) * batch * 16 && w.len() >= (first + rows) * 256);
+    let (scale, shift, alpha, elu) = match pre {
+        Some(p) => {
+            let (s, t) = match &p.norm {
+                Some((s, t)) => (_mm512_loadu_ps(s.as_ptr()), _mm512_loadu_ps(t.as_ptr())),
+                None => (_mm512_set1_ps(1.0), _mm512_setzero_ps()),
+            };
+            (s, t, _mm512_set1_ps(p.alpha), true)
+        }
+        None => (
+            _mm512_set1_ps(1.0),
+            _mm512_setzero_ps(),
+            _mm512_setzero_ps(),
+            false,
+        ),
+    };
+    // Pre-activated rows of up to `CHUNK` samples: written by one loop, broadcast from memory
+    // by the next (vbroadcastss is a load; broadcasting from a register would be two shuffles
+    // on the one shuffle port).
+    const CHUNK: usize = 16;
+    let mut t = [0f32; CHUNK * 16];
+    let tp = t.as_mut_ptr();
+    let xp = x.as_ptr();
+    let hp = h.as_mut_ptr();
+    for r in 0..rows {
+        let l = first + r;
+        let wp = w.as_ptr().add(l * 256);
+        for b0 in (0..batch).step_by(CHUNK) {
+            let c = CHUNK.min(batch - b0);
+            for b in 0..c {
+                let mut v = _mm512_loadu_ps(xp.add((l * batch + b0 + b) * 16));
+                if elu {
+                    v = _mm512_fmadd_ps(v, scale, shift);
+                    let e = _mm512_mul_ps(
+                        alpha,
+                        _mm512_sub_ps(exp_nonpositive(v), _mm512_set1_ps(1.0)),
+                    );
+                    let pos = _mm512_cmp_ps_mask(v, _mm512_setzero_ps(), _CMP_GT_OQ);
+                    v = _mm512_mask_blend_ps(pos, e, v);
+                }
+                _mm512_storeu_ps(tp.add(b * 16), v);
+            }
+            // Keeps the compiler from forwarding the stores into register shuffles.
+            std::arch::asm!("/* {0} */", in(reg) tp, options(nostack, preserves_flags));
+            let k: [__m512; 16] = std::array::from_fn(|i| W::load16(wp.add(i * 16)));
+            for b in 0..c {
+                let tb = tp.add(b * 16) as *const f32;
+                let mut a0 = _mm512_mul_ps(_mm512_set1_ps(*tb), k[0]);
+                let mut a1 = _mm512_mul_ps(_mm512_set1_ps(*tb.add(1)), k[1]);
+                for i in (2..16).step_by(2) {
+                    a0 = _mm512_fmadd_ps(_mm512_set1_ps(*tb.add(i)), k[i], a0);
+                    a1 = _mm512_fmadd_ps(_mm512_set1_ps(*tb.add(i + 1)), k[i + 1], a1);
+                }
+                _mm512_storeu_ps(hp.add((r * batch + b0 + b) * 16), _mm512_add_ps(a0, a1));
+            }
+        }
+    }
+}
+
+/// Rows `j0 .. j0 + R` (R ≤ 8) of output node k, each with two partial sums over alternate
+/// neighbours (16 accumulators in registers at R = 8).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+unsafe fn mix_rows<const R: usize>(
+    nb: &[u32],
+    a: &[f32],
+    width: usize,
+    j0: usize,
+    h: *const f32,
+    bias: __m512,
+    y: *mut f32,
+    add: bool,
+) {
+    let mut acc = [[_mm512_setzero_ps(); 2]; R];
+    let h = h.add(j0 * 16);
+    let pairs = nb.len() / 2;
+    for q in 0..pairs {
+        let (l0, l1) = (*nb.get_unchecked(2 * q), *nb.get_unchecked(2 * q + 1));
+        let s0 = _mm512_set1_ps(*a.get_unchecked(2 * q));
+        let s1 = _mm512_set1_ps(*a.get_unchecked(2 * q + 1));
+        let h0 = h.add(l0 as usize * width);
+        let h1 = h.add(l1 as usize * width);
+        for (j, accj) in acc.iter_mut().enumerate() {
+            accj[0] = _mm512_fmadd_ps(s0, _mm512_loadu_ps(h0.add(j * 16)), accj[0]);
+            accj[1] = _mm512_fmadd_ps(s1, _mm512_loadu_ps(h1.add(j * 16)), accj[1]);
+        }
+    }
+    if nb.len() % 2 == 1 {
+        let q = nb.len() - 1;
+        let s0 = _mm512_set1_ps(*a.get_unchecked(q));
+        let h0 = h.add(*nb.get_unchecked(q) as usize * width);
+        for (j, accj) in acc.iter_mut().enumerate() {
+            accj[0] = _mm512_fmadd_ps(s0, _mm512_loadu_ps(h0.add(j * 16)), accj[0]);
+        }
+    }
+    for (j, [a0, a1]) in acc.iter().enumerate() {
+        let s = _mm512_add_ps(*a0, *a1);
+        let yp = y.add((j0 + j) * 16);
+        let o = if add {
+            _mm512_add_ps(_mm512_add_ps(_mm512_loadu_ps(yp), bias), s)
+        } else {
+            _mm512_add_ps(bias, s)
+        };
+        _mm512_storeu_ps(yp, o);
+    }
+}
+
+/// y[r, b] (=, or += when `add`) b_k + Σ_l a_kl h[l, b] for the nodes k = `first + r` of
+/// `y: [rows, B, 16]`.
+///
+/// # Safety
+/// AVX-512F must be available; `h` holds `[N, B, 16]` for every neighbour index of the graph.
+#[target_feature(enable = "avx512f,avx512vl,avx512bw,avx2,fma")]
+#[allow(clippy::too_many_arguments)]
+pub(crate) unsafe fn mix16(
+    first: usize,
+    batch: usize,
+    graph: &SagcGraph,
+    bias: &[f32],
+    h: &[f32],
+    y: &mut [f32],
+    add: bool,
+) {
+    let width = 16 * batch;
+    let rows = y.len() / width;
+    let n = graph.num_nodes();
+    assert!(h.len() >= n * width && bias.len() >= (first + rows) * 16);
+    for r in 0..rows {
+        let k = first + r;
+        let (nb, a) = graph.row(k);
+        assert!(nb.iter().all(|&l| (l as usize) < n) && a.len() == nb.len());
+        let b = _mm512_loadu_ps(bias.as_ptr().add(k * 16));
+        let yk = y.as_mut_ptr().add(r * width);
+        let hp = h.as_ptr();
+        let mut j0 = 0;
+        while j0 + 8 <= batch {
+            mix_rows::<8>(nb, a, width, j0, hp, b, yk, add);
+            j0 += 8;
+        }
+        match batch - j0 {
+            7 => mix_rows::<7>(nb, a, width, j0, hp, b, yk, add),
+            6 => mix_rows::<6>(nb, a, width, j0, hp, b, yk, add),
+            5 => mix_rows::<5>(nb, a, width, j0, hp, b, yk, add),
+            4 => mix_rows::<4>(nb, a, width, j0, hp, b, yk, add),
+            3 => mix_rows::<3>(nb, a, width, j0, hp, b, yk, add),
+            2 => mix_rows::<2>(nb, a, width, j0, hp, b, yk, add),
+            1 => mix_rows::<1>(nb, a, width, j0, hp, b, yk, add),
+            _ => {}
+        }
+    }
+}
