@@ -69,6 +69,10 @@ fn stages_resume_bit_identically_and_evaluate_against_ground_truth() {
         assert!(train_light(&data, &run, &mut quiet).is_err());
         let eg = train_eg(&data, &run, &mut quiet).unwrap();
         assert_eq!(eg.steps_run, 4);
+        let uninterrupted = losses(&run, "eg");
+        crash_after_step_3(&run, "eg");
+        assert_eq!(train_eg(&data, &run, &mut quiet).unwrap().steps_run, 1);
+        assert_eq!(losses(&run, "eg"), uninterrupted, "eg resumed losses");
         assert!(
             train_delta(&data, &run, &mut quiet).is_err(),
             "no lighting yet"
