@@ -73,12 +73,88 @@ unsafe fn exp_nonpositive(x: __m512) -> __m512 {
     _mm512_mul_ps(y, _mm512_castsi512_ps(e))
 }
 
+/// The pre-activation of a layer's input in registers.
+#[derive(Clone, Copy)]
+struct Pre {
+    scale: __m512,
+    shift: __m512,
+    alpha: __m512,
+    elu: bool,
+}
+
+impl Pre {
+    #[inline(always)]
+    unsafe fn new(pre: Option<&PreAct>) -> Pre {
+        match pre {
+            Some(p) => {
+                let (scale, shift) = match &p.norm {
+                    Some((s, t)) => {
+                        assert!(s.len() >= 16 && t.len() >= 16);
+                        (_mm512_loadu_ps(s.as_ptr()), _mm512_loadu_ps(t.as_ptr()))
+                    }
+                    None => (_mm512_set1_ps(1.0), _mm512_setzero_ps()),
+                };
+                Pre {
+                    scale,
+                    shift,
+                    alpha: _mm512_set1_ps(p.alpha),
+                    elu: true,
+                }
+            }
+            None => Pre {
+                scale: _mm512_set1_ps(1.0),
+                shift: _mm512_setzero_ps(),
+                alpha: _mm512_setzero_ps(),
+                elu: false,
+            },
+        }
+    }
+
+    /// ELU(v·scale + shift), or v without a pre-activation.
+    #[inline(always)]
+    unsafe fn apply(&self, v: __m512) -> __m512 {
+        if !self.elu {
+            return v;
+        }
+        let v = _mm512_fmadd_ps(v, self.scale, self.shift);
+        let e = _mm512_mul_ps(
+            self.alpha,
+            _mm512_sub_ps(exp_nonpositive(v), _mm512_set1_ps(1.0)),
+        );
+        let pos = _mm512_cmp_ps_mask(v, _mm512_setzero_ps(), _CMP_GT_OQ);
+        _mm512_mask_blend_ps(pos, e, v)
+    }
+}
+
+/// Pre-activated rows of up to `CHUNK` samples live in a stack scratch: written by one loop,
+/// broadcast from memory by the next (vbroadcastss is a load; broadcasting from a register
+/// would be two shuffles on the one shuffle port).
+const CHUNK: usize = 16;
+
+/// `out[b] = Kᵀ t[b]` for the `c ≤ CHUNK` pre-activated rows `t: [c, 16]` and the kernel
+/// `K: [16, 16]` at `wp` (loaded once into 16 registers).
+#[inline(always)]
+unsafe fn kernel_rows<W: Load16>(wp: *const W, tp: *const f32, c: usize, out: *mut f32) {
+    // Keeps the compiler from forwarding the scratch stores into register shuffles.
+    std::arch::asm!("/* {0} */", in(reg) tp, options(nostack, preserves_flags));
+    let k: [__m512; 16] = std::array::from_fn(|i| W::load16(wp.add(i * 16)));
+    for b in 0..c {
+        let tb = tp.add(b * 16);
+        let mut a0 = _mm512_mul_ps(_mm512_set1_ps(*tb), k[0]);
+        let mut a1 = _mm512_mul_ps(_mm512_set1_ps(*tb.add(1)), k[1]);
+        for i in (2..16).step_by(2) {
+            a0 = _mm512_fmadd_ps(_mm512_set1_ps(*tb.add(i)), k[i], a0);
+            a1 = _mm512_fmadd_ps(_mm512_set1_ps(*tb.add(i + 1)), k[i + 1], a1);
+        }
+        _mm512_storeu_ps(out.add(b * 16), _mm512_add_ps(a0, a1));
+    }
+}
+
 /// h[r, b] = K_lᵀ pre(x[l, b]) for the nodes l = `first + r` of `h: [rows, B, 16]`, with
 /// 16 input and 16 output features.
 ///
 /// # Safety
-/// AVX-512F must be available; `x` holds `[N, B, 16]`, `w` `[N, 16, 16]` for every node
-/// touched.
+/// AVX-512F must be available.
 #[target_feature(enable = "avx512f,avx512vl,avx512bw,avx2,fma")]
 pub(crate) unsafe fn product16<W: Load16>(
     first: usize,
@@ -90,66 +166,32 @@ pub(crate) unsafe fn product16<W: Load16>(
 ) {
     let rows = h.len() / (16 * batch);
     assert!(x.len() >= (first + rows) * batch * 16 && w.len() >= (first + rows) * 256);
-    let (scale, shift, alpha, elu) = match pre {
-        Some(p) => {
-            let (s, t) = match &p.norm {
-                Some((s, t)) => (_mm512_loadu_ps(s.as_ptr()), _mm512_loadu_ps(t.as_ptr())),
-                None => (_mm512_set1_ps(1.0), _mm512_setzero_ps()),
-            };
-            (s, t, _mm512_set1_ps(p.alpha), true)
-        }
-        None => (
-            _mm512_set1_ps(1.0),
-            _mm512_setzero_ps(),
-            _mm512_setzero_ps(),
-            false,
-        ),
-    };
-    // Pre-activated rows of up to `CHUNK` samples: written by one loop, broadcast from memory
-    // by the next (vbroadcastss is a load; broadcasting from a register would be two shuffles
-    // on the one shuffle port).
-    const CHUNK: usize = 16;
+    let pre = Pre::new(pre);
     let mut t = [0f32; CHUNK * 16];
     let tp = t.as_mut_ptr();
     let xp = x.as_ptr();
     let hp = h.as_mut_ptr();
     for r in 0..rows {
         let l = first + r;
-        let wp = w.as_ptr().add(l * 256);
         for b0 in (0..batch).step_by(CHUNK) {
             let c = CHUNK.min(batch - b0);
             for b in 0..c {
-                let mut v = _mm512_loadu_ps(xp.add((l * batch + b0 + b) * 16));
-                if elu {
-                    v = _mm512_fmadd_ps(v, scale, shift);
-                    let e = _mm512_mul_ps(
-                        alpha,
-                        _mm512_sub_ps(exp_nonpositive(v), _mm512_set1_ps(1.0)),
-                    );
-                    let pos = _mm512_cmp_ps_mask(v, _mm512_setzero_ps(), _CMP_GT_OQ);
-                    v = _mm512_mask_blend_ps(pos, e, v);
-                }
-                _mm512_storeu_ps(tp.add(b * 16), v);
+                let v = _mm512_loadu_ps(xp.add((l * batch + b0 + b) * 16));
+                _mm512_storeu_ps(tp.add(b * 16), pre.apply(v));
             }
-            // Keeps the compiler from forwarding the stores into register shuffles.
-            std::arch::asm!("/* {0} */", in(reg) tp, options(nostack, preserves_flags));
-            let k: [__m512; 16] = std::array::from_fn(|i| W::load16(wp.add(i * 16)));
-            for b in 0..c {
-                let tb = tp.add(b * 16) as *const f32;
-                let mut a0 = _mm512_mul_ps(_mm512_set1_ps(*tb), k[0]);
-                let mut a1 = _mm512_mul_ps(_mm512_set1_ps(*tb.add(1)), k[1]);
-                for i in (2..16).step_by(2) {
-                    a0 = _mm512_fmadd_ps(_mm512_set1_ps(*tb.add(i)), k[i], a0);
-                    a1 = _mm512_fmadd_ps(_mm512_set1_ps(*tb.add(i + 1)), k[i + 1], a1);
-                }
-                _mm512_storeu_ps(hp.add((r * batch + b0 + b) * 16), _mm512_add_ps(a0, a1));
-            }
+            kernel_rows(
+                w.as_ptr().add(l * 256),
+                tp,
+                c,
+                hp.add((r * batch + b0) * 16),
+            );
         }
     }
 }
 
 /// Rows `j0 .. j0 + R` (R ≤ 8) of output node k, each with two partial sums over alternate
-/// neighbours (16 accumulators in registers at R = 8).
+/// neighbours (16 accumulators in registers at R = 8): stored to `y` when `store`, and
+/// pre-activated for the next layer into `next: [R, 16]` when given.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 unsafe fn mix_rows<const R: usize>(
@@ -161,6 +203,8 @@ unsafe fn mix_rows<const R: usize>(
     bias: __m512,
     y: *mut f32,
     add: bool,
+    store: bool,
+    next: Option<(&Pre, *mut f32)>,
 ) {
     let mut acc = [[_mm512_setzero_ps(); 2]; R];
     let h = h.add(j0 * 16);
@@ -192,18 +236,33 @@ unsafe fn mix_rows<const R: usize>(
         } else {
             _mm512_add_ps(bias, s)
         };
-        _mm512_storeu_ps(yp, o);
+        if store {
+            _mm512_storeu_ps(yp, o);
+        }
+        if let Some((pre, tp)) = next {
+            _mm512_storeu_ps(tp.add(j * 16), pre.apply(o));
+        }
     }
 }
 
+/// The layer after a neighbour sum, fused into it: its kernels `[N, 16, 16]`, the
+/// pre-activation of its input and its product's output `[rows, B, 16]`.
+pub(crate) struct Next<'a, W> {
+    pub w: &'a [W],
+    pub pre: Option<&'a PreAct>,
+    pub h: &'a mut [f32],
+}
+
 /// y[r, b] (=, or += when `add`) b_k + Σ_l a_kl h[l, b] for the nodes k = `first + r` of
-/// `y: [rows, B, 16]`.
+/// `y: [rows, B, 16]` (not written unless `store`). With `next`, node k's rows then go
+/// straight through the next layer's pre-activation and product (while they are in
+/// registers and its kernel is loaded once): `next.h[r, b] = K'_kᵀ pre'(y[r, b])`.
 ///
 /// # Safety
-/// AVX-512F must be available; `h` holds `[N, B, 16]` for every neighbour index of the graph.
+/// AVX-512F must be available.
 #[target_feature(enable = "avx512f,avx512vl,avx512bw,avx2,fma")]
 #[allow(clippy::too_many_arguments)]
-pub(crate) unsafe fn mix16(
+pub(crate) unsafe fn mix16<W: Load16>(
     first: usize,
     batch: usize,
     graph: &SagcGraph,
@@ -211,32 +270,80 @@ pub(crate) unsafe fn mix16(
     h: &[f32],
     y: &mut [f32],
     add: bool,
+    store: bool,
+    next: Option<Next<'_, W>>,
 ) {
     let width = 16 * batch;
     let rows = y.len() / width;
     let n = graph.num_nodes();
     assert!(h.len() >= n * width && bias.len() >= (first + rows) * 16);
     for r in 0..rows {
-        let k = first + r;
-        let (nb, a) = graph.row(k);
+        let (nb, a) = graph.row(first + r);
         assert!(nb.iter().all(|&l| (l as usize) < n) && a.len() == nb.len());
-        let b = _mm512_loadu_ps(bias.as_ptr().add(k * 16));
-        let yk = y.as_mut_ptr().add(r * width);
-        let hp = h.as_ptr();
-        let mut j0 = 0;
-        while j0 + 8 <= batch {
-            mix_rows::<8>(nb, a, width, j0, hp, b, yk, add);
-            j0 += 8;
+    }
+    let hp = h.as_ptr();
+    let yp = y.as_mut_ptr();
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    unsafe fn rows_of(
+        c: usize,
+        nb: &[u32],
+        a: &[f32],
+        width: usize,
+        j0: usize,
+        h: *const f32,
+        b: __m512,
+        y: *mut f32,
+        add: bool,
+        store: bool,
+        next: Option<(&Pre, *mut f32)>,
+    ) {
+        match c {
+            1 => mix_rows::<1>(nb, a, width, j0, h, b, y, add, store, next),
+            2 => mix_rows::<2>(nb, a, width, j0, h, b, y, add, store, next),
+            3 => mix_rows::<3>(nb, a, width, j0, h, b, y, add, store, next),
+            4 => mix_rows::<4>(nb, a, width, j0, h, b, y, add, store, next),
+            5 => mix_rows::<5>(nb, a, width, j0, h, b, y, add, store, next),
+            6 => mix_rows::<6>(nb, a, width, j0, h, b, y, add, store, next),
+            7 => mix_rows::<7>(nb, a, width, j0, h, b, y, add, store, next),
+            _ => mix_rows::<8>(nb, a, width, j0, h, b, y, add, store, next),
         }
-        match batch - j0 {
-            7 => mix_rows::<7>(nb, a, width, j0, hp, b, yk, add),
-            6 => mix_rows::<6>(nb, a, width, j0, hp, b, yk, add),
-            5 => mix_rows::<5>(nb, a, width, j0, hp, b, yk, add),
-            4 => mix_rows::<4>(nb, a, width, j0, hp, b, yk, add),
-            3 => mix_rows::<3>(nb, a, width, j0, hp, b, yk, add),
-            2 => mix_rows::<2>(nb, a, width, j0, hp, b, yk, add),
-            1 => mix_rows::<1>(nb, a, width, j0, hp, b, yk, add),
-            _ => {}
+    }
+    match next {
+        None => {
+            // One block of 8 sample rows over all the nodes, then the next: consecutive nodes
+            // share most neighbours, so their half-blocks are still in L1.
+            for j0 in (0..batch).step_by(8) {
+                for r in 0..rows {
+                    let k = first + r;
+                    let (nb, a) = graph.row(k);
+                    let b = _mm512_loadu_ps(bias.as_ptr().add(k * 16));
+                    let yk = yp.add(r * width);
+                    rows_of(batch - j0, nb, a, width, j0, hp, b, yk, add, store, None);
+                }
+            }
+        }
+        Some(next) => {
+            assert!(next.w.len() >= (first + rows) * 256 && next.h.len() >= rows * width);
+            let pre = Pre::new(next.pre);
+            let mut t = [0f32; CHUNK * 16];
+            let tp = t.as_mut_ptr();
+            let hn = next.h.as_mut_ptr();
+            for r in 0..rows {
+                let k = first + r;
+                let (nb, a) = graph.row(k);
+                let b = _mm512_loadu_ps(bias.as_ptr().add(k * 16));
+                let yk = yp.add(r * width);
+                for b0 in (0..batch).step_by(CHUNK) {
+                    let c = CHUNK.min(batch - b0);
+                    for j0 in (b0..b0 + c).step_by(8) {
+                        let tj = Some((&pre, tp.add((j0 - b0) * 16)));
+                        rows_of(b0 + c - j0, nb, a, width, j0, hp, b, yk, add, store, tj);
+                    }
+                    let out = hn.add((r * batch + b0) * 16);
+                    kernel_rows(next.w.as_ptr().add(k * 256), tp, c, out);
+                }
+            }
         }
     }
 }

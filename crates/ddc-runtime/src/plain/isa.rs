@@ -190,10 +190,50 @@ pub(crate) fn mix(
             specialised!(16, fout, mix_avx2 [] (first, fout, batch, graph, bias, h, y, add))
         },
         #[cfg(target_arch = "x86_64")]
-        Isa::Avx512 if fout == 16 => unsafe { avx512::mix16(first, batch, graph, bias, h, y, add) },
+        Isa::Avx512 if fout == 16 => unsafe {
+            avx512::mix16::<f32>(first, batch, graph, bias, h, y, add, true, None)
+        },
         #[cfg(target_arch = "x86_64")]
         Isa::Avx512 => unsafe {
             specialised!(16, fout, mix_avx512 [] (first, fout, batch, graph, bias, h, y, add))
         },
     }
+}
+
+/// Whether [`mix_product16`] runs on this instruction set.
+pub(crate) fn fused(isa: Isa) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    if isa == Isa::Avx512 {
+        return true;
+    }
+    let _ = isa;
+    false
+}
+
+/// The 16-wide neighbour sum fused with the next 16 → 16 layer's pre-activation and product
+/// (see `avx512::mix16`); only where [`fused`] holds.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn mix_product16<W: Weight>(
+    isa: Isa,
+    first: usize,
+    batch: usize,
+    graph: &SagcGraph,
+    bias: &[f32],
+    h: &[f32],
+    y: &mut [f32],
+    add: bool,
+    store: bool,
+    w: &[W],
+    pre: Option<&PreAct>,
+    hn: &mut [f32],
+) {
+    assert!(fused(isa), "no fused kernel for {}", isa.name());
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: `fused` only holds for AVX-512, which `Isa::detect` checked.
+    unsafe {
+        let next = avx512::Next { w, pre, h: hn };
+        avx512::mix16(first, batch, graph, bias, h, y, add, store, Some(next))
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (first, batch, graph, bias, h, y, add, store, w, pre, hn);
 }

@@ -117,19 +117,98 @@ impl Layer {
         k + self.bias.len() * 4
     }
 
+    /// Whether [`Self::run`] can fuse `next`'s product into this layer's neighbour sum.
+    fn fuses(&self, isa: Isa, next: &Layer) -> bool {
+        isa::fused(isa)
+            && self.fout == 16
+            && self.topology.graph().is_some()
+            && next.fin == 16
+            && next.fout == 16
+            && matches!(
+                (&self.kernels, &next.kernels),
+                (Kernels::F32(_), Kernels::F32(_)) | (Kernels::Bf16(_), Kernels::Bf16(_))
+            )
+    }
+
     /// y (=, or += when `add`) SAGC(pre(x)) for `batch` samples, node-major: `x: [N, B, H]`,
-    /// `h` scratch ≥ `[N, B, H']`, `y: [N, B, H']`.
-    fn run(&self, isa: Isa, batch: usize, x: &[f32], h: &mut [f32], y: &mut [f32], add: bool) {
+    /// `h` scratch ≥ `[N, B, H']`, `y: [N, B, H']`. With `ready`, `h` already holds this
+    /// layer's product (a fused pass computed it) and `x` is not read. With `next` and where
+    /// [`Self::fuses`] holds, the next layer's product of y goes into `next.1` in the same
+    /// pass (y is then only written when `store`) and `true` is returned.
+    #[allow(clippy::too_many_arguments)]
+    fn run(
+        &self,
+        isa: Isa,
+        batch: usize,
+        x: &[f32],
+        h: &mut [f32],
+        ready: bool,
+        y: &mut [f32],
+        add: bool,
+        store: bool,
+        next: Option<(&Layer, &mut [f32])>,
+    ) -> bool {
         let (n, fi, fo) = (self.nodes(), self.fin, self.fout);
         let width = fo * batch;
         let h = &mut h[..n * width];
         let pre = self.pre.as_ref();
-        rows(n, width, fi * width, h, |first, chunk| {
-            match &self.kernels {
-                Kernels::F32(w) => isa::product(isa, first, fi, fo, batch, x, &w[..], pre, chunk),
-                Kernels::Bf16(w) => isa::product(isa, first, fi, fo, batch, x, &w[..], pre, chunk),
-            }
-        });
+        if !ready {
+            rows(n, width, fi * width, h, |first, chunk| {
+                match &self.kernels {
+                    Kernels::F32(w) => {
+                        isa::product(isa, first, fi, fo, batch, x, &w[..], pre, chunk)
+                    }
+                    Kernels::Bf16(w) => {
+                        isa::product(isa, first, fi, fo, batch, x, &w[..], pre, chunk)
+                    }
+                }
+            });
+        }
+        if let Some((nl, hn)) = next.filter(|(nl, _)| self.fuses(isa, nl)) {
+            let graph = self.topology.graph().expect("fused layers are sparse");
+            let h = &*h;
+            let hn = &mut hn[..n * width];
+            let work = (graph.nnz() / n.max(1) + 16) * width;
+            let npre = nl.pre.as_ref();
+            rows2(
+                n,
+                width,
+                work,
+                &mut y[..n * width],
+                hn,
+                |first, yc, hc| match &nl.kernels {
+                    Kernels::F32(w) => isa::mix_product16(
+                        isa,
+                        first,
+                        batch,
+                        graph,
+                        &self.bias,
+                        h,
+                        yc,
+                        add,
+                        store,
+                        &w[..],
+                        npre,
+                        hc,
+                    ),
+                    Kernels::Bf16(w) => isa::mix_product16(
+                        isa,
+                        first,
+                        batch,
+                        graph,
+                        &self.bias,
+                        h,
+                        yc,
+                        add,
+                        store,
+                        &w[..],
+                        npre,
+                        hc,
+                    ),
+                },
+            );
+            return true;
+        }
         match self.topology.graph() {
             Some(graph) => {
                 let h = &*h;
@@ -153,6 +232,7 @@ impl Layer {
                 }
             }
         }
+        false
     }
 }
 
@@ -177,6 +257,27 @@ fn rows(
         .for_each(|(c, chunk)| f(c * per, chunk));
 }
 
+/// [`rows`] over two outputs of the same row width split at the same rows.
+fn rows2(
+    n: usize,
+    width: usize,
+    work: usize,
+    a: &mut [f32],
+    b: &mut [f32],
+    f: impl Fn(usize, &mut [f32], &mut [f32]) + Sync,
+) {
+    let threads = rayon::current_num_threads();
+    if threads <= 1 || n * work < PAR_WORK || width == 0 {
+        f(0, a, b);
+        return;
+    }
+    let per = n.div_ceil(threads * 4).max(16);
+    a.par_chunks_mut(per * width)
+        .zip(b.par_chunks_mut(per * width))
+        .enumerate()
+        .for_each(|(c, (ca, cb))| f(c * per, ca, cb));
+}
+
 /// A SAGCN exported for inference on slices, one sample ([`Self::run`]) or a batch of up to
 /// [`Self::batch_capacity`] samples ([`Self::run_batch`]).
 pub struct PlainSagcn {
@@ -195,6 +296,8 @@ pub struct PlainSagcn {
     stream: Vec<f32>,
     t: Vec<f32>,
     h: Vec<f32>,
+    /// The next layer's product when a pass computes it with the neighbour sum.
+    h2: Vec<f32>,
     out: Vec<f32>,
 }
 
@@ -238,6 +341,7 @@ impl PlainSagcn {
             stream: vec![0.0; nodes * c.hidden],
             t: vec![0.0; nodes * c.hidden],
             h: vec![0.0; nodes * wide],
+            h2: vec![0.0; nodes * wide],
             out: vec![0.0; nodes * c.output],
         })
     }
@@ -255,6 +359,7 @@ impl PlainSagcn {
         self.stream.resize(n * c * self.hidden, 0.0);
         self.t.resize(n * c * self.hidden, 0.0);
         self.h.resize(n * c * wide, 0.0);
+        self.h2.resize(n * c * wide, 0.0);
         self.out.resize(n * c * self.output, 0.0);
         self.capacity = capacity;
         self
@@ -312,27 +417,61 @@ impl PlainSagcn {
         let isa = self.isa;
         let s = &mut self.stream[..nb * self.hidden];
         let t = &mut self.t[..nb * self.hidden];
-        let h = &mut self.h[..];
         let out = &mut self.out[..nb * self.output];
         let b = batch;
-        self.first.run(isa, b, input, h, s, false);
-        for [c1, c2] in &self.before {
-            c1.run(isa, b, s, h, t, false);
-            c2.run(isa, b, t, h, s, true);
+        // The layers in order; each pass may compute the next one's product as well (`ready`:
+        // it is in `h`, the two product buffers swap).
+        let (mut h, mut hn) = (&mut self.h[..], &mut self.h2[..]);
+        fn blocks(v: &[[Layer; 2]]) -> Option<&Layer> {
+            v.first().map(|[c1, _]| c1)
         }
-        if let Some(d) = &self.dense {
-            d.run(isa, b, s, h, t, false);
-            if self.dense_skip {
-                s.iter_mut().zip(t.iter()).for_each(|(a, b)| *a += b);
-            } else {
-                s.copy_from_slice(t);
+        // The layer that reads the stream after the blocks `rest` (dense block, else the
+        // output layer).
+        let after_dense = blocks(&self.after).unwrap_or(&self.last);
+        let after_before = self.dense.as_ref().unwrap_or(after_dense);
+        let mut ready = self.first.run(
+            isa,
+            b,
+            input,
+            h,
+            false,
+            s,
+            false,
+            true,
+            Some((blocks(&self.before).unwrap_or(after_before), &mut *hn)),
+        );
+        if ready {
+            std::mem::swap(&mut h, &mut hn);
+        }
+        for (stage, list, then) in [
+            (0, &self.before, after_before),
+            (1, &self.after, &self.last),
+        ] {
+            for (i, [c1, c2]) in list.iter().enumerate() {
+                // conv1's output only feeds conv2's product: not stored when fused.
+                ready = c1.run(isa, b, s, h, ready, t, false, false, Some((c2, &mut *hn)));
+                if ready {
+                    std::mem::swap(&mut h, &mut hn);
+                }
+                let next = list.get(i + 1).map_or(then, |[n1, _]| n1);
+                ready = c2.run(isa, b, t, h, ready, s, true, true, Some((next, &mut *hn)));
+                if ready {
+                    std::mem::swap(&mut h, &mut hn);
+                }
+            }
+            if stage == 0 {
+                if let Some(d) = &self.dense {
+                    d.run(isa, b, s, h, ready, t, false, true, None);
+                    ready = false;
+                    if self.dense_skip {
+                        s.iter_mut().zip(t.iter()).for_each(|(a, b)| *a += b);
+                    } else {
+                        s.copy_from_slice(t);
+                    }
+                }
             }
         }
-        for [c1, c2] in &self.after {
-            c1.run(isa, b, s, h, t, false);
-            c2.run(isa, b, t, h, s, true);
-        }
-        self.last.run(isa, b, s, h, out, false);
+        self.last.run(isa, b, s, h, ready, out, false, true, None);
         Ok(&self.out[..nb * self.output])
     }
 }
