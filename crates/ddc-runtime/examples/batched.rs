@@ -1,5 +1,5 @@
 //! Batched geometry throughput at paper scale: `cargo run --release -p ddc-runtime --example
-//! batched -- [batch] [frames]` prints frames/s and per-frame stage times.
+//! batched -- [batch] [frames] [f32|bf16]` prints frames/s and per-frame stage times.
 
 use std::time::Instant;
 
@@ -7,12 +7,16 @@ use burn::tensor::Device;
 use ddc_learn::nets::{Sagcn, SagcnConfig};
 use ddc_runtime::runtime::{deltanet_adjacency, egnet_adjacency, NetSource, RuntimeOptions};
 use ddc_runtime::synth::{self, SynthSpec};
-use ddc_runtime::GeometryRuntime;
+use ddc_runtime::{GeometryRuntime, Precision};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
     let batch: usize = args.next().map_or(Ok(8), |a| a.parse())?;
     let frames: usize = args.next().map_or(Ok(160), |a| a.parse())?;
+    let precision = match args.next().as_deref() {
+        Some("bf16") => Precision::Bf16,
+        _ => Precision::F32,
+    };
     let character = synth::character(SynthSpec::paper())?;
     let device = Device::flex();
     let egnet = Sagcn::from_adjacency(
@@ -30,7 +34,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         character,
         NetSource::Module(&egnet),
         Some(NetSource::Module(&deltanet)),
-        RuntimeOptions::default(),
+        RuntimeOptions {
+            precision,
+            ..RuntimeOptions::default()
+        },
     )?
     .with_batch_capacity(batch);
     rt.frames(&motion, 0, batch)?;
@@ -44,7 +51,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let s = rt.stage_times();
         let per = |d: std::time::Duration| d.as_secs_f64() * 1e3 / s.frames as f64;
         println!(
-            "B={batch}: {:.1} fps  inputs {:.3} egnet {:.3} deltanet {:.3} pose {:.3} ms/frame",
+            "B={batch} {precision:?}: {:.1} fps  inputs {:.3} egnet {:.3} deltanet {:.3} pose {:.3} ms/frame",
             (calls * batch) as f64 / t.elapsed().as_secs_f64(),
             per(s.inputs),
             per(s.egnet),

@@ -8,6 +8,7 @@ use ddc_character::{Character, Deformation, PoseBuffers, Skinning};
 use ddc_learn::nets::{Sagcn, SagcnConfig};
 use ddc_motion::{FeatureConfig, InputWorkspace, MotionInputs, NormaliseConfig};
 use glam::Vec3;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::plain::{PlainSagcn, Precision};
@@ -104,6 +105,8 @@ pub struct GeometryRuntime {
     eg_batch: Vec<f32>,
     delta_batch: Vec<f32>,
     batch_vertices: Vec<Vec3>,
+    /// Per-frame scratch of a batch, so that the frames' inputs and posing run in parallel.
+    slots: Vec<FrameSlot>,
     egnet: PlainSagcn,
     deltanet: Option<PlainSagcn>,
     rotations: Vec<Vec3>,
@@ -113,6 +116,18 @@ pub struct GeometryRuntime {
     vertices: Vec<Vec3>,
     skinning: Skinning,
     times: StageTimes,
+}
+
+/// One frame's inputs, network outputs and posing scratch in a batch.
+#[derive(Clone)]
+struct FrameSlot {
+    ws: InputWorkspace,
+    eg_in: Vec<f32>,
+    delta_in: Vec<f32>,
+    rotations: Vec<Vec3>,
+    translations: Vec<Vec3>,
+    displacements: Vec<Vec3>,
+    pose: PoseBuffers,
 }
 
 /// Writes sample `j`'s rows `src: [nodes, width]` into the node-major batch
@@ -180,6 +195,15 @@ impl GeometryRuntime {
             eg_batch: vec![0.0; inputs.eg_len(&character)],
             delta_batch: vec![0.0; inputs.delta_len(&character)],
             batch_vertices: vec![Vec3::ZERO; n],
+            slots: vec![FrameSlot {
+                ws: inputs.workspace(&character),
+                eg_in: vec![0.0; inputs.eg_len(&character)],
+                delta_in: vec![0.0; inputs.delta_len(&character)],
+                rotations: vec![Vec3::ZERO; k],
+                translations: vec![Vec3::ZERO; k],
+                displacements: vec![Vec3::ZERO; n],
+                pose: PoseBuffers::new(&character),
+            }],
             inputs,
             egnet: eg,
             deltanet: delta,
@@ -215,6 +239,8 @@ impl GeometryRuntime {
         self.delta_batch.resize(self.delta_in.len() * c, 0.0);
         self.batch_vertices
             .resize(self.character.vertex_count() * c, Vec3::ZERO);
+        let slot = self.slots[0].clone();
+        self.slots.resize(c, slot);
         self
     }
 
@@ -228,7 +254,8 @@ impl GeometryRuntime {
     /// frame after frame, `[count · N]`, valid until the next call. Both networks run once for
     /// the batch (node-major `[nodes, count, features]`), so each weight is read once per batch
     /// rather than once per frame; the per-frame results equal [`Self::frame`]'s. Allocates
-    /// nothing. [`Self::vertices`] and [`Self::deformation`] are not updated by it.
+    /// nothing. [`Self::vertices`], [`Self::deformation`] and the streaming window are not
+    /// updated by it; the frames' inputs and posing run in parallel (one scratch per frame).
     pub fn frames(&mut self, frames: &[Vec<f32>], t0: usize, count: usize) -> Result<&[Vec3]> {
         let capacity = self.batch_capacity();
         if count == 0 || count > capacity {
@@ -241,16 +268,24 @@ impl GeometryRuntime {
         let t0_time = Instant::now();
         let (k, n) = (self.rotations.len(), self.displacements.len());
         let (ge, gd) = (self.eg_in.len() / k.max(1), self.delta_in.len() / n.max(1));
-        for j in 0..count {
-            self.ws.raw.fill(frames, t0 + j)?;
-            self.inputs.geometry_from_workspace_into(
-                &self.character,
-                &mut self.ws,
-                &mut self.eg_in,
-                &mut self.delta_in,
-            )?;
-            interleave(&self.eg_in, ge, count, j, &mut self.eg_batch);
-            interleave(&self.delta_in, gd, count, j, &mut self.delta_batch);
+        let (inputs, character) = (&self.inputs, &self.character);
+        // The frames are independent: their inputs (and below, their posing) run in parallel.
+        self.slots[..count]
+            .par_iter_mut()
+            .enumerate()
+            .try_for_each(|(j, f)| -> Result<()> {
+                f.ws.raw.fill(frames, t0 + j)?;
+                inputs.geometry_from_workspace_into(
+                    character,
+                    &mut f.ws,
+                    &mut f.eg_in,
+                    &mut f.delta_in,
+                )?;
+                Ok(())
+            })?;
+        for (j, f) in self.slots[..count].iter().enumerate() {
+            interleave(&f.eg_in, ge, count, j, &mut self.eg_batch);
+            interleave(&f.delta_in, gd, count, j, &mut self.delta_batch);
         }
         let t1 = Instant::now();
         let eg = self
@@ -262,42 +297,42 @@ impl GeometryRuntime {
             None => None,
         };
         let t3 = Instant::now();
-        for j in 0..count {
-            for (i, (a, t)) in self
-                .rotations
-                .iter_mut()
-                .zip(&mut self.translations)
-                .enumerate()
-            {
-                let row = &eg[(i * count + j) * 6..(i * count + j + 1) * 6];
-                *a = Vec3::new(row[0], row[1], row[2]);
-                *t = Vec3::new(row[3], row[4], row[5]);
-            }
-            if let Some(out) = delta {
-                for (i, v) in self.displacements.iter_mut().enumerate() {
-                    let row = &out[(i * count + j) * 3..(i * count + j + 1) * 3];
-                    *v = Vec3::new(row[0], row[1], row[2]);
+        let skinning = self.skinning;
+        self.slots[..count]
+            .par_iter_mut()
+            .zip(self.batch_vertices[..count * n].par_chunks_mut(n.max(1)))
+            .enumerate()
+            .try_for_each(|(j, (f, vertices))| -> Result<()> {
+                for (i, (a, t)) in f.rotations.iter_mut().zip(&mut f.translations).enumerate() {
+                    let row = &eg[(i * count + j) * 6..(i * count + j + 1) * 6];
+                    *a = Vec3::new(row[0], row[1], row[2]);
+                    *t = Vec3::new(row[3], row[4], row[5]);
                 }
-            }
-            let deformation = Deformation {
-                rotations: &self.rotations,
-                translations: &self.translations,
-                displacements: if delta.is_some() {
-                    &self.displacements
-                } else {
-                    &[]
-                },
-            };
-            self.ws.raw.fill(frames, t0 + j)?;
-            self.character.pose_into(
-                self.ws.raw.current(),
-                Vec3::ZERO,
-                Some(&deformation),
-                self.skinning,
-                &mut self.pose,
-                &mut self.batch_vertices[j * n..(j + 1) * n],
-            )?;
-        }
+                if let Some(out) = delta {
+                    for (i, v) in f.displacements.iter_mut().enumerate() {
+                        let row = &out[(i * count + j) * 3..(i * count + j + 1) * 3];
+                        *v = Vec3::new(row[0], row[1], row[2]);
+                    }
+                }
+                let deformation = Deformation {
+                    rotations: &f.rotations,
+                    translations: &f.translations,
+                    displacements: if delta.is_some() {
+                        &f.displacements
+                    } else {
+                        &[]
+                    },
+                };
+                character.pose_into(
+                    f.ws.raw.current(),
+                    Vec3::ZERO,
+                    Some(&deformation),
+                    skinning,
+                    &mut f.pose,
+                    vertices,
+                )?;
+                Ok(())
+            })?;
         let t4 = Instant::now();
         let s = &mut self.times;
         s.frames += count as u64;
