@@ -475,3 +475,50 @@ impl PlainSagcn {
         Ok(&self.out[..nb * self.output])
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use burn::tensor::Device;
+    use ddc_learn::nets::SagcnConfig;
+    use ddc_learn::sagc::mesh::grid_adjacency;
+
+    /// The fused AVX-512 passes (where the machine has them) equal the portable loops, for a
+    /// batch and for single samples, at both precisions.
+    #[test]
+    fn fused_kernels_equal_the_portable_loops() {
+        let device = Device::flex();
+        let net =
+            Sagcn::from_adjacency(&SagcnConfig::deltanet(2), &grid_adjacency(14, 11), &device)
+                .expect("net");
+        let (n, hi) = (net.num_nodes(), net.config().input);
+        let batch = 11;
+        let x: Vec<f32> = (0..n * batch * hi)
+            .map(|i| ((i * 37) % 101) as f32 / 25.0 - 2.0)
+            .collect();
+        for precision in [Precision::F32, Precision::Bf16] {
+            let mut outs = Vec::new();
+            for isa in [Isa::Base, Isa::detect()] {
+                let mut p = PlainSagcn::from_module(&net, precision)
+                    .expect("plain")
+                    .with_batch_capacity(batch);
+                p.isa = isa;
+                let batched = p.run_batch(&x, batch).expect("batch").to_vec();
+                let single = p.run(&x[..n * hi]).expect("run").to_vec();
+                outs.push((batched, single));
+            }
+            let scale = outs[0].0.iter().fold(1e-3f32, |m, v| m.max(v.abs()));
+            for (a, b) in outs[0]
+                .0
+                .iter()
+                .zip(&outs[1].0)
+                .chain(outs[0].1.iter().zip(&outs[1].1))
+            {
+                assert!(
+                    (a - b).abs() <= 1e-5 * scale,
+                    "{precision:?}: {a} vs {b} (scale {scale})"
+                );
+            }
+        }
+    }
+}
