@@ -155,6 +155,33 @@ pub(crate) fn mix<const FO: usize>(
     add: bool,
 ) {
     let fo = if FO > 0 { FO } else { fout };
+    if FO > 0 && FO <= 16 {
+        // Constant width: each row's sum stays in registers, in the same order for every
+        // batch size (so that a batch gives exactly the single-frame rows).
+        for (r, yrow) in y.chunks_exact_mut(FO).enumerate() {
+            let (k, j) = (first + r / batch, r % batch);
+            let b = &bias[k * FO..(k + 1) * FO];
+            // Four partial sums over alternate neighbours: four independent add chains
+            // instead of one that waits ~4 cycles per neighbour.
+            let mut acc = [[0f32; 16]; 4];
+            let (nb, a) = graph.row(k);
+            for (ls, als) in nb.chunks(4).zip(a.chunks(4)) {
+                for ((&l, &akl), part) in ls.iter().zip(als).zip(acc.iter_mut()) {
+                    let at = (l as usize * batch + j) * FO;
+                    let hrow = &h[at..at + FO];
+                    for (o, v) in part[..FO].iter_mut().zip(hrow) {
+                        *o += akl * v;
+                    }
+                }
+            }
+            let [a0, a1, a2, a3] = &acc;
+            for o in 0..FO {
+                let s = (a0[o] + a1[o]) + (a2[o] + a3[o]);
+                yrow[o] = if add { yrow[o] + b[o] + s } else { b[o] + s };
+            }
+        }
+        return;
+    }
     if batch > 1 {
         // Each neighbour contributes one contiguous block of B rows.
         let width = fo * batch;
@@ -175,32 +202,6 @@ pub(crate) fn mix<const FO: usize>(
                 for (o, v) in yk.iter_mut().zip(hl) {
                     *o += akl * v;
                 }
-            }
-        }
-        return;
-    }
-    if FO > 0 && FO <= 16 {
-        // One frame, constant width: the sum stays in registers.
-        for (r, yrow) in y.chunks_exact_mut(FO).enumerate() {
-            let k = first + r;
-            let b = &bias[k * FO..(k + 1) * FO];
-            // Four partial sums over alternate neighbours: four independent add chains
-            // instead of one that waits ~4 cycles per neighbour.
-            let mut acc = [[0f32; 16]; 4];
-            let (nb, a) = graph.row(k);
-            for (ls, als) in nb.chunks(4).zip(a.chunks(4)) {
-                for ((&l, &akl), part) in ls.iter().zip(als).zip(acc.iter_mut()) {
-                    let l = l as usize;
-                    let hrow = &h[l * FO..(l + 1) * FO];
-                    for (o, v) in part[..FO].iter_mut().zip(hrow) {
-                        *o += akl * v;
-                    }
-                }
-            }
-            let [a0, a1, a2, a3] = &acc;
-            for o in 0..FO {
-                let s = (a0[o] + a1[o]) + (a2[o] + a3[o]);
-                yrow[o] = if add { yrow[o] + b[o] + s } else { b[o] + s };
             }
         }
         return;
