@@ -22,8 +22,9 @@ use ddc_core::Camera;
 use ddc_render::{BoundaryOptions, RgbImage};
 use serde::{Deserialize, Serialize};
 
-use super::eg::{scalar, silhouette_constants};
+use super::eg::scalar;
 use super::light::shade_views;
+use super::silhouette_fit::SilhouetteFit;
 use super::{io, EgView, LightView, StageError};
 use crate::losses::{chroma_loss, silhouette_loss, Laplacian, SilhouetteImage, SilhouetteOptions};
 use crate::model::{PoseTransforms, TensorCharacter};
@@ -144,6 +145,7 @@ pub struct StageDelta {
     device: Device,
     model: TensorCharacter,
     laplacian: Laplacian,
+    silhouette: SilhouetteFit,
     texture: Texture,
     lighting: Tensor<2>,
     net: Sagcn,
@@ -195,12 +197,18 @@ impl StageDelta {
         let net = Sagcn::from_adjacency(&config.net, &adjacency, device)?;
         let laplacian = Laplacian::new(&adjacency, &character.rigidity, device)?;
         let model = TensorCharacter::new(&character, device)?;
+        let silhouette = SilhouetteFit::new(
+            &character.mesh,
+            config.boundary_depth_eps,
+            config.rho_min_cos,
+        );
         Ok(StageDelta {
             character,
             config,
             device: device.clone(),
             model,
             laplacian,
+            silhouette,
             texture,
             lighting,
             net,
@@ -273,22 +281,10 @@ impl StageDelta {
                 image: v.silhouette,
             })
             .collect();
-        let boundary = BoundaryOptions {
-            depth_eps: self.config.boundary_depth_eps,
-            ..BoundaryOptions::default()
-        };
-        let opts = SilhouetteOptions {
-            min_cos: self.config.rho_min_cos,
-        };
+        let sil_step = self
+            .silhouette
+            .constants(&eg_views, fine.clone(), &self.device)?;
         let mesh = &self.character.mesh;
-        let sil_step = silhouette_constants(
-            mesh,
-            &eg_views,
-            fine.clone(),
-            &boundary,
-            &opts,
-            &self.device,
-        )?;
         let sil = silhouette_loss(fine.clone(), &sil_step)?.total();
         let light_views: Vec<LightView<'_>> = batch
             .views

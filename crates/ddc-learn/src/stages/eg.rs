@@ -20,15 +20,13 @@ use burn::tensor::{Device, Tensor, TensorData};
 use ddc_character::rigidity::neighbor_rigidity;
 use ddc_character::{Character, Skinning};
 use ddc_core::glam::Vec3;
-use ddc_core::{Camera, Mesh};
-use ddc_render::{boundary_vertices_on_rim, rasterize, BoundaryOptions, RasterOptions, RimFinder};
+use ddc_core::Camera;
+use ddc_render::BoundaryOptions;
 use serde::{Deserialize, Serialize};
 
+use super::silhouette_fit::SilhouetteFit;
 use super::{io, StageError};
-use crate::losses::{
-    boundary_edges, silhouette_loss, Arap, SilhouetteImage, SilhouetteOptions, SilhouetteStep,
-    SilhouetteView,
-};
+use crate::losses::{silhouette_loss, Arap, SilhouetteImage, SilhouetteOptions};
 use crate::model::{PoseTransforms, TensorCharacter};
 use crate::nets::{split_egnet_output, Sagcn, SagcnConfig};
 
@@ -165,6 +163,7 @@ pub struct StageEg {
     device: Device,
     model: TensorCharacter,
     arap: Arap,
+    silhouette: SilhouetteFit,
     net: Sagcn,
     optim: ModuleOptimizer,
     steps: u64,
@@ -193,12 +192,18 @@ impl StageEg {
             device,
         )?;
         let model = TensorCharacter::new(&character, device)?;
+        let silhouette = SilhouetteFit::new(
+            &character.mesh,
+            config.boundary_depth_eps,
+            config.rho_min_cos,
+        );
         Ok(StageEg {
             character,
             config,
             device: device.clone(),
             model,
             arap,
+            silhouette,
             net,
             optim: AdamConfig::new().init(),
             steps: 0,
@@ -246,7 +251,9 @@ impl StageEg {
         let (a, t) = self.predict(samples)?;
         let pose = self.pose(samples)?;
         let verts = self.model.forward(a.clone(), t.clone(), None, &pose)?;
-        let sil_step = self.silhouette_step(batch, verts.clone())?;
+        let sil_step = self
+            .silhouette
+            .constants(&batch.views, verts.clone(), &self.device)?;
         let boundary = sil_step.model_to_data_count();
         let sil = silhouette_loss(verts, &sil_step)?;
         let arap = self.arap.loss(a, t)?;
@@ -345,85 +352,6 @@ impl StageEg {
         }
         Ok(())
     }
-
-    fn silhouette_step(
-        &self,
-        batch: &EgBatch<'_>,
-        verts: Tensor<3>,
-    ) -> Result<SilhouetteStep, StageError> {
-        let boundary = BoundaryOptions {
-            depth_eps: self.config.boundary_depth_eps,
-            ..BoundaryOptions::default()
-        };
-        let opts = SilhouetteOptions {
-            min_cos: self.config.rho_min_cos,
-        };
-        silhouette_constants(
-            &self.character.mesh,
-            &batch.views,
-            verts,
-            &boundary,
-            &opts,
-            &self.device,
-        )
-    }
-}
-
-/// The silhouette loss's constants from the detached current geometry `verts: [B, N, 3]` of
-/// `mesh`'s topology: per view, the mesh rasterized at the distance image's resolution, its
-/// boundary vertices (on the rim: [`boundary_vertices_on_rim`]) and the mesh edges between
-/// them, ρ and the nearest boundary segment of each contour point.
-pub(crate) fn silhouette_constants(
-    mesh: &Mesh,
-    views: &[EgView<'_>],
-    verts: Tensor<3>,
-    boundary: &BoundaryOptions,
-    opts: &SilhouetteOptions,
-    device: &Device,
-) -> Result<SilhouetteStep, StageError> {
-    let [b, n, _] = verts.dims();
-    let positions = detached_points(verts)?;
-    let normals: Vec<Vec3> = positions
-        .chunks(n.max(1))
-        .flat_map(|frame| mesh.vertex_normals(frame))
-        .collect();
-    let rims = RimFinder::new(&mesh.faces, n);
-    let edges = mesh.edges();
-    let mut boundaries = Vec::with_capacity(views.len());
-    let mut segments = Vec::with_capacity(views.len());
-    let mut own = Vec::with_capacity(views.len());
-    for (i, v) in views.iter().enumerate() {
-        if v.sample >= b {
-            return Err(StageError::Batch(format!(
-                "view {i} shows sample {} of {b}",
-                v.sample
-            )));
-        }
-        let (w, h) = v.image.distance.size();
-        let cam = v.camera.rescaled(w, h);
-        let frame = &positions[v.sample * n..(v.sample + 1) * n];
-        let raster = rasterize(&cam, frame, &mesh.faces, &RasterOptions::default());
-        let rim = rims.rim(&cam, frame);
-        let b = boundary_vertices_on_rim(&cam, frame, &raster, &rim, boundary);
-        segments.push(boundary_edges(&edges, &b));
-        boundaries.push(b);
-        own.push(SilhouetteImage::from_mask(&raster.mask()).signed);
-    }
-    let sil_views: Vec<SilhouetteView<'_>> = views
-        .iter()
-        .zip(boundaries.iter().zip(&segments).zip(&own))
-        .map(|(v, ((b, e), m))| SilhouetteView {
-            camera: v.camera,
-            frame: v.sample as u32,
-            image: v.image,
-            boundary: b,
-            edges: e,
-            model: Some(m),
-        })
-        .collect();
-    Ok(SilhouetteStep::new(
-        &sil_views, &positions, &normals, n, opts, device,
-    )?)
 }
 
 /// The values of `verts: [B, N, 3]` as `B · N` points, detached.

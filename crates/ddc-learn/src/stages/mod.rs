@@ -14,6 +14,7 @@ pub mod eg;
 pub mod features;
 mod io;
 pub mod light;
+mod silhouette_fit;
 
 pub use delta::{DeltaBatch, DeltaConfig, DeltaLosses, DeltaSample, DeltaView, StageDelta};
 pub use eg::{EgBatch, EgConfig, EgLosses, EgSample, EgView, StageEg};
