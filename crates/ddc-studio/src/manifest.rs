@@ -11,9 +11,12 @@ use serde::{Deserialize, Serialize};
 pub struct CaptureManifest {
     /// `ddc-capture-1`.
     pub format: String,
-    /// Preset name, or `custom` for [`crate::synth_character`].
+    /// Preset name, or `custom` for [`crate::synth_character`] (informational; optional in
+    /// hand-written manifests).
+    #[serde(default)]
     pub preset: String,
-    /// Seed of the capture.
+    /// Seed of the capture (informational; optional).
+    #[serde(default)]
     pub seed: u64,
     /// Frames per second.
     pub fps: f32,

@@ -22,103 +22,52 @@
 //! first_frame = 0
 //! frame_count = 60
 //! ```
-//! The schema mirrors `ddc_studio::manifest::CaptureManifest` (this crate does not depend on
-//! the studio); unknown keys (the studio's `kind`, `speed`) are ignored.
+//! The schema is `ddc_studio::manifest::CaptureManifest`; unknown keys are ignored.
 
 use super::error::{CaptureError, Result};
 use super::guard::{PathGuard, GROUND_TRUTH_DIR};
-use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// File name of the manifest inside a capture folder.
 pub const MANIFEST_FILE: &str = "capture.toml";
 
-/// `capture.toml`. Paths are relative to the capture folder.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Manifest {
-    /// `ddc-capture-1`.
-    pub format: String,
-    /// Preset the capture was made with (informational).
-    #[serde(default)]
-    pub preset: String,
-    /// Seed the capture was made with (informational).
-    #[serde(default)]
-    pub seed: u64,
-    /// Frames per second of the motions.
-    pub fps: f32,
-    /// The `.character` file.
-    pub character: String,
-    /// The `.calibration` file.
-    pub calibration: String,
-    /// Folder of RGB images, one subfolder per camera.
-    pub images: String,
-    /// Folder of foreground masks, laid out as `images`.
-    pub masks: String,
-    /// Full image size in pixels (must equal every camera's calibrated size).
-    pub image_width: u32,
-    /// See `image_width`.
-    pub image_height: u32,
-    /// Total frames over all motions.
-    pub frames: usize,
-    /// Indices of the training cameras in the calibration file.
-    pub train_cameras: Vec<usize>,
-    /// Indices of the held-out cameras.
-    pub test_cameras: Vec<usize>,
-    /// The motions, training and test.
-    pub motions: Vec<ManifestMotion>,
-}
+/// `capture.toml` is the studio's schema: one definition for the writer and the reader.
+pub use ddc_studio::manifest::{CaptureManifest as Manifest, ManifestMotion};
 
-/// One motion of the capture: frames `first_frame .. first_frame + frame_count`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ManifestMotion {
-    /// Motion name.
-    pub name: String,
-    /// `train` or `test`.
-    pub split: String,
-    /// The `.motion` file, relative to the capture.
-    pub file: String,
-    /// Global index of its first frame.
-    pub first_frame: usize,
-    /// Number of frames.
-    pub frame_count: usize,
-}
-
-impl Manifest {
-    /// Reads and checks `capture.toml` through `guard`.
-    pub fn read(path: &Path, guard: &PathGuard) -> Result<Manifest> {
-        let text = guard.read_text(path)?;
-        let bad = |message: String| CaptureError::Manifest {
-            path: path.to_path_buf(),
-            message,
-        };
-        let m: Manifest = toml::from_str(&text).map_err(|e| bad(e.to_string()))?;
-        if m.format != "ddc-capture-1" {
-            return Err(bad(format!(
-                "format `{}`, expected `ddc-capture-1`",
-                m.format
-            )));
-        }
-        if let Some(x) = m
-            .motions
-            .iter()
-            .find(|x| x.split != "train" && x.split != "test")
-        {
-            return Err(bad(format!("motion {}: split `{}`", x.name, x.split)));
-        }
-        let cams = m.train_cameras.iter().chain(&m.test_cameras);
-        if let Some(c) = cams
-            .clone()
-            .find(|&&c| m.test_cameras.contains(&c) && m.train_cameras.contains(&c))
-        {
-            return Err(bad(format!(
-                "camera {c} is both a training and a test camera"
-            )));
-        }
-        if m.train_cameras.is_empty() {
-            return Err(bad("no training cameras".into()));
-        }
-        Ok(m)
+/// Reads and checks `capture.toml` through `guard`.
+pub fn read_manifest(path: &Path, guard: &PathGuard) -> Result<Manifest> {
+    let text = guard.read_text(path)?;
+    let bad = |message: String| CaptureError::Manifest {
+        path: path.to_path_buf(),
+        message,
+    };
+    let m: Manifest = toml::from_str(&text).map_err(|e| bad(e.to_string()))?;
+    if m.format != "ddc-capture-1" {
+        return Err(bad(format!(
+            "format `{}`, expected `ddc-capture-1`",
+            m.format
+        )));
     }
+    if let Some(x) = m
+        .motions
+        .iter()
+        .find(|x| x.split != "train" && x.split != "test")
+    {
+        return Err(bad(format!("motion {}: split `{}`", x.name, x.split)));
+    }
+    let cams = m.train_cameras.iter().chain(&m.test_cameras);
+    if let Some(c) = cams
+        .clone()
+        .find(|&&c| m.test_cameras.contains(&c) && m.train_cameras.contains(&c))
+    {
+        return Err(bad(format!(
+            "camera {c} is both a training and a test camera"
+        )));
+    }
+    if m.train_cameras.is_empty() {
+        return Err(bad("no training cameras".into()));
+    }
+    Ok(m)
 }
 
 /// The files a capture consists of, resolved to paths.
@@ -147,7 +96,7 @@ impl Layout {
     pub fn discover(root: &Path, guard: &PathGuard) -> Result<Layout> {
         let mpath = root.join(MANIFEST_FILE);
         if mpath.is_file() {
-            let m = Manifest::read(&mpath, guard)?;
+            let m = read_manifest(&mpath, guard)?;
             let at = |s: &str| root.join(s);
             let motions = m
                 .motions
