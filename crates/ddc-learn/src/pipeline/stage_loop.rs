@@ -272,6 +272,20 @@ pub fn latest_checkpoint(root: &Path) -> Result<Option<(u64, PathBuf)>, Pipeline
     Ok(list_checkpoints(root)?.pop())
 }
 
+/// `stage` restored by `load` from the newest checkpoint of `name` in `run`, or as it is when
+/// there is none: how every stage resumes.
+pub(crate) fn restore_latest<S>(
+    stage: S,
+    run: &RunDir,
+    name: &str,
+    load: impl FnOnce(S, &Path) -> Result<S, StageError>,
+) -> Result<S, PipelineError> {
+    match latest_checkpoint(&run.checkpoint_dir(name))? {
+        Some((_, dir)) => Ok(load(stage, &dir)?),
+        None => Ok(stage),
+    }
+}
+
 /// The newest checkpoint of `stage`, which must have finished `iterations` steps: what a
 /// later stage builds on.
 pub(crate) fn finished_checkpoint(

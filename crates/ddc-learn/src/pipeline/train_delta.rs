@@ -2,7 +2,7 @@
 //! finished EGNet, supervised by the chroma loss (static texture, fitted lighting), the
 //! silhouette loss and the Laplacian against V_co (paper Sec. 3.5).
 
-use super::stage_loop::{latest_checkpoint, name_salt, run_loop, Draw, LoopSpec, StepOutcome};
+use super::stage_loop::{name_salt, restore_latest, run_loop, Draw, LoopSpec, StepOutcome};
 use super::train_eg::open_training_capture;
 use super::train_light::{finished_stage_eg, fitted_lighting};
 use super::{frame_inputs, motion_inputs, point_rows, PipelineError, StageProgress, StageSummary};
@@ -48,10 +48,7 @@ pub(crate) fn load_stage_delta(
     let character = capture.load_character(&ddc_character::load::LoadOptions::default())?;
     let device = Device::flex().autodiff();
     let stage = StageDelta::new(character, delta_config(run.config()), lighting, &device)?;
-    match latest_checkpoint(&run.checkpoint_dir("delta"))? {
-        Some((_, dir)) => Ok(stage.load(&dir)?),
-        None => Ok(stage),
-    }
+    restore_latest(stage, run, "delta", StageDelta::load)
 }
 
 /// DeltaNet's samples for stage `eg`'s samples and their M_delta: EGNet's A, T attached.

@@ -1,6 +1,6 @@
 //! Stage `eg` on a capture: EGNet trained with L_sil + L_arap (paper Sec. 3.3.4).
 
-use super::stage_loop::{latest_checkpoint, run_loop, Draw, LoopSpec, StepOutcome};
+use super::stage_loop::{restore_latest, run_loop, Draw, LoopSpec, StepOutcome};
 use super::{frame_inputs, motion_inputs, PipelineError, StageProgress, StageSummary};
 use crate::capture::{Capture, LoadOptions, Rng};
 use crate::nets::SagcnConfig;
@@ -43,10 +43,7 @@ pub fn load_stage_eg(capture: &Capture, run: &RunDir) -> Result<StageEg, Pipelin
     let character = capture.load_character(&ddc_character::load::LoadOptions::default())?;
     let device = Device::flex().autodiff();
     let stage = StageEg::new(character, eg_config(run.config()), &device)?;
-    match latest_checkpoint(&run.checkpoint_dir("eg"))? {
-        Some((_, dir)) => Ok(stage.load(&dir)?),
-        None => Ok(stage),
-    }
+    restore_latest(stage, run, "eg", StageEg::load)
 }
 
 /// Trains stage `eg` of `run` on the capture at `data`, resuming from the newest checkpoint.

@@ -3,7 +3,8 @@
 //! Sec. 3.4, Eq. 13).
 
 use super::stage_loop::{
-    finished_checkpoint, latest_checkpoint, name_salt, run_loop, Draw, LoopSpec, StepOutcome,
+    finished_checkpoint, latest_checkpoint, name_salt, restore_latest, run_loop, Draw, LoopSpec,
+    StepOutcome,
 };
 use super::train_eg::{load_stage_eg, open_training_capture};
 use super::{frame_inputs, motion_inputs, point_rows, PipelineError, StageProgress, StageSummary};
@@ -41,10 +42,7 @@ pub fn load_stage_light(capture: &Capture, run: &RunDir) -> Result<StageLight, P
         light_config(run.config()),
         &device,
     )?;
-    match latest_checkpoint(&run.checkpoint_dir("light"))? {
-        Some((_, dir)) => Ok(stage.load(&dir)?),
-        None => Ok(stage),
-    }
+    restore_latest(stage, run, "light", StageLight::load)
 }
 
 /// Trains stage `light` of `run` (after `eg`), resuming from the newest checkpoint; each step
