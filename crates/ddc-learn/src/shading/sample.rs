@@ -1,7 +1,7 @@
 //! Bilinear sampling composed from gathers, differentiable in the image and the coordinates.
 
 use super::{check_size, PixelSet, ShadeError};
-use burn::tensor::{Int, Tensor};
+use burn::tensor::{Device, Int, Tensor, TensorData};
 
 /// Bilinear samples of an image stack at continuous pixel coordinates: `[Q, C]`.
 ///
@@ -73,6 +73,21 @@ impl Texture {
             height: h,
             layers: l,
         }
+    }
+
+    /// One layer from an 8-bit image (a static texture), colours scaled to 0–1.
+    pub fn from_image(image: &image::RgbImage, device: &Device) -> Result<Texture, ShadeError> {
+        let (w, h) = (image.width() as usize, image.height() as usize);
+        let rows: Vec<f32> = image
+            .pixels()
+            .flat_map(|p| p.0)
+            .map(|c| c as f32 / 255.0)
+            .collect();
+        Texture::from_rows(
+            Tensor::from_data(TensorData::new(rows, [w * h, 3]), device),
+            w,
+            h,
+        )
     }
 
     /// From rows `[L · S_h · S_w, 3]`.

@@ -179,18 +179,8 @@ impl StageDelta {
         if !character.mesh.has_uvs() {
             return Err(StageError::Config("the template has no uvs".into()));
         }
-        let (w, h) = (tex.width() as usize, tex.height() as usize);
-        let rows: Vec<f32> = tex
-            .pixels()
-            .flat_map(|p| p.0)
-            .map(|c| c as f32 / 255.0)
-            .collect();
-        let texture = Texture::from_rows(
-            Tensor::from_data(TensorData::new(rows, [w * h, 3]), device),
-            w,
-            h,
-        )
-        .map_err(|e| StageError::Config(format!("static texture: {e}")))?;
+        let texture = Texture::from_image(tex, device)
+            .map_err(|e| StageError::Config(format!("static texture: {e}")))?;
         let flat: Vec<f32> = lighting.iter().flatten().copied().collect();
         let lighting = Tensor::from_data(TensorData::new(flat, [lighting.len(), 27]), device);
         let adjacency = character.mesh.adjacency();

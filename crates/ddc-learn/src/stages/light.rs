@@ -113,18 +113,8 @@ impl StageLight {
         if !mesh.has_uvs() {
             return Err(StageError::Config("the template has no uvs".into()));
         }
-        let (w, h) = (texture.width() as usize, texture.height() as usize);
-        let rows: Vec<f32> = texture
-            .pixels()
-            .flat_map(|p| p.0)
-            .map(|c| c as f32 / 255.0)
-            .collect();
-        let texture = Texture::from_rows(
-            Tensor::from_data(TensorData::new(rows, [w * h, 3]), device),
-            w,
-            h,
-        )
-        .map_err(|e| StageError::Config(format!("static texture: {e}")))?;
+        let texture = Texture::from_image(texture, device)
+            .map_err(|e| StageError::Config(format!("static texture: {e}")))?;
         let coefficients = Param::from_tensor(identity_lighting(cameras, device));
         Ok(StageLight {
             mesh,
