@@ -1,5 +1,5 @@
 //! Batched geometry throughput at paper scale: `cargo run --release -p ddc-runtime --example
-//! batched -- [batch] [frames] [f32|bf16]` prints frames/s and per-frame stage times.
+//! batched -- [batch] [frames] [f32|bf16|amx]` prints frames/s and per-frame stage times.
 
 use std::time::Instant;
 
@@ -15,6 +15,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let frames: usize = args.next().map_or(Ok(160), |a| a.parse())?;
     let precision = match args.next().as_deref() {
         Some("bf16") => Precision::Bf16,
+        Some("amx") => Precision::Bf16Amx,
         _ => Precision::F32,
     };
     let character = synth::character(SynthSpec::paper())?;
@@ -41,6 +42,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     )?
     .with_batch_capacity(batch);
     rt.frames(&motion, 0, batch)?;
+    println!(
+        "{}: tile windows per block (EGNet, DeltaNet) {:?}",
+        rt.isa(),
+        rt.tile_windows()
+    );
     for _ in 0..3 {
         rt.reset_stage_times();
         let t = Instant::now();

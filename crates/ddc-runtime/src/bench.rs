@@ -1,6 +1,6 @@
 //! [`bench_geometry`]: frames per second of the geometry runtime at a given scale (the paper's
-//! by default), with f32 and bf16 weights, batched, and through burn, against the
-//! memory-bandwidth floor.
+//! by default), with f32 and bf16 weights, batched (f32, and bf16 activations on AMX tiles
+//! where the machine has them), and through burn, against the memory-bandwidth floor.
 
 use std::time::Instant;
 
@@ -91,8 +91,17 @@ pub struct GeometryBench {
     /// Frames per second with f32 weights, evaluating `batch` frames per call (offline
     /// throughput: each weight read once per batch; median round).
     pub fps_batched: f64,
-    /// Frames per batch of `fps_batched`.
+    /// Frames per batch of `fps_batched` and `fps_batched_bf16`.
     pub batch: usize,
+    /// Frames per second of the batched run at [`Precision::Bf16Amx`] (bf16 weights and
+    /// activations on AMX tiles; bf16 weights only where `isa_batched_bf16` has no `amx`).
+    pub fps_batched_bf16: f64,
+    /// Instruction set DeltaNet ran with in `fps_batched_bf16`.
+    pub isa_batched_bf16: String,
+    /// Largest per-vertex distance of the `fps_batched_bf16` frames from f32, metres.
+    pub batched_bf16_max_abs_m: f64,
+    /// Mean per-vertex distance of the `fps_batched_bf16` frames from f32, metres.
+    pub batched_bf16_mean_abs_m: f64,
     /// Largest per-vertex distance between batched and single-frame evaluation, metres.
     pub batched_max_abs_m: f64,
     /// Frames per second with both networks run through burn (Flex, no autodiff).
@@ -106,9 +115,12 @@ pub struct GeometryBench {
     pub memory_floor_fps_bf16: f64,
     /// The same for f32 weights read once per batch of `batch` frames.
     pub memory_floor_fps_batched: f64,
+    /// The same for bf16 weights read once per batch.
+    pub memory_floor_fps_batched_bf16: f64,
     /// The goal, frames per second.
     pub goal_fps: f64,
-    /// Which of `fps`, `fps_bf16`, `fps_batched` reach `goal_fps` in this run.
+    /// Which of `fps`, `fps_bf16`, `fps_batched`, `fps_batched_bf16` reach `goal_fps` in this
+    /// run.
     pub meets_goal: Vec<String>,
     /// Kernel and bias bytes per frame, f32.
     pub weight_bytes: usize,
@@ -127,6 +139,8 @@ pub struct GeometryBench {
     pub stages_bf16: StageMs,
     /// Stage times per frame of the batched run.
     pub stages_batched: StageMs,
+    /// Stage times per frame of the batched bf16 run.
+    pub stages_batched_bf16: StageMs,
     /// Instruction set of the plain loops.
     pub isa: String,
     /// Rayon threads.
@@ -330,20 +344,34 @@ pub fn bench_geometry(config: &GeometryBenchConfig) -> Result<GeometryBench> {
         options(Precision::F32),
     )?
     .with_batch_capacity(batch);
+    let mut rtb16 = GeometryRuntime::new(
+        character.clone(),
+        NetSource::Module(&egnet),
+        Some(NetSource::Module(&deltanet)),
+        options(Precision::Bf16Amx),
+    )?
+    .with_batch_capacity(batch);
     let fps = time_runtime(&mut rt32, &motion, config.frames, config.rounds)?;
     let fps_bf16 = time_runtime(&mut rt16, &motion, config.frames, config.rounds)?;
     let fps_batched = time_batched(&mut rtb, &motion, config.frames, config.rounds, batch)?;
+    let fps_batched_bf16 = time_batched(&mut rtb16, &motion, config.frames, config.rounds, batch)?;
     let (stages_f32, stages_bf16) = (stage_ms(&rt32), stage_ms(&rt16));
-    let stages_batched = stage_ms(&rtb);
+    let (stages_batched, stages_batched_bf16) = (stage_ms(&rtb), stage_ms(&rtb16));
 
-    // Batched against single-frame evaluation of the same frames.
-    let mut batched_max = 0f64;
+    // Batched against single-frame f32 evaluation of the same frames.
+    let (mut batched_max, mut b16_max, mut b16_sum, mut b16_count) = (0f64, 0f64, 0f64, 0usize);
+    let n = character.vertex_count();
     for t0 in (0..motion.len().saturating_sub(batch)).step_by(5 * batch) {
-        let many = rtb.frames(&motion, t0, batch)?;
-        for (j, chunk) in many.chunks_exact(character.vertex_count()).enumerate() {
+        let many = rtb.frames(&motion, t0, batch)?.to_vec();
+        let many16 = rtb16.frames(&motion, t0, batch)?;
+        for (j, (chunk, chunk16)) in many.chunks_exact(n).zip(many16.chunks_exact(n)).enumerate() {
             let one = rt32.frame(&motion, t0 + j)?;
-            for (p, q) in chunk.iter().zip(one) {
+            for ((p, p16), q) in chunk.iter().zip(chunk16).zip(one) {
                 batched_max = batched_max.max(p.distance(*q) as f64);
+                let d = p16.distance(*q) as f64;
+                b16_max = b16_max.max(d);
+                b16_sum += d;
+                b16_count += 1;
             }
         }
     }
@@ -378,6 +406,7 @@ pub fn bench_geometry(config: &GeometryBenchConfig) -> Result<GeometryBench> {
         ("fps", fps),
         ("fps_bf16", fps_bf16),
         ("fps_batched", fps_batched),
+        ("fps_batched_bf16", fps_batched_bf16),
     ]
     .iter()
     .filter(|(_, v)| *v >= GOAL_FPS)
@@ -391,12 +420,17 @@ pub fn bench_geometry(config: &GeometryBenchConfig) -> Result<GeometryBench> {
         fps_bf16,
         fps_batched,
         batch,
+        fps_batched_bf16,
+        isa_batched_bf16: rtb16.deltanet_isa().to_string(),
+        batched_bf16_max_abs_m: b16_max,
+        batched_bf16_mean_abs_m: b16_sum / b16_count.max(1) as f64,
         batched_max_abs_m: batched_max,
         fps_burn,
         memory_gbs,
         memory_floor_fps: memory_gbs * 1e9 / wb as f64,
         memory_floor_fps_bf16: memory_gbs * 1e9 / wb16 as f64,
         memory_floor_fps_batched: memory_gbs * 1e9 / wb as f64 * batch as f64,
+        memory_floor_fps_batched_bf16: memory_gbs * 1e9 / wb16 as f64 * batch as f64,
         goal_fps: GOAL_FPS,
         meets_goal,
         weight_bytes: wb,
@@ -407,6 +441,7 @@ pub fn bench_geometry(config: &GeometryBenchConfig) -> Result<GeometryBench> {
         stages_f32,
         stages_bf16,
         stages_batched,
+        stages_batched_bf16,
         isa: rt32.isa().to_string(),
         threads: rayon::current_num_threads(),
     })

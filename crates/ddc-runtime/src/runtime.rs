@@ -427,9 +427,24 @@ impl GeometryRuntime {
         self.egnet.weight_bytes() + self.deltanet.as_ref().map_or(0, PlainSagcn::weight_bytes)
     }
 
-    /// The instruction set of the network loops.
+    /// The instruction set of the network loops (EGNet's).
     pub fn isa(&self) -> &'static str {
         self.egnet.isa()
+    }
+
+    /// The instruction set of DeltaNet's loops (EGNet's without DeltaNet): `"avx512+amx"`
+    /// where its 16 → 16 layers run on tiles.
+    pub fn deltanet_isa(&self) -> &'static str {
+        self.deltanet.as_ref().unwrap_or(&self.egnet).isa()
+    }
+
+    /// Mean AMX tile products per block of 16 nodes for EGNet and DeltaNet, where a network
+    /// runs on tiles ([`Precision::Bf16Amx`] on a machine with AMX).
+    pub fn tile_windows(&self) -> (Option<f64>, Option<f64>) {
+        (
+            self.egnet.tile_windows(),
+            self.deltanet.as_ref().and_then(PlainSagcn::tile_windows),
+        )
     }
 
     /// Accumulated stage times.

@@ -48,7 +48,7 @@ fn steady_state_frames_allocate_nothing() {
     let adj = deltanet_adjacency(&c).expect("mesh adjacency");
     let delta = Sagcn::from_adjacency(&SagcnConfig::deltanet(2), &adj, &device).expect("deltanet");
     let motion = synth::walk(40);
-    for precision in [Precision::F32, Precision::Bf16] {
+    for precision in [Precision::F32, Precision::Bf16, Precision::Bf16Amx] {
         let options = RuntimeOptions {
             precision,
             ..RuntimeOptions::default()
@@ -61,6 +61,7 @@ fn steady_state_frames_allocate_nothing() {
         )
         .expect("runtime")
         .with_batch_capacity(4);
+        println!("{precision:?}: DeltaNet on {}", rt.deltanet_isa());
         // The frame loop runs on a rayon worker (as a real-time loop would, e.g. inside
         // `ThreadPool::install`): rayon's parallel loops called from outside the pool go
         // through its global injector queue, which allocates a block every 63 jobs.

@@ -303,8 +303,16 @@ fn bench_runs_at_small_scale() {
         b.batched_max_abs_m
     );
     assert!(b.memory_floor_fps_batched > b.memory_floor_fps);
+    assert!(b.fps_batched_bf16 > 0.0 && !b.isa_batched_bf16.is_empty());
+    assert!(
+        b.batched_bf16_max_abs_m < 1e-3,
+        "batched bf16 vs f32 {} m",
+        b.batched_bf16_max_abs_m
+    );
+    assert!(b.batched_bf16_mean_abs_m <= b.batched_bf16_max_abs_m);
     for name in &b.meets_goal {
-        assert!(["fps", "fps_bf16", "fps_batched"].contains(&name.as_str()));
+        let known = ["fps", "fps_bf16", "fps_batched", "fps_batched_bf16"];
+        assert!(known.contains(&name.as_str()), "{name}");
     }
 }
 
@@ -439,5 +447,53 @@ fn batch_equals_single_samples(batch: usize, precision: Precision) {
             "above capacity"
         );
         assert!(plain.run_batch(&packed[1..], batch).is_err(), "short input");
+    }
+}
+
+/// bf16 activations on AMX tiles (where the machine has them): batch rows equal single
+/// frames, across the 16-sample passes.
+#[test]
+fn plain_tiles_batch_equals_single_samples() {
+    batch_equals_single_samples(3, Precision::Bf16Amx);
+    batch_equals_single_samples(19, Precision::Bf16Amx);
+}
+
+/// bf16 activations and weights on AMX tiles stay within a few bf16 steps of the f32
+/// network, on a graph with a partial last block and an odd node count.
+#[test]
+fn plain_tiles_match_f32_within_bf16_precision() {
+    let c = synth::character(SPEC).expect("character");
+    let (eg, d) = nets(&c);
+    let device = Device::flex();
+    for net in [&eg, &d] {
+        let (n, h) = (net.num_nodes(), net.config().input);
+        let x = data(Tensor::<2>::random(
+            [n, h],
+            Distribution::Normal(0.0, 1.0),
+            &device,
+        ));
+        let want = PlainSagcn::from_module(net, Precision::F32)
+            .expect("f32")
+            .run(&x)
+            .expect("run")
+            .to_vec();
+        let mut tiles = PlainSagcn::from_module(net, Precision::Bf16Amx).expect("tiles");
+        let got = tiles.run(&x).expect("run").to_vec();
+        let scale = want.iter().fold(0f32, |m, v| m.max(v.abs()));
+        let (worst, at) = got
+            .iter()
+            .zip(&want)
+            .map(|(a, b)| (a - b).abs())
+            .enumerate()
+            .fold((0f32, 0), |m, (i, d)| if d > m.0 { (d, i) } else { m });
+        println!(
+            "{} ({n} nodes): bf16 tiles error {worst:.3e} at {at} of max |y| {scale:.3e}, {:?} windows per block",
+            tiles.isa(),
+            tiles.tile_windows()
+        );
+        assert!(
+            worst < 0.03 * scale,
+            "bf16 tiles error {worst} at index {at} vs output scale {scale}"
+        );
     }
 }

@@ -21,8 +21,8 @@ enum Which {
         json: bool,
     },
     /// Geometry runtime frames/s at paper scale (~5.5k vertices, ~500 nodes): plain f32,
-    /// bf16 weights, batches of 16 frames (offline), the same networks through burn, and the
-    /// memory-bandwidth floor.
+    /// bf16 weights, batches of 16 frames (offline; f32, and bf16 activations on AMX tiles
+    /// where the CPU has them), the same networks through burn, and the memory-bandwidth floor.
     Geometry {
         #[arg(long)]
         json: bool,
@@ -62,21 +62,25 @@ pub fn run(args: &Args) -> Result<()> {
             let r = ddc_runtime::bench_geometry(&ddc_runtime::GeometryBenchConfig::default())?;
             report::print(&to_map(serde_json::to_value(&r)?), *json);
             let verdict = if r.meets_goal.is_empty() {
-                "met by none of fps, fps_bf16, fps_batched".to_string()
+                "met by none of fps, fps_bf16, fps_batched, fps_batched_bf16".to_string()
             } else {
                 format!("met by {}", r.meets_goal.join(", "))
             };
             eprintln!(
-                "goal {} fps: {verdict} (fps {:.0} f32, fps_bf16 {:.0}, fps_batched {:.0} with {} \
-                 frames per batch; memory floor {:.0} / {:.0} bf16 / {:.0} batched)",
+                "goal {} fps: {verdict} (fps {:.0} f32, fps_bf16 {:.0}, fps_batched {:.0} f32 and \
+                 fps_batched_bf16 {:.0} on {} with {} frames per batch; memory floor {:.0} / \
+                 {:.0} bf16 / {:.0} batched / {:.0} batched bf16)",
                 r.goal_fps,
                 r.fps,
                 r.fps_bf16,
                 r.fps_batched,
+                r.fps_batched_bf16,
+                r.isa_batched_bf16,
                 r.batch,
                 r.memory_floor_fps,
                 r.memory_floor_fps_bf16,
-                r.memory_floor_fps_batched
+                r.memory_floor_fps_batched,
+                r.memory_floor_fps_batched_bf16
             );
         }
         Which::Sagc { json } => {

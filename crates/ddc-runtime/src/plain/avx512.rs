@@ -75,7 +75,7 @@ unsafe fn exp_nonpositive(x: __m512) -> __m512 {
 
 /// The pre-activation of a layer's input in registers.
 #[derive(Clone, Copy)]
-struct Pre {
+pub(crate) struct Pre {
     scale: __m512,
     shift: __m512,
     alpha: __m512,
@@ -84,7 +84,7 @@ struct Pre {
 
 impl Pre {
     #[inline(always)]
-    unsafe fn new(pre: Option<&PreAct>) -> Pre {
+    pub(crate) unsafe fn new(pre: Option<&PreAct>) -> Pre {
         match pre {
             Some(p) => {
                 let (scale, shift) = match &p.norm {
@@ -112,7 +112,7 @@ impl Pre {
 
     /// ELU(v·scale + shift), or v without a pre-activation.
     #[inline(always)]
-    unsafe fn apply(&self, v: __m512) -> __m512 {
+    pub(crate) unsafe fn apply(&self, v: __m512) -> __m512 {
         if !self.elu {
             return v;
         }

@@ -13,6 +13,8 @@
 //! registers, so the activations cross memory once per layer instead of twice.
 
 #[cfg(target_arch = "x86_64")]
+mod amx;
+#[cfg(target_arch = "x86_64")]
 mod avx512;
 mod isa;
 pub(crate) mod simd;
@@ -38,6 +40,10 @@ pub enum Precision {
     F32,
     /// 2 bytes per weight (bfloat16, round to nearest even), widened to f32 on load.
     Bf16,
+    /// bf16 weights *and* activations of the 16 → 16 sparse layers, multiplied on Intel AMX
+    /// tiles with f32 accumulation (see `amx`); the other layers as [`Precision::Bf16`]. Where
+    /// the CPU or OS has no AMX this is [`Precision::Bf16`].
+    Bf16Amx,
 }
 
 /// Below this many multiply-adds a pass runs on the calling thread: splitting costs more.
@@ -62,6 +68,9 @@ struct Layer {
     bias: Vec<f32>,
     topology: Arc<SagcTopology>,
     pre: Option<PreAct>,
+    /// The kernels in AMX pair layout `[N, 8, 16, 2]` (bf16 bits), for 16 → 16 sparse layers
+    /// at [`Precision::Bf16Amx`].
+    tiles: Option<Vec<u16>>,
 }
 
 fn fold_norm(bn: &Option<BatchNorm>) -> Result<Option<(Vec<f32>, Vec<f32>)>> {
@@ -89,13 +98,23 @@ impl Layer {
     fn export(s: &Sagc, pre: Option<PreAct>, precision: Precision) -> Result<Self> {
         let (fin, fout) = s.features();
         let w = values(s.kernels.val())?;
+        let bits = || -> Vec<u16> {
+            w.iter()
+                .map(|&v| half::bf16::from_f32(v).to_bits())
+                .collect()
+        };
+        let tiles = match precision {
+            #[cfg(target_arch = "x86_64")]
+            Precision::Bf16Amx if fin == 16 && fout == 16 && s.topology().graph().is_some() => {
+                Some(amx::pack_kernels(&bits()))
+            }
+            _ => None,
+        };
         let kernels = match precision {
             Precision::F32 => Kernels::F32(w),
-            Precision::Bf16 => Kernels::Bf16(
-                w.iter()
-                    .map(|&v| Bf16(half::bf16::from_f32(v).to_bits()))
-                    .collect(),
-            ),
+            Precision::Bf16 | Precision::Bf16Amx => {
+                Kernels::Bf16(bits().into_iter().map(Bf16).collect())
+            }
         };
         Ok(Self {
             fin,
@@ -104,6 +123,7 @@ impl Layer {
             bias: values(s.bias.val())?,
             topology: s.topology().clone(),
             pre,
+            tiles,
         })
     }
 
@@ -301,6 +321,44 @@ pub struct PlainSagcn {
     /// The next layer's product when a pass computes it with the neighbour sum.
     h2: Vec<f32>,
     out: Vec<f32>,
+    /// The AMX path, where the precision asks for it and the machine has it.
+    #[cfg(target_arch = "x86_64")]
+    amx: Option<AmxState>,
+}
+
+/// The blocks' shared tile graph and the two pair-layout product buffers
+/// `[pairs, B, 16, 2]` of [`PlainSagcn::run_batch`] on AMX.
+#[cfg(target_arch = "x86_64")]
+struct AmxState {
+    tiles: amx::TileGraph,
+    hv: Vec<u16>,
+    hv2: Vec<u16>,
+}
+
+#[cfg(target_arch = "x86_64")]
+impl AmxState {
+    /// The tile path for the residual blocks' `layers` when every one has pair-layout kernels
+    /// over one shared graph, the machine has AMX, the hidden width is 16 and the node order is
+    /// local enough ([`amx::MAX_WINDOWS`]).
+    fn new<'a>(mut layers: impl Iterator<Item = &'a Layer>, hidden: usize) -> Option<Self> {
+        let first = layers.next()?;
+        let topology = &first.topology;
+        let shared = first.tiles.is_some()
+            && layers.all(|l| l.tiles.is_some() && Arc::ptr_eq(&l.topology, topology));
+        if hidden != 16 || !shared || !amx::available() {
+            return None;
+        }
+        let tiles = amx::TileGraph::new(topology.graph()?);
+        if tiles.mean_windows() > amx::MAX_WINDOWS {
+            return None;
+        }
+        let len = tiles.pairs() * amx::PAIR_ROW;
+        Some(Self {
+            tiles,
+            hv: vec![0; len],
+            hv2: vec![0; len],
+        })
+    }
 }
 
 impl PlainSagcn {
@@ -327,6 +385,12 @@ impl PlainSagcn {
         };
         let nodes = net.num_nodes();
         let wide = c.hidden.max(c.output);
+        let before: Vec<[Layer; 2]> = net.before.iter().map(block).collect::<Result<_>>()?;
+        let after: Vec<[Layer; 2]> = net.after.iter().map(block).collect::<Result<_>>()?;
+        #[cfg(target_arch = "x86_64")]
+        let amx = (precision == Precision::Bf16Amx)
+            .then(|| AmxState::new(before.iter().chain(&after).flatten(), c.hidden))
+            .flatten();
         Ok(Self {
             isa: Isa::detect(),
             nodes,
@@ -336,15 +400,17 @@ impl PlainSagcn {
             output: c.output,
             dense_skip: c.dense_skip,
             first: Layer::export(&net.input, None, precision)?,
-            before: net.before.iter().map(block).collect::<Result<_>>()?,
+            before,
             dense,
-            after: net.after.iter().map(block).collect::<Result<_>>()?,
+            after,
             last: Layer::export(&net.output, pre(&None)?, precision)?,
             stream: vec![0.0; nodes * c.hidden],
             t: vec![0.0; nodes * c.hidden],
             h: vec![0.0; nodes * wide],
             h2: vec![0.0; nodes * wide],
             out: vec![0.0; nodes * c.output],
+            #[cfg(target_arch = "x86_64")]
+            amx,
         })
     }
 
@@ -363,6 +429,12 @@ impl PlainSagcn {
         self.h.resize(n * c * wide, 0.0);
         self.h2.resize(n * c * wide, 0.0);
         self.out.resize(n * c * self.output, 0.0);
+        #[cfg(target_arch = "x86_64")]
+        if let Some(a) = &mut self.amx {
+            let len = a.tiles.pairs() * c * amx::PAIR_ROW;
+            a.hv.resize(len, 0);
+            a.hv2.resize(len, 0);
+        }
         self.capacity = capacity;
         self
     }
@@ -388,7 +460,21 @@ impl PlainSagcn {
 
     /// The instruction set the loops run with (`"avx512"`, `"avx2"` or `"baseline"`).
     pub fn isa(&self) -> &'static str {
+        #[cfg(target_arch = "x86_64")]
+        if self.amx.is_some() {
+            return "avx512+amx";
+        }
         self.isa.name()
+    }
+
+    /// Mean AMX tile products per sample and block of 16 nodes (how local the graph's node
+    /// order is), where the tile path runs.
+    pub fn tile_windows(&self) -> Option<f64> {
+        #[cfg(target_arch = "x86_64")]
+        if let Some(a) = &self.amx {
+            return Some(a.tiles.mean_windows());
+        }
+        None
     }
 
     /// The output of the last [`Self::run`], `[N, H_output]` (the first sample's after a
@@ -416,6 +502,11 @@ impl PlainSagcn {
         }
         let nb = self.nodes * batch;
         check("SAGCN input N·B·H_input", nb * self.input, input.len())?;
+        #[cfg(target_arch = "x86_64")]
+        if self.amx.is_some() {
+            self.run_tiles(input, batch);
+            return Ok(&self.out[..nb * self.output]);
+        }
         let isa = self.isa;
         let s = &mut self.stream[..nb * self.hidden];
         let t = &mut self.t[..nb * self.hidden];
@@ -475,6 +566,76 @@ impl PlainSagcn {
         }
         self.last.run(isa, b, s, h, ready, out, false, true, None);
         Ok(&self.out[..nb * self.output])
+    }
+
+    /// [`Self::run_batch`] with the 16 → 16 sparse layers on AMX tiles: the input, dense and
+    /// output layers on the vector units, each block's neighbour sums fused with the next
+    /// layer's product in pair layout.
+    #[cfg(target_arch = "x86_64")]
+    fn run_tiles(&mut self, input: &[f32], batch: usize) {
+        let (n, b, isa) = (self.nodes, batch, self.isa);
+        let nb = n * b;
+        let a = self.amx.as_mut().expect("tile path");
+        let s = &mut self.stream[..nb * self.hidden];
+        let t = &mut self.t[..nb * self.hidden];
+        let out = &mut self.out[..nb * self.output];
+        let h = &mut self.h[..];
+        let tiles = &a.tiles;
+        let (full, half) = (
+            tiles.pairs() * b * amx::PAIR_ROW,
+            n.div_ceil(2) * b * amx::PAIR_ROW,
+        );
+        // Windows may read pairs past the last node: keep them zero (a stale NaN times a zero
+        // weight would still be NaN).
+        a.hv[half..full].fill(0);
+        a.hv2[half..full].fill(0);
+        let (hv, hv2) = (&mut a.hv[..full], &mut a.hv2[..full]);
+        self.first
+            .run(isa, b, input, h, false, s, false, true, None);
+        let after_dense = self.after.first().map_or(&self.last, |[c1, _]| c1);
+        let after_before = self.dense.as_ref().unwrap_or(after_dense);
+        let mut ready = false;
+        for (stage, list, then) in [
+            (0, &self.before, after_before),
+            (1, &self.after, &self.last),
+        ] {
+            for (i, [c1, c2]) in list.iter().enumerate() {
+                let (k1, k2) = (c1.tiles.as_deref(), c2.tiles.as_deref());
+                let (k1, k2) = (k1.expect("tile kernels"), k2.expect("tile kernels"));
+                // SAFETY (all calls): `AmxState::new` checked `amx::available`.
+                unsafe {
+                    if !ready {
+                        amx::product(tiles, b, s, k1, c1.pre.as_ref(), &mut hv[..half]);
+                    }
+                    let next = amx::NextTiles {
+                        kernels: k2,
+                        pre: c2.pre.as_ref(),
+                        hv: &mut hv2[..half],
+                    };
+                    amx::mix(tiles, b, &c1.bias, hv, t, false, false, Some(next));
+                    let then = list.get(i + 1).map_or(then, |[n1, _]| n1);
+                    let next = then.tiles.as_deref().map(|k| amx::NextTiles {
+                        kernels: k,
+                        pre: then.pre.as_ref(),
+                        hv: &mut hv[..half],
+                    });
+                    ready = next.is_some();
+                    amx::mix(tiles, b, &c2.bias, hv2, s, true, true, next);
+                }
+            }
+            if stage == 0 {
+                if let Some(d) = &self.dense {
+                    d.run(isa, b, s, h, false, t, false, true, None);
+                    ready = false;
+                    if self.dense_skip {
+                        s.iter_mut().zip(t.iter()).for_each(|(a, b)| *a += b);
+                    } else {
+                        s.copy_from_slice(t);
+                    }
+                }
+            }
+        }
+        self.last.run(isa, b, s, h, false, out, false, true, None);
     }
 }
 
