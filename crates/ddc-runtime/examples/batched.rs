@@ -47,7 +47,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         rt.isa(),
         rt.tile_windows()
     );
-    for _ in 0..3 {
+    let rounds: usize = std::env::var("ROUNDS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(3);
+    for _ in 0..rounds {
         rt.reset_stage_times();
         let t = Instant::now();
         let calls = frames.div_ceil(batch);

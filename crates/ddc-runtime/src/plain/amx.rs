@@ -11,8 +11,10 @@
 //!   consecutive source nodes; a window's weights form a 16×32 coefficient tile (a_kl / s_k,
 //!   with s_k the row's largest |a_kl| applied in f32 afterwards, so that ratios of small
 //!   integers such as the inverse ring values stay exact in bf16). The source activations are
-//!   stored in AMX's pair layout `hv: [N/2, B, 16, 2]` (nodes 2p and 2p + 1 interleaved per
-//!   feature), so a window for one sample is one strided tile load.
+//!   stored in AMX's pair layout, grouped by four samples: `hv: [⌈B/4⌉, pairs, 4, 16, 2]`
+//!   (nodes 2p and 2p + 1 interleaved per feature), so a window for one sample is one tile
+//!   load with a 256-byte stride, and the four samples that share a coefficient tile read one
+//!   contiguous 4 KiB run.
 //! * product h_k = K_kᵀ pre(y_k): per node, the B ≤ 16 pre-activated rows (a 16×16 bf16 tile)
 //!   times K_k in pair layout (8 pairs of inputs × 16 outputs), fused after the neighbour sum
 //!   while the block's rows are in L1, written straight into the next layer's `hv`.
@@ -41,6 +43,21 @@ const WINDOW: usize = 32;
 const SAMPLES: usize = 16;
 /// bf16 values in one node pair's row of one sample: 16 features × 2 nodes.
 pub(crate) const PAIR_ROW: usize = 32;
+/// Samples per group of the pair layout.
+const GROUP: usize = 4;
+/// Bytes between the pair rows of one sample.
+const TILE_STRIDE: usize = GROUP * PAIR_ROW * 2;
+
+/// Length (u16) of a pair-layout buffer `[⌈B/4⌉, pairs, 4, 16, 2]`.
+pub(crate) fn pair_buffer_len(pairs: usize, batch: usize) -> usize {
+    batch.div_ceil(GROUP) * pairs * GROUP * PAIR_ROW
+}
+
+/// Offset of pair `p`, sample `b` in a pair-layout buffer of `pairs` pairs.
+#[inline(always)]
+pub(crate) fn pair_at(pairs: usize, p: usize, b: usize) -> usize {
+    ((b / GROUP * pairs + p) * GROUP + b % GROUP) * PAIR_ROW
+}
 /// Above this many windows per block the tiles lose to the vector units (measured at paper
 /// scale: DeltaNet on a ring-ordered tube has 7.5 and wins; EGNet's sampled graph nodes have
 /// 16, every window of its 500 nodes, and loses), so a network stays on [`super::Precision::Bf16`].
@@ -225,8 +242,8 @@ impl Drop for Tiles {
 }
 
 /// The next layer's product, fused after a neighbour sum: its kernels in pair layout
-/// `[N, 8, 16, 2]`, the pre-activation of its input, and its output in pair layout for this
-/// pass's blocks `[pairs, B, 16, 2]`.
+/// `[N + 1, 8, 16, 2]`, the pre-activation of its input, and its output in pair layout
+/// ([`pair_buffer_len`] of [`TileGraph::pairs`]).
 pub(crate) struct NextTiles<'a> {
     pub kernels: &'a [u16],
     pub pre: Option<&'a PreAct>,
@@ -255,43 +272,36 @@ unsafe fn round_bf16(v: __m512) -> __m512i {
     _mm512_srli_epi32(r, 16)
 }
 
-/// Runs `f(first_block, y_chunk, hv_chunk)` over this pass's outputs split by blocks across
-/// rayon's threads (`y: [N, B, 16]`, `hv: [⌈N/2⌉, B, 16, 2]`, possibly empty).
-fn over_blocks(
-    n: usize,
-    batch: usize,
-    y: &mut [f32],
-    hv: &mut [u16],
-    f: impl Fn(usize, &mut [f32], &mut [u16]) + Sync,
-) {
+/// A pair-layout output shared by the tasks of a pass: each block writes only its own pairs.
+#[derive(Clone, Copy)]
+struct Shared(*mut u16);
+// SAFETY: tasks write disjoint entries (the pairs of their own blocks).
+unsafe impl Send for Shared {}
+unsafe impl Sync for Shared {}
+
+/// Runs `f(first_block, end_block, y_chunk)` over the blocks split across rayon's threads,
+/// `y: [N, B, 16]` (or empty) split with them.
+fn over_blocks(n: usize, batch: usize, y: &mut [f32], f: impl Fn(usize, usize, &mut [f32]) + Sync) {
     let blocks = n.div_ceil(BLOCK);
     let threads = rayon::current_num_threads();
     let per = blocks.div_ceil(threads * 4).max(1);
-    let (ys, hs) = (
-        per * BLOCK * batch * 16,
-        per * (BLOCK / 2) * batch * PAIR_ROW,
-    );
+    let end = |q0: usize| (q0 + per).min(blocks);
     if threads <= 1 || blocks < 4 {
-        f(0, y, hv);
-    } else if hv.is_empty() {
-        y.par_chunks_mut(ys)
-            .enumerate()
-            .for_each(|(c, yc)| f(c * per, yc, &mut []));
+        f(0, blocks, y);
     } else if y.is_empty() {
-        hv.par_chunks_mut(hs)
-            .enumerate()
-            .for_each(|(c, hc)| f(c * per, &mut [], hc));
+        (0..blocks.div_ceil(per))
+            .into_par_iter()
+            .for_each(|c| f(c * per, end(c * per), &mut []));
     } else {
-        y.par_chunks_mut(ys)
-            .zip(hv.par_chunks_mut(hs))
+        y.par_chunks_mut(per * BLOCK * batch * 16)
             .enumerate()
-            .for_each(|(c, (yc, hc))| f(c * per, yc, hc));
+            .for_each(|(c, yc)| f(c * per, end(c * per), yc));
     }
 }
 
-/// y (=, or += when `add`) b_k + Σ_l a_kl h_l for all nodes, `hv: [pairs, B, 16, 2]` (the
-/// source products in pair layout), `y: [N, B, 16]` (written only when `store`); with `next`,
-/// the next layer's product of y into `next.hv: [⌈N/2⌉, B, 16, 2]`.
+/// y (=, or += when `add`) b_k + Σ_l a_kl h_l for all nodes, `hv` the source products in pair
+/// layout, `y: [N, B, 16]` (written only when `store`); with `next`, the next layer's product
+/// of y into `next.hv`.
 ///
 /// # Safety
 /// [`available`] must hold.
@@ -307,31 +317,32 @@ pub(crate) unsafe fn mix(
     next: Option<NextTiles<'_>>,
 ) {
     let n = tiles.n;
-    assert!(hv.len() >= tiles.pairs * batch * PAIR_ROW && bias.len() >= n * 16);
+    let len = pair_buffer_len(tiles.pairs, batch);
+    assert!(hv.len() >= len && bias.len() >= n * 16);
     assert!(y.len() == n * batch * 16);
     let (kernels, pre, out) = match next {
         Some(nx) => {
-            assert!(nx.kernels.len() >= (n + 1) * 256);
-            assert!(nx.hv.len() == n.div_ceil(2) * batch * PAIR_ROW);
-            (Some(nx.kernels), nx.pre, nx.hv)
+            assert!(nx.kernels.len() >= (n + 1) * 256 && nx.hv.len() >= len);
+            (Some(nx.kernels), nx.pre, Shared(nx.hv.as_mut_ptr()))
         }
-        None => (None, None, &mut [][..]),
+        None => (None, None, Shared(std::ptr::null_mut())),
     };
-    over_blocks(n, batch, y, out, |q0, yc, hc| {
+    let src = Source::Mix { hv, add, store };
+    over_blocks(n, batch, y, |q0, q1, yc| {
         blocks(
             tiles,
             batch,
-            q0,
+            q0..q1,
             bias,
-            Source::Mix { hv, add, store },
+            src,
             yc,
-            kernels.map(|k| (k, pre, hc)),
+            kernels.map(|k| (k, pre, out)),
         );
     });
 }
 
 /// The product h_k = K_kᵀ pre(x_k) of every node into pair layout: `x: [N, B, 16]`,
-/// `kernels: [N, 8, 16, 2]`, `hv: [⌈N/2⌉, B, 16, 2]`.
+/// `kernels: [N + 1, 8, 16, 2]`, `hv` ([`pair_buffer_len`] of [`TileGraph::pairs`]).
 ///
 /// # Safety
 /// [`available`] must hold.
@@ -345,16 +356,17 @@ pub(crate) unsafe fn product(
 ) {
     let n = tiles.n;
     assert!(x.len() == n * batch * 16 && kernels.len() >= (n + 1) * 256);
-    assert!(hv.len() == n.div_ceil(2) * batch * PAIR_ROW);
-    over_blocks(n, batch, &mut [], hv, |q0, _, hc| {
+    assert!(hv.len() >= pair_buffer_len(tiles.pairs, batch));
+    let out = Shared(hv.as_mut_ptr());
+    over_blocks(n, batch, &mut [], |q0, q1, _| {
         blocks(
             tiles,
             batch,
-            q0,
+            q0..q1,
             &[],
             Source::Rows(x),
             &mut [],
-            Some((kernels, pre, hc)),
+            Some((kernels, pre, out)),
         );
     });
 }
@@ -372,24 +384,19 @@ enum Source<'a> {
     Rows(&'a [f32]),
 }
 
-/// The blocks from `q0` on covered by `y: [rows, B, 16]` (Mix) or `hv: [pairs, B, 16, 2]`.
+/// The blocks `qs` (output rows `y: [rows of qs, B, 16]` for Mix).
 #[target_feature(enable = "avx512f,avx512vl,avx512bw,avx2,fma")]
 unsafe fn blocks(
     tiles: &TileGraph,
     batch: usize,
-    q0: usize,
+    qs: std::ops::Range<usize>,
     bias: &[f32],
     src: Source<'_>,
     y: &mut [f32],
-    next: Option<(&[u16], Option<&PreAct>, &mut [u16])>,
+    next: Option<(&[u16], Option<&PreAct>, Shared)>,
 ) {
     let n = tiles.n;
-    let nodes = match src {
-        Source::Mix { .. } => y.len() / (batch * 16),
-        Source::Rows(_) => {
-            (next.as_ref().map_or(0, |x| x.2.len()) / (batch * PAIR_ROW) * 2).min(n - q0 * BLOCK)
-        }
-    };
+    let q0 = qs.start;
     let _tiles = Tiles::load();
     // ~42 KiB on the stack: no allocation per call.
     let mut s = Scratch {
@@ -399,19 +406,18 @@ unsafe fn blocks(
     };
     let pre = Pre::new(next.as_ref().and_then(|x| x.1));
     let (kernels, hv_out) = match next {
-        Some((k, _, h)) => (Some(k), h),
-        None => (None, &mut [][..]),
+        Some((k, _, h)) => (Some(k), h.0),
+        None => (None, std::ptr::null_mut()),
     };
-    let stride = batch * PAIR_ROW * 2; // bytes between node pairs of one sample
-    for qi in 0..nodes.div_ceil(BLOCK) {
-        let q = q0 + qi;
+    for q in qs {
+        let qi = q - q0;
         let k0 = q * BLOCK;
         let rows = BLOCK.min(n - k0);
         for c0 in (0..batch).step_by(SAMPLES) {
             let cs = SAMPLES.min(batch - c0);
             match src {
                 Source::Mix { hv, add, store } => {
-                    block_sums(tiles, q, batch, c0, cs, hv, stride, &mut s.y);
+                    block_sums(tiles, q, c0, cs, hv, &mut s.y);
                     for r in 0..rows {
                         let k = k0 + r;
                         let sc = _mm512_set1_ps(tiles.scale[k]);
@@ -489,8 +495,8 @@ unsafe fn blocks(
                         _mm512_setzero_si512()
                     };
                     let v = _mm512_or_si512(lo, _mm512_slli_epi32(hi, 16));
-                    let at = ((qi * BLOCK / 2 + pr) * batch + c0 + j) * PAIR_ROW;
-                    _mm512_storeu_si512(hv_out.as_mut_ptr().add(at) as *mut __m512i, v);
+                    let at = pair_at(tiles.pairs, k0 / 2 + pr, c0 + j);
+                    _mm512_storeu_si512(hv_out.add(at) as *mut __m512i, v);
                 }
             }
         }
@@ -504,20 +510,18 @@ unsafe fn blocks(
 unsafe fn block_sums(
     tiles: &TileGraph,
     q: usize,
-    batch: usize,
     c0: usize,
     cs: usize,
     hv: &[u16],
-    stride: usize,
     y: &mut [f32; (SAMPLES + 3) * BLOCK * 16],
 ) {
     let windows = tiles.offsets[q] as usize..tiles.offsets[q + 1] as usize;
-    for j0 in (0..cs).step_by(4) {
-        // Samples past `cs` re-read the last one: harmless, their sums are not used.
+    for j0 in (0..cs).step_by(GROUP) {
+        // One group: its samples past the batch hold stale values, and their sums are not used.
         let h = |w: usize, j: usize| {
             let p = tiles.starts[w] as usize / 2;
             hv.as_ptr()
-                .add((p * batch + c0 + (j0 + j).min(cs - 1)) * PAIR_ROW)
+                .add(pair_at(tiles.pairs, p, c0 + j0) + j * PAIR_ROW)
         };
         asm!(
             "tilezero tmm0",
@@ -539,7 +543,7 @@ unsafe fn block_sums(
                 "tdpbf16ps tmm3, tmm4, tmm5",
                 c = in(reg) tiles.coef.as_ptr().add(w * BLOCK * WINDOW),
                 cs = in(reg) 64usize,
-                s = in(reg) stride,
+                s = in(reg) TILE_STRIDE,
                 h0 = in(reg) h(w, 0),
                 h1 = in(reg) h(w, 1),
                 h2 = in(reg) h(w, 2),
@@ -599,12 +603,13 @@ mod tests {
         assert!(n % 2 == 1 && n % BLOCK != 0);
         let tiles = TileGraph::new(&g);
         // Source products in pair layout, and the same values node-major.
-        let mut hv = vec![0u16; tiles.pairs() * batch * PAIR_ROW];
+        let mut hv = vec![0u16; pair_buffer_len(tiles.pairs(), batch)];
         let h = values(n * batch * 16, 1);
         for l in 0..n {
             for b in 0..batch {
                 for c in 0..16 {
-                    hv[((l / 2 * batch + b) * 16 + c) * 2 + l % 2] = h[(l * batch + b) * 16 + c];
+                    hv[pair_at(tiles.pairs(), l / 2, b) + c * 2 + l % 2] =
+                        h[(l * batch + b) * 16 + c];
                 }
             }
         }
@@ -613,7 +618,7 @@ mod tests {
         let w = values(n * 256, 2);
         let kernels = pack_kernels(&w);
         let mut y = old.clone();
-        let mut out = vec![0u16; n.div_ceil(2) * batch * PAIR_ROW];
+        let mut out = vec![0u16; pair_buffer_len(tiles.pairs(), batch)];
         let next = NextTiles {
             kernels: &kernels,
             pre: None,
@@ -655,7 +660,7 @@ mod tests {
                             f(bf16_bits(y[(k * batch + b) * 16 + i])) * f(w[k * 256 + i * 16 + o])
                         })
                         .sum();
-                    let got = f(out[((k / 2 * batch + b) * 16 + o) * 2 + k % 2]);
+                    let got = f(out[pair_at(tiles.pairs(), k / 2, b) + o * 2 + k % 2]);
                     let d = (got - want).abs();
                     // One bf16 rounding of the f32 product.
                     assert!(d <= 2f64.powi(-8) * want.abs() + 1e-6, "product at node {k} sample {b} output {o}: {got} vs {want}, difference {d}");
@@ -666,7 +671,7 @@ mod tests {
         for b in 0..batch {
             for c in 0..16 {
                 assert_eq!(
-                    out[(((n - 1) / 2 * batch + b) * 16 + c) * 2 + 1],
+                    out[pair_at(tiles.pairs(), (n - 1) / 2, b) + c * 2 + 1],
                     0,
                     "pad slot {b} {c}"
                 );
@@ -685,7 +690,7 @@ mod tests {
         let g = ring_graph(&grid_adjacency(6, 6), 1).expect("graph");
         let (n, batch) = (g.num_nodes(), 5);
         let tiles = TileGraph::new(&g);
-        let hv: Vec<u16> = values(tiles.pairs() * batch * PAIR_ROW, 3);
+        let hv: Vec<u16> = values(pair_buffer_len(tiles.pairs(), batch), 3);
         let bias = vec![0.05f32; n * 16];
         let kernels = pack_kernels(&values(n * 256, 4));
         let pre = PreAct {
@@ -693,7 +698,7 @@ mod tests {
             alpha: 1.0,
         };
         let mut y = vec![0f32; n * batch * 16];
-        let mut fused = vec![0u16; n.div_ceil(2) * batch * PAIR_ROW];
+        let mut fused = vec![0u16; pair_buffer_len(tiles.pairs(), batch)];
         let mut alone = fused.clone();
         // SAFETY: checked above.
         unsafe {

@@ -327,7 +327,7 @@ pub struct PlainSagcn {
 }
 
 /// The blocks' shared tile graph and the two pair-layout product buffers
-/// `[pairs, B, 16, 2]` of [`PlainSagcn::run_batch`] on AMX.
+/// (`amx::pair_buffer_len`) of [`PlainSagcn::run_batch`] on AMX.
 #[cfg(target_arch = "x86_64")]
 struct AmxState {
     tiles: amx::TileGraph,
@@ -352,7 +352,7 @@ impl AmxState {
         if tiles.mean_windows() > amx::MAX_WINDOWS {
             return None;
         }
-        let len = tiles.pairs() * amx::PAIR_ROW;
+        let len = amx::pair_buffer_len(tiles.pairs(), 1);
         Some(Self {
             tiles,
             hv: vec![0; len],
@@ -431,7 +431,7 @@ impl PlainSagcn {
         self.out.resize(n * c * self.output, 0.0);
         #[cfg(target_arch = "x86_64")]
         if let Some(a) = &mut self.amx {
-            let len = a.tiles.pairs() * c * amx::PAIR_ROW;
+            let len = amx::pair_buffer_len(a.tiles.pairs(), c);
             a.hv.resize(len, 0);
             a.hv2.resize(len, 0);
         }
@@ -581,14 +581,15 @@ impl PlainSagcn {
         let out = &mut self.out[..nb * self.output];
         let h = &mut self.h[..];
         let tiles = &a.tiles;
-        let (full, half) = (
-            tiles.pairs() * b * amx::PAIR_ROW,
-            n.div_ceil(2) * b * amx::PAIR_ROW,
-        );
+        let (pairs, half) = (tiles.pairs(), n.div_ceil(2));
+        let full = amx::pair_buffer_len(pairs, b);
         // Windows may read pairs past the last node: keep them zero (a stale NaN times a zero
         // weight would still be NaN).
-        a.hv[half..full].fill(0);
-        a.hv2[half..full].fill(0);
+        for g in (0..b).step_by(4) {
+            let pad = amx::pair_at(pairs, half, g)..amx::pair_at(pairs, pairs, g);
+            a.hv[pad.clone()].fill(0);
+            a.hv2[pad].fill(0);
+        }
         let (hv, hv2) = (&mut a.hv[..full], &mut a.hv2[..full]);
         self.first
             .run(isa, b, input, h, false, s, false, true, None);
@@ -605,19 +606,19 @@ impl PlainSagcn {
                 // SAFETY (all calls): `AmxState::new` checked `amx::available`.
                 unsafe {
                     if !ready {
-                        amx::product(tiles, b, s, k1, c1.pre.as_ref(), &mut hv[..half]);
+                        amx::product(tiles, b, s, k1, c1.pre.as_ref(), hv);
                     }
                     let next = amx::NextTiles {
                         kernels: k2,
                         pre: c2.pre.as_ref(),
-                        hv: &mut hv2[..half],
+                        hv: &mut *hv2,
                     };
                     amx::mix(tiles, b, &c1.bias, hv, t, false, false, Some(next));
                     let then = list.get(i + 1).map_or(then, |[n1, _]| n1);
                     let next = then.tiles.as_deref().map(|k| amx::NextTiles {
                         kernels: k,
                         pre: then.pre.as_ref(),
-                        hv: &mut hv[..half],
+                        hv: &mut *hv,
                     });
                     ready = next.is_some();
                     amx::mix(tiles, b, &c2.bias, hv2, s, true, true, next);

@@ -155,6 +155,37 @@ pub(crate) fn mix<const FO: usize>(
     add: bool,
 ) {
     let fo = if FO > 0 { FO } else { fout };
+    if FO > 0 && FO <= 16 && batch > 1 {
+        // A narrow layer (the output layers: 3 or 6 features) in a batch: each neighbour's B
+        // rows are one contiguous block, summed as vectors in chunks, with the same four
+        // partial sums per element as the single-row path below (bit-identical rows).
+        const CH: usize = 64;
+        let width = FO * batch;
+        for (r, yk) in y.chunks_exact_mut(width).enumerate() {
+            let k = first + r;
+            let b = &bias[k * FO..(k + 1) * FO];
+            let (nb, a) = graph.row(k);
+            for c0 in (0..width).step_by(CH) {
+                let c = CH.min(width - c0);
+                let mut acc = [[0f32; CH]; 4];
+                for (ls, als) in nb.chunks(4).zip(a.chunks(4)) {
+                    for ((&l, &akl), part) in ls.iter().zip(als).zip(acc.iter_mut()) {
+                        let at = l as usize * width + c0;
+                        for (o, v) in part[..c].iter_mut().zip(&h[at..at + c]) {
+                            *o += akl * v;
+                        }
+                    }
+                }
+                let [a0, a1, a2, a3] = &acc;
+                for (i, o) in yk[c0..c0 + c].iter_mut().enumerate() {
+                    let s = (a0[i] + a1[i]) + (a2[i] + a3[i]);
+                    let bo = b[(c0 + i) % FO];
+                    *o = if add { *o + bo + s } else { bo + s };
+                }
+            }
+        }
+        return;
+    }
     if FO > 0 && FO <= 16 {
         // Constant width: each row's sum stays in registers, in the same order for every
         // batch size (so that a batch gives exactly the single-frame rows).
