@@ -103,7 +103,7 @@ pub fn delta_len(character: &Character, frames_before: usize) -> usize {
 }
 
 /// Updates the per-bone skinning pose of `dofs` (one FK pass).
-fn set_pose(character: &Character, dofs: &[f32], b: &mut PoseBuffers) -> Result<()> {
+pub(crate) fn set_pose(character: &Character, dofs: &[f32], b: &mut PoseBuffers) -> Result<()> {
     global_transforms_into(&character.skeleton, dofs, &mut b.theta, &mut b.globals)?;
     skinning_transforms_into(
         &b.globals,
@@ -139,18 +139,24 @@ fn write_eg_frame(
     let col = f * EG_FEATURES_PER_FRAME;
     let nodes = ws.node_positions.iter().zip(&ws.node_transforms);
     for (row, (p, xf)) in out.chunks_exact_mut(width).zip(nodes) {
-        let mut m = Mat3::from(xf.matrix3);
-        if cfg.skinning == Skinning::Lbs {
-            m = orthonormalise(m);
-        }
-        let r = cfg.rotation.encode(m);
-        let t = match cfg.node_translation {
-            NodeTranslation::Position => *p,
-            NodeTranslation::SkinTranslation => Vec3::from(xf.translation),
-        };
+        let (r, t) = encode_node(cfg, *p, xf);
         row[col..col + 3].copy_from_slice(&r.to_array());
         row[col + 3..col + 6].copy_from_slice(&t.to_array());
     }
+}
+
+/// A posed node's 6 M_eg features: the encoded rotation of its transform `xf` and its
+/// translation feature (`position` or the skinning translation).
+pub(crate) fn encode_node(cfg: &FeatureConfig, position: Vec3, xf: &Affine3A) -> (Vec3, Vec3) {
+    let mut m = Mat3::from(xf.matrix3);
+    if cfg.skinning == Skinning::Lbs {
+        m = orthonormalise(m);
+    }
+    let t = match cfg.node_translation {
+        NodeTranslation::Position => position,
+        NodeTranslation::SkinTranslation => Vec3::from(xf.translation),
+    };
+    (cfg.rotation.encode(m), t)
 }
 
 /// Writes frame `f` of M_delta from the posed vertices in the workspace.

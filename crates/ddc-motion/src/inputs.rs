@@ -11,6 +11,7 @@ use crate::features::{
     delta_len, eg_len, geometry_features_into, pose_window_into, FeatureConfig, FeatureWorkspace,
 };
 use crate::normalise::{NormaliseConfig, Normaliser, Target};
+use crate::posed::{self, PosedFrame};
 use crate::root::RootDofs;
 use crate::window::Window;
 use ddc_character::Character;
@@ -27,6 +28,9 @@ pub struct MotionInputs {
     normaliser: Normaliser,
     fc: FcLayout,
     dof_count: usize,
+    /// The joint below which the geometry normalisation is one rigid transform
+    /// (`posed::root_joint`), where posed frames can be re-used across windows.
+    root_joint: Option<usize>,
 }
 
 /// Scratch of [`MotionInputs`]: the raw and the two normalised windows plus the feature
@@ -73,6 +77,7 @@ impl MotionInputs {
     ) -> Result<MotionInputs> {
         let d = character.dof_count();
         let fc = FcLayout::without_global(d, &root);
+        let root_joint = posed::root_joint(character, &root);
         let normaliser = Normaliser::new(&character.skeleton, root, normalise)?;
         Ok(MotionInputs {
             frames_before,
@@ -80,6 +85,7 @@ impl MotionInputs {
             normaliser,
             fc,
             dof_count: d,
+            root_joint,
         })
     }
 
@@ -134,6 +140,61 @@ impl MotionInputs {
     /// (F+1) · D'.
     pub fn fc_len(&self) -> usize {
         self.fc.input_len(self.frames_before)
+    }
+
+    /// Whether windows can be built from frames posed once ([`Self::pose_frame_into`],
+    /// [`Self::geometry_from_posed_into`]): the root DOFs drive one chain of joints above every
+    /// skinned bone (`ddc_motion::posed`).
+    pub fn reuses_posed_frames(&self) -> bool {
+        self.root_joint.is_some()
+    }
+
+    fn root_joint(&self) -> Result<usize> {
+        self.root_joint.ok_or_else(|| {
+            crate::MotionError::Root(
+                "the root DOFs do not drive one chain above every skinned bone: windows \
+                 cannot re-use posed frames"
+                    .into(),
+            )
+        })
+    }
+
+    /// Poses the raw frame `dofs: [≤ D]` once, for every window that contains it. No
+    /// allocation. Errors where [`Self::reuses_posed_frames`] does not hold.
+    pub fn pose_frame_into(
+        &self,
+        character: &Character,
+        dofs: &[f32],
+        out: &mut PosedFrame,
+    ) -> Result<()> {
+        posed::pose_frame_into(character, &self.features, self.root_joint()?, dofs, out)
+    }
+
+    /// M_eg and M_delta of the raw window in `ws.raw` whose rows are the frames `posed`
+    /// (oldest first, each from [`Self::pose_frame_into`] of the same DOFs): one FK pass and a
+    /// rigid transform per frame instead of skinning. Equals
+    /// [`Self::geometry_from_workspace_into`] up to float rounding. No allocation.
+    pub fn geometry_from_posed_into(
+        &self,
+        character: &Character,
+        ws: &mut InputWorkspace,
+        posed: &[&PosedFrame],
+        eg: &mut [f32],
+        delta: &mut [f32],
+    ) -> Result<()> {
+        let root_joint = self.root_joint()?;
+        self.normaliser
+            .normalise_into(&ws.raw, Target::Geometry, &mut ws.geometry)?;
+        posed::features_from_posed_into(
+            character,
+            &self.features,
+            root_joint,
+            &ws.geometry,
+            posed,
+            &mut ws.features,
+            eg,
+            delta,
+        )
     }
 
     /// M_eg `[K, 6(F+1)]` and M_delta `[N, 3(F+1)]` of frame `t` of `frames: [T][≤ D]`.

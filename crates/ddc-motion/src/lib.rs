@@ -33,6 +33,7 @@ pub mod fc;
 pub mod features;
 pub mod inputs;
 pub mod normalise;
+pub mod posed;
 pub mod root;
 pub mod rotation;
 pub mod stats;
@@ -47,6 +48,7 @@ pub use features::{
 };
 pub use inputs::{InputWorkspace, MotionInputs, DEFAULT_FRAMES_BEFORE};
 pub use normalise::{NormaliseConfig, Normaliser, Target, TranslationFrame};
+pub use posed::PosedFrame;
 pub use root::{root_chain, RootDofs};
 pub use rotation::RotationEncoding;
 pub use stats::{FeatureStats, StatsAccumulator};

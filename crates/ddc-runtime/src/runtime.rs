@@ -6,7 +6,9 @@ use std::time::{Duration, Instant};
 use burn::tensor::Device;
 use ddc_character::{Character, Deformation, PoseBuffers, Skinning};
 use ddc_learn::nets::{Sagcn, SagcnConfig};
-use ddc_motion::{FeatureConfig, InputWorkspace, MotionInputs, NormaliseConfig};
+use ddc_motion::{
+    window_frame_indices, FeatureConfig, InputWorkspace, MotionInputs, NormaliseConfig, PosedFrame,
+};
 use glam::Vec3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -107,6 +109,13 @@ pub struct GeometryRuntime {
     batch_vertices: Vec<Vec3>,
     /// Per-frame scratch of a batch, so that the frames' inputs and posing run in parallel.
     slots: Vec<FrameSlot>,
+    /// Raw frames posed once for the windows of a batch (`[capacity + F]`); empty where the
+    /// inputs cannot re-use posed frames.
+    posed: Vec<PosedFrame>,
+    /// Streaming: the last F + 1 pushed frames, posed (a ring).
+    ring: Vec<PosedFrame>,
+    /// Frames pushed since the last reset (the ring's write position).
+    pushed: usize,
     egnet: PlainSagcn,
     deltanet: Option<PlainSagcn>,
     rotations: Vec<Vec3>,
@@ -129,6 +138,19 @@ struct FrameSlot {
     displacements: Vec<Vec3>,
     pose: PoseBuffers,
 }
+
+/// `count` posed-frame buffers where `inputs` re-uses posed frames, else none.
+fn reusable(inputs: &MotionInputs, character: &Character, count: usize) -> Vec<PosedFrame> {
+    if inputs.reuses_posed_frames() {
+        vec![PosedFrame::new(character); count]
+    } else {
+        Vec::new()
+    }
+}
+
+/// At most this many frames per window use posed frames (a fixed array of references: no
+/// allocation); longer windows are posed directly.
+const MAX_WINDOW: usize = 8;
 
 /// Writes sample `j`'s rows `src: [nodes, width]` into the node-major batch
 /// `dst: [nodes, batch, width]`.
@@ -204,6 +226,9 @@ impl GeometryRuntime {
                 displacements: vec![Vec3::ZERO; n],
                 pose: PoseBuffers::new(&character),
             }],
+            posed: reusable(&inputs, &character, 1 + f),
+            ring: reusable(&inputs, &character, 1 + f),
+            pushed: 0,
             inputs,
             egnet: eg,
             deltanet: delta,
@@ -218,10 +243,32 @@ impl GeometryRuntime {
         })
     }
 
-    /// Streaming: appends the current pose `dofs: [≤ D]` and evaluates the frame.
+    /// Streaming: appends the current pose `dofs: [≤ D]` and evaluates the frame. Each pose
+    /// is skinned once and re-used by the next F windows (`ddc_motion::posed`).
     pub fn push(&mut self, dofs: &[f32]) -> Result<&[Vec3]> {
         self.ws.push(dofs)?;
-        self.evaluate()
+        let frames = self.ring.len();
+        if frames == 0 || frames > MAX_WINDOW {
+            return self.evaluate();
+        }
+        let t0 = Instant::now();
+        self.inputs
+            .pose_frame_into(&self.character, dofs, &mut self.ring[self.pushed % frames])?;
+        self.pushed += 1;
+        // Window row f holds push max(pushed − frames + f, 0): the first push pads the window.
+        let mut rows = [&self.ring[0]; MAX_WINDOW];
+        for (f, row) in rows[..frames].iter_mut().enumerate() {
+            let i = (self.pushed + f).saturating_sub(frames);
+            *row = &self.ring[i % frames];
+        }
+        self.inputs.geometry_from_posed_into(
+            &self.character,
+            &mut self.ws,
+            &rows[..frames],
+            &mut self.eg_in,
+            &mut self.delta_in,
+        )?;
+        self.evaluate_networks(t0)
     }
 
     /// Offline: evaluates frame `t` of `frames: [T][≤ D]` (window with first-frame padding).
@@ -241,6 +288,9 @@ impl GeometryRuntime {
             .resize(self.character.vertex_count() * c, Vec3::ZERO);
         let slot = self.slots[0].clone();
         self.slots.resize(c, slot);
+        if let Some(p) = self.posed.first().cloned() {
+            self.posed.resize(c + self.inputs.frames_before(), p);
+        }
         self
     }
 
@@ -269,20 +319,59 @@ impl GeometryRuntime {
         let (k, n) = (self.rotations.len(), self.displacements.len());
         let (ge, gd) = (self.eg_in.len() / k.max(1), self.delta_in.len() / n.max(1));
         let (inputs, character) = (&self.inputs, &self.character);
-        // The frames are independent: their inputs (and below, their posing) run in parallel.
-        self.slots[..count]
-            .par_iter_mut()
-            .enumerate()
-            .try_for_each(|(j, f)| -> Result<()> {
-                f.ws.raw.fill(frames, t0 + j)?;
-                inputs.geometry_from_workspace_into(
-                    character,
-                    &mut f.ws,
-                    &mut f.eg_in,
-                    &mut f.delta_in,
-                )?;
-                Ok(())
-            })?;
+        let fb = inputs.frames_before();
+        if t0 + count > frames.len() {
+            return Err(ddc_motion::MotionError::IndexOutOfRange {
+                what: "window frame",
+                index: t0 + count - 1,
+                bound: frames.len(),
+            }
+            .into());
+        }
+        if !self.posed.is_empty() && fb < MAX_WINDOW {
+            // Each raw frame of the batch's windows is skinned once (`ddc_motion::posed`).
+            let lo = t0.saturating_sub(fb);
+            self.posed[..t0 + count - lo]
+                .par_iter_mut()
+                .enumerate()
+                .try_for_each(|(i, p)| inputs.pose_frame_into(character, &frames[lo + i], p))?;
+            let posed = &self.posed;
+            self.slots[..count]
+                .par_iter_mut()
+                .enumerate()
+                .try_for_each(|(j, f)| -> Result<()> {
+                    let t = t0 + j;
+                    f.ws.raw.fill(frames, t)?;
+                    let mut rows = [&posed[0]; MAX_WINDOW];
+                    for (row, u) in rows.iter_mut().zip(window_frame_indices(t, fb)) {
+                        *row = &posed[u - lo];
+                    }
+                    inputs.geometry_from_posed_into(
+                        character,
+                        &mut f.ws,
+                        &rows[..fb + 1],
+                        &mut f.eg_in,
+                        &mut f.delta_in,
+                    )?;
+                    Ok(())
+                })?;
+        } else {
+            // The frames are independent: their inputs (and below, their posing) run in
+            // parallel.
+            self.slots[..count]
+                .par_iter_mut()
+                .enumerate()
+                .try_for_each(|(j, f)| -> Result<()> {
+                    f.ws.raw.fill(frames, t0 + j)?;
+                    inputs.geometry_from_workspace_into(
+                        character,
+                        &mut f.ws,
+                        &mut f.eg_in,
+                        &mut f.delta_in,
+                    )?;
+                    Ok(())
+                })?;
+        }
         for (j, f) in self.slots[..count].iter().enumerate() {
             interleave(&f.eg_in, ge, count, j, &mut self.eg_batch);
             interleave(&f.delta_in, gd, count, j, &mut self.delta_batch);
@@ -346,6 +435,7 @@ impl GeometryRuntime {
     /// Empties the streaming window (the next push pads it again).
     pub fn reset(&mut self) {
         self.ws.raw.reset();
+        self.pushed = 0;
     }
 
     fn evaluate(&mut self) -> Result<&[Vec3]> {
@@ -356,6 +446,11 @@ impl GeometryRuntime {
             &mut self.eg_in,
             &mut self.delta_in,
         )?;
+        self.evaluate_networks(t0)
+    }
+
+    /// The networks and posing of the inputs in `eg_in`, `delta_in` (built since `t0`).
+    fn evaluate_networks(&mut self, t0: Instant) -> Result<&[Vec3]> {
         let t1 = Instant::now();
         let eg = self.egnet.run(&self.eg_in)?;
         for ((row, a), t) in eg
