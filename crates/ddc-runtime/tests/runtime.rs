@@ -497,3 +497,31 @@ fn plain_tiles_match_f32_within_bf16_precision() {
         );
     }
 }
+
+/// Streaming re-uses each pushed frame's skinning for the next windows: after `reset` the
+/// window pads again, exactly as a fresh runtime's.
+#[test]
+fn push_after_reset_equals_a_fresh_runtime() {
+    let c = synth::character(SPEC).expect("character");
+    let (eg, d) = nets(&c);
+    let make = || {
+        GeometryRuntime::new(
+            c.clone(),
+            NetSource::Module(&eg),
+            Some(NetSource::Module(&d)),
+            RuntimeOptions::default(),
+        )
+        .expect("runtime")
+    };
+    let motion = synth::walk(9);
+    let (mut used, mut fresh) = (make(), make());
+    for f in &motion[5..] {
+        used.push(f).expect("push");
+    }
+    used.reset();
+    for f in &motion[..5] {
+        let a = used.push(f).expect("a").to_vec();
+        let b = fresh.push(f).expect("b").to_vec();
+        assert_vertices_close("after reset vs fresh", &a, &b, 0.0);
+    }
+}
