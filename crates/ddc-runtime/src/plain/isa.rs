@@ -64,6 +64,10 @@ macro_rules! specialised {
     ($fi:expr, $fo:expr, $f:ident [$($g:ty),*] ($($arg:expr),*)) => {
         match ($fi, $fo) {
             (16, 16) => $f::<16, 16, $($g),*>($($arg),*),
+            // The input layers: DeltaNet's 3(F+1) and EGNet's 6(F+1) at F = 2 (a constant
+            // width keeps each row's copy and pre-activation inline, not a memcpy call).
+            (9, 16) => $f::<9, 16, $($g),*>($($arg),*),
+            (18, 16) => $f::<18, 16, $($g),*>($($arg),*),
             (_, 16) => $f::<0, 16, $($g),*>($($arg),*),
             // The output layers: 6 (EGNet's A, T) and 3 (DeltaNet's D).
             (16, 6) => $f::<16, 6, $($g),*>($($arg),*),
