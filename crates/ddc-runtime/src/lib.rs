@@ -2,19 +2,22 @@
 //! architecture): per frame,
 //!
 //! ```text
-//! DOFs ─► motion window ─► M_eg [K, 6(F+1)], M_delta [N, 3(F+1)]   (ddc-motion, into buffers)
-//!       ─► EGNet, DeltaNet on plain f32 / bf16 weights ─► A, T [K, 3], D [N, 3]   (plain)
+//! DOFs ─► motion window ─► M_eg [K, 6(F+1)], M_delta [N, 3(F+1)]   (ddc-motion, into buffers;
+//!                          each frame skinned once and re-used by the next F windows)
+//!       ─► EGNet, DeltaNet on plain f32 / bf16 / AMX tiles ─► A, T [K, 3], D [N, 3]   (plain)
 //!       ─► Eq. 2 + Eq. 3 with DQS (ddc-character `pose_into`) ─► posed vertices [N]
 //! ```
 //!
-//! with every buffer allocated once: [`GeometryRuntime::push`] allocates nothing.
+//! with every buffer allocated once: [`GeometryRuntime::push`] allocates nothing. Offline,
+//! [`GeometryRuntime::frames`] evaluates a batch of frames per call (each weight read once for
+//! the batch).
 //!
 //! | module | contents |
 //! | --- | --- |
-//! | [`plain`] | [`PlainSagcn`]: a SAGCN forward on slices, f32 or bf16 weights, f32 accumulation |
+//! | [`plain`] | [`PlainSagcn`]: a SAGCN forward on slices, f32 or bf16 weights, or bf16 activations on AMX tiles ([`Precision`]), f32 accumulation |
 //! | [`runtime`] | [`GeometryRuntime`]: the per-frame pipeline, checkpoint loading |
 //! | [`synth`] | a procedural character of any size (tests and the paper-scale bench) |
-//! | [`bench`] | [`bench_geometry`]: fps (f32, bf16, burn), memory floor, bf16 accuracy |
+//! | [`bench`] | [`bench_geometry`]: fps (f32, bf16, batched, burn), memory floors, bf16 accuracy |
 
 #![warn(missing_docs)]
 
