@@ -304,8 +304,8 @@ fn time_burn(
 
 /// Builds a synthetic character of the configured size with EGNet (H1 = 16, L = 8, R = 3,
 /// batch norm) and DeltaNet (the same with the dense block) at random initialisation, and
-/// measures fps with f32 weights, bf16 weights and through burn, the memory floor and the bf16
-/// accuracy loss.
+/// measures fps with f32 weights, bf16 weights, in batches (f32, and bf16 on AMX tiles) and
+/// through burn, the memory floors and the bf16 accuracy loss.
 pub fn bench_geometry(config: &GeometryBenchConfig) -> Result<GeometryBench> {
     let spec = SynthSpec {
         rings: config.rings,
@@ -320,37 +320,24 @@ pub fn bench_geometry(config: &GeometryBenchConfig) -> Result<GeometryBench> {
     let deltanet = Sagcn::from_adjacency(&delta_cfg, &deltanet_adjacency(&character)?, &device)?;
     let parameters = egnet.num_params() + deltanet.num_params();
     let motion = synth::walk(config.frames * config.rounds.max(1) + 8);
-    let options = |precision| RuntimeOptions {
-        precision,
-        ..RuntimeOptions::default()
-    };
-    let mut rt32 = GeometryRuntime::new(
-        character.clone(),
-        NetSource::Module(&egnet),
-        Some(NetSource::Module(&deltanet)),
-        options(Precision::F32),
-    )?;
-    let mut rt16 = GeometryRuntime::new(
-        character.clone(),
-        NetSource::Module(&egnet),
-        Some(NetSource::Module(&deltanet)),
-        options(Precision::Bf16),
-    )?;
     let batch = config.batch.max(1);
-    let mut rtb = GeometryRuntime::new(
-        character.clone(),
-        NetSource::Module(&egnet),
-        Some(NetSource::Module(&deltanet)),
-        options(Precision::F32),
-    )?
-    .with_batch_capacity(batch);
-    let mut rtb16 = GeometryRuntime::new(
-        character.clone(),
-        NetSource::Module(&egnet),
-        Some(NetSource::Module(&deltanet)),
-        options(Precision::Bf16Amx),
-    )?
-    .with_batch_capacity(batch);
+    // Four runtimes of the same networks: one frame per call at f32 and bf16, and batches.
+    let runtime = |precision, capacity| -> Result<GeometryRuntime> {
+        let options = RuntimeOptions {
+            precision,
+            ..RuntimeOptions::default()
+        };
+        let (eg, delta) = (
+            NetSource::Module(&egnet),
+            Some(NetSource::Module(&deltanet)),
+        );
+        Ok(GeometryRuntime::new(character.clone(), eg, delta, options)?
+            .with_batch_capacity(capacity))
+    };
+    let mut rt32 = runtime(Precision::F32, 1)?;
+    let mut rt16 = runtime(Precision::Bf16, 1)?;
+    let mut rtb = runtime(Precision::F32, batch)?;
+    let mut rtb16 = runtime(Precision::Bf16Amx, batch)?;
     let fps = time_runtime(&mut rt32, &motion, config.frames, config.rounds)?;
     let fps_bf16 = time_runtime(&mut rt16, &motion, config.frames, config.rounds)?;
     let fps_batched = time_batched(&mut rtb, &motion, config.frames, config.rounds, batch)?;

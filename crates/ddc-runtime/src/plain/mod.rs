@@ -258,6 +258,30 @@ impl Layer {
     }
 }
 
+/// The dense block on the stream `s: [N, B, H]` where the network has one: s ← s + D(s)
+/// with the skip, else D(s) (`t` scratch, `ready` as in [`Layer::run`]). Returns whether it
+/// ran (the next layer's product is then not ready).
+#[allow(clippy::too_many_arguments)]
+fn dense_block(
+    dense: Option<&Layer>,
+    skip: bool,
+    isa: Isa,
+    batch: usize,
+    s: &mut [f32],
+    h: &mut [f32],
+    ready: bool,
+    t: &mut [f32],
+) -> bool {
+    let Some(d) = dense else { return false };
+    d.run(isa, batch, s, h, ready, t, false, true, None);
+    if skip {
+        s.iter_mut().zip(t.iter()).for_each(|(a, b)| *a += b);
+    } else {
+        s.copy_from_slice(t);
+    }
+    true
+}
+
 /// Runs `f(first_row, rows)` over `out: [n, width]`, split across rayon's threads when the
 /// pass is large enough (`work` multiply-adds per row).
 fn rows(
@@ -552,16 +576,10 @@ impl PlainSagcn {
                     std::mem::swap(&mut h, &mut hn);
                 }
             }
-            if stage == 0 {
-                if let Some(d) = &self.dense {
-                    d.run(isa, b, s, h, ready, t, false, true, None);
-                    ready = false;
-                    if self.dense_skip {
-                        s.iter_mut().zip(t.iter()).for_each(|(a, b)| *a += b);
-                    } else {
-                        s.copy_from_slice(t);
-                    }
-                }
+            if stage == 0
+                && dense_block(self.dense.as_ref(), self.dense_skip, isa, b, s, h, ready, t)
+            {
+                ready = false;
             }
         }
         self.last.run(isa, b, s, h, ready, out, false, true, None);
@@ -624,16 +642,10 @@ impl PlainSagcn {
                     amx::mix(tiles, b, &c2.bias, hv2, s, true, true, next);
                 }
             }
-            if stage == 0 {
-                if let Some(d) = &self.dense {
-                    d.run(isa, b, s, h, false, t, false, true, None);
-                    ready = false;
-                    if self.dense_skip {
-                        s.iter_mut().zip(t.iter()).for_each(|(a, b)| *a += b);
-                    } else {
-                        s.copy_from_slice(t);
-                    }
-                }
+            if stage == 0
+                && dense_block(self.dense.as_ref(), self.dense_skip, isa, b, s, h, false, t)
+            {
+                ready = false;
             }
         }
         self.last.run(isa, b, s, h, false, out, false, true, None);
