@@ -120,10 +120,10 @@ fn synth_tiny_writes_a_capture_the_readers_load() {
     assert!(ok, "ddc synth failed: {stderr}");
     assert!(stdout.contains("garment deviation"), "{stdout}");
     let c = inspect_json(out.join("character/actor.character").to_str().unwrap(), &[]);
-    assert!(c["vertices"].as_u64().unwrap() <= 400, "{c}");
+    assert!(c["vertices"].as_u64().unwrap() <= 1200, "{c}");
     assert!(c["dofs"].as_u64().unwrap() >= 50, "{c}");
     let cal = inspect_json(out.join("cameras.calibration").to_str().unwrap(), &[]);
-    assert_eq!(cal["cameras"], 5);
+    assert_eq!(cal["cameras"], 10);
     // A non-empty folder is refused without --overwrite.
     let (ok, _, stderr) = ddc(&["synth", "--preset", "tiny", "--out", out_s]);
     assert!(!ok && stderr.contains("not empty"), "{stderr}");
@@ -237,10 +237,15 @@ fn demo_tiny_runs_end_to_end() {
             .as_f64()
             .unwrap();
         println!("{split}: skinning {skin:.2} eg {eg:.2} eg+delta {delta:.2}");
-        // At tiny's 64² the garment moves less than a pixel from skinning (1.7 cm at ~3 cm
-        // per pixel), so there is nothing for EGNet to win here; the acceptance that it beats
-        // skinning is `demo_preset_acceptance` (ignored: minutes). Here: it does no harm.
-        assert!(eg > skin - 1.5, "{split}: eg {eg} vs skinning {skin}");
-        assert!(delta > eg - 1.5, "{split}: eg+delta {delta} vs eg {eg}");
+        // Trained EGNet beats skinning on motions it never saw, from both camera splits (on
+        // the test walk and run the tiny skirt leaves skinning by 4 cm mean, 13 cm p95: up
+        // to ~3 px at 64²).
+        // Measured at seed 1 over five runs (the threaded CPU reductions vary run to run):
+        // skinning 95.50 / 95.46 %, eg 95.93–96.21 / 95.93–96.21 %, eg+delta 95.99–96.23 /
+        // 95.97–96.18 % (train / held-out cameras), so eg's margin was 0.43–0.75 points;
+        // seeds 2–5 gained 0.4–0.7 on the training cameras and 0.2–0.65 on the held-out
+        // ones. DeltaNet's 50 steps changed eg's AMVIoU by -0.1 to +0.2 points.
+        assert!(eg > skin + 0.2, "{split}: eg {eg} vs skinning {skin}");
+        assert!(delta > eg - 0.2, "{split}: eg+delta {delta} vs eg {eg}");
     }
 }

@@ -108,7 +108,7 @@ fn stages_resume_bit_identically_and_evaluate_against_ground_truth() {
     let light = list_checkpoints(&run.checkpoint_dir("light")).unwrap();
     let table = std::fs::read_to_string(light.last().unwrap().1.join("lighting.json")).unwrap();
     let rows: Vec<Vec<f32>> = serde_json::from_str(&table).unwrap();
-    assert_eq!(rows.len(), 4, "one row per training camera");
+    assert_eq!(rows.len(), 8, "one row per training camera");
 
     let rows = evaluate(&data, &run, 4).unwrap();
     for method in Method::ALL {

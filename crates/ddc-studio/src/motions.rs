@@ -76,18 +76,24 @@ pub fn library(preset: Preset) -> (Vec<MotionSpec>, Vec<MotionSpec>) {
     let s = preset.params().motion_seconds;
     let m = MotionSpec::new;
     match preset {
+        // Walks and runs, whose skirt swings away from skinning (turns in place move it
+        // ~1.3 cm, less than a pixel at 64², so tiny leaves them to `demo`), four of each
+        // kind: each motion circles left or right by the seed's draw, and with two per kind
+        // a test run often circled the way no trained run did (seed 1: EGNet's test-motion
+        // AMVIoU 0.3 points above skinning with two, 0.4–0.75 with four).
         Preset::Tiny => (
             vec![
                 m("walk_slow", Walk, 0.8, s),
+                m("walk_easy", Walk, 1.0, s),
+                m("walk_brisk", Walk, 1.4, s),
                 m("walk_fast", Walk, 1.6, s),
-                m("turn_slow", Turn, 2.5, s),
-                m("turn_fast", Turn, 5.0, s),
+                m("run_slow", Run, 2.2, s),
+                m("run_easy", Run, 2.5, s),
+                m("run_brisk", Run, 3.1, s),
+                m("run_fast", Run, 3.4, s),
                 m("jumping_jacks", JumpingJacks, 1.2, s),
             ],
-            vec![
-                m("walk_medium", Walk, 1.2, s),
-                m("turn_medium", Turn, 3.7, s),
-            ],
+            vec![m("walk_medium", Walk, 1.2, s), m("run", Run, 2.8, s)],
         ),
         _ => (
             vec![

@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Preset {
-    /// ≤ 400 vertices, 5 cameras (4 train / 1 test), 64² images: tests, seconds.
+    /// ~1,200 vertices, 10 cameras (8 train / 2 test), 64² images: tests, about a minute.
     Tiny,
     /// ~2,000 vertices, 14 cameras (12/2), 128² images: the README's demo, minutes on 2 cores.
     Demo,
@@ -37,11 +37,16 @@ impl Preset {
     /// Numeric parameters of the preset.
     pub fn params(self) -> PresetParams {
         match self {
+            // The skirt needs 20 columns and 6 cm rows to fold and swing away from skinning
+            // by pixels (test motions at seed 1: 4.0 cm mean, 13 cm p95); with 12 columns of
+            // 12 cm rows (362 vertices) walks and runs moved it 2.5 cm and the trained EGNet
+            // lost to skinning, with 16 columns it still did. 8 training cameras (4 before)
+            // let EGNet's gain carry over to the 2 held-out ones.
             Preset::Tiny => PresetParams {
-                ring: 12,
-                spacing: 0.12,
-                cameras: 5,
-                test_cameras: 1,
+                ring: 20,
+                spacing: 0.06,
+                cameras: 10,
+                test_cameras: 2,
                 image: 64,
                 texture: 64,
                 motion_seconds: 1.6,

@@ -36,7 +36,7 @@ fn files(root: &Path) -> BTreeMap<String, Vec<u8>> {
 fn tiny_character_is_well_formed() {
     let ch = procedural_character(Preset::Tiny, 3);
     let n = ch.mesh.positions.len();
-    assert!(n <= 400, "{n} vertices");
+    assert!(n <= 1200, "{n} vertices");
     assert!(ch.skeleton.dofs.len() >= 50);
     assert_eq!(ch.segmentation.len(), n);
     assert_eq!(ch.mesh.face_uvs.len(), ch.mesh.faces.len());
@@ -270,7 +270,7 @@ fn pipeline_loads_the_character_and_poses_it_like_the_studio() {
     assert_eq!(loaded.vertex_count(), ours.mesh.positions.len());
     let k = loaded.graph.node_count();
     println!("tiny: {} vertices, {k} graph nodes", loaded.vertex_count());
-    assert!(k <= 40, "{k} nodes");
+    assert!(k <= 120, "{k} nodes");
     let rig = build_rig();
     let (train, _) = library(Preset::Tiny);
     let m = generate(&rig, &train[0], 4);

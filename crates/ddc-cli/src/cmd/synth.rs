@@ -19,7 +19,7 @@ use std::sync::Mutex;
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// Size of character, cameras and images: tiny (≤ 400 vertices, 5 cameras, 64²), demo
+    /// Size of character, cameras and images: tiny (~1,200 vertices, 10 cameras, 64²), demo
     /// (~2,000, 14, 128²), paper (~5,000, 50, 512²).
     #[arg(long, default_value = "demo")]
     preset: String,
