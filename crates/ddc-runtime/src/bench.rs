@@ -45,7 +45,7 @@ pub struct GeometryBenchConfig {
 pub const GOAL_FPS: f64 = 300.0;
 
 impl Default for GeometryBenchConfig {
-    /// Paper scale: 5,552 vertices, ~500 nodes; 3 rounds of 100 frames, 10 burn frames,
+    /// Paper scale: 5,552 vertices, ~500 nodes; 5 rounds of 160 frames, 10 burn frames,
     /// batches of 16 frames.
     fn default() -> Self {
         let p = SynthSpec::paper();
@@ -53,8 +53,8 @@ impl Default for GeometryBenchConfig {
             rings: p.rings,
             segments: p.segments,
             nodes: p.nodes,
-            frames: 100,
-            rounds: 3,
+            frames: 160,
+            rounds: 5,
             burn_frames: 10,
             bandwidth_mib: 512,
             batch: 16,

@@ -80,7 +80,7 @@ pub struct StageTimes {
     pub inputs: Duration,
     /// EGNet.
     pub egnet: Duration,
-    /// DeltaNet.
+    /// DeltaNet (in [`GeometryRuntime::frames`] it runs beside EGNet: the two overlap).
     pub deltanet: Duration,
     /// Eq. 2 + Eq. 3.
     pub pose: Duration,
@@ -377,14 +377,25 @@ impl GeometryRuntime {
             interleave(&f.delta_in, gd, count, j, &mut self.delta_batch);
         }
         let t1 = Instant::now();
-        let eg = self
-            .egnet
-            .run_batch(&self.eg_batch[..k * count * ge], count)?;
-        let t2 = Instant::now();
-        let delta = match &mut self.deltanet {
-            Some(d) => Some(d.run_batch(&self.delta_batch[..n * count * gd], count)?),
-            None => None,
-        };
+        // The networks are independent: EGNet (500 nodes, too small to split well over the
+        // threads) runs beside DeltaNet; each stage time is its own, the two overlap.
+        let (egnet, deltanet) = (&mut self.egnet, &mut self.deltanet);
+        let (eg_in, delta_in) = (&self.eg_batch[..k * count * ge], &self.delta_batch);
+        let (eg, delta) = rayon::join(
+            || -> Result<(&[f32], Duration)> {
+                let out = egnet.run_batch(eg_in, count)?;
+                Ok((out, t1.elapsed()))
+            },
+            || -> Result<Option<(&[f32], Duration)>> {
+                let Some(d) = deltanet else { return Ok(None) };
+                let out = d.run_batch(&delta_in[..n * count * gd], count)?;
+                Ok(Some((out, t1.elapsed())))
+            },
+        );
+        let (eg, eg_time) = eg?;
+        let delta = delta?;
+        let delta_time = delta.map_or(Duration::ZERO, |(_, d)| d);
+        let delta = delta.map(|(out, _)| out);
         let t3 = Instant::now();
         let skinning = self.skinning;
         self.slots[..count]
@@ -426,8 +437,8 @@ impl GeometryRuntime {
         let s = &mut self.times;
         s.frames += count as u64;
         s.inputs += t1 - t0_time;
-        s.egnet += t2 - t1;
-        s.deltanet += t3 - t2;
+        s.egnet += eg_time;
+        s.deltanet += delta_time;
         s.pose += t4 - t3;
         Ok(&self.batch_vertices[..count * n])
     }
