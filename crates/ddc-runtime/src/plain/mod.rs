@@ -42,7 +42,9 @@ pub enum Precision {
     Bf16,
     /// bf16 weights *and* activations of the 16 → 16 sparse layers, multiplied on Intel AMX
     /// tiles with f32 accumulation (see `amx`); the other layers as [`Precision::Bf16`]. Where
-    /// the CPU or OS has no AMX this is [`Precision::Bf16`].
+    /// the CPU or OS has no AMX this is [`Precision::Bf16`]. Made for batches (tiles hold four
+    /// samples per load): one frame at a time, [`Precision::Bf16`] is faster (measured at
+    /// paper scale, one thread: DeltaNet 13.1 ms against 15.0 ms).
     Bf16Amx,
 }
 
