@@ -4,11 +4,14 @@
 //! `metrics.jsonl`, skip (and redraw) steps whose loss is not finite, checkpoint every N steps
 //! and at the end, and plot the losses.
 
-use super::PipelineError;
+use super::{frame_inputs, PipelineError};
 use crate::capture::{Capture, Rng, View};
-use crate::stages::{StageDelta, StageEg, StageError, StageLight};
+use crate::losses::SilhouetteImage;
+use crate::stages::{silhouette_image, EgSample, StageDelta, StageEg, StageError, StageLight};
 use crate::train::checkpoint::checkpoint_path;
 use crate::train::{list_checkpoints, plot_stage, RunDir, StepRecord};
+use ddc_character::Character;
+use ddc_motion::MotionInputs;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -344,5 +347,29 @@ impl Draw {
     pub fn sample_of(&self, i: usize) -> usize {
         let f = self.pairs[i].1;
         self.frames.iter().position(|&x| x == f).unwrap_or(0)
+    }
+
+    /// The silhouette image (mask and distance) of every view, in view order.
+    pub fn silhouettes(&self) -> Result<Vec<SilhouetteImage>, PipelineError> {
+        let images = self
+            .views
+            .iter()
+            .map(|v| silhouette_image(&v.mask, &v.distance));
+        Ok(images.collect::<Result<Vec<_>, _>>()?)
+    }
+
+    /// The network inputs of every drawn frame (see `frame_inputs`): stage `eg`'s samples and
+    /// each frame's M_delta `[N, 3(F+1)]`.
+    pub fn inputs(
+        &self,
+        capture: &Capture,
+        inputs: &MotionInputs,
+        character: &Character,
+    ) -> Result<(Vec<EgSample>, Vec<Vec<f32>>), PipelineError> {
+        let both = self
+            .frames
+            .iter()
+            .map(|&f| frame_inputs(capture, inputs, character, f));
+        Ok(both.collect::<Result<Vec<_>, _>>()?.into_iter().unzip())
     }
 }

@@ -5,12 +5,11 @@
 use super::stage_loop::{name_salt, restore_latest, run_loop, Draw, LoopSpec, StepOutcome};
 use super::train_eg::open_training_capture;
 use super::train_light::{finished_stage_eg, fitted_lighting};
-use super::{frame_inputs, motion_inputs, point_rows, PipelineError, StageProgress, StageSummary};
+use super::{motion_inputs, point_rows, PipelineError, StageProgress, StageSummary};
 use crate::capture::{Capture, Rng};
 use crate::nets::SagcnConfig;
 use crate::stages::{
-    silhouette_image, DeltaBatch, DeltaConfig, DeltaSample, DeltaView, EgSample, StageDelta,
-    StageEg,
+    DeltaBatch, DeltaConfig, DeltaSample, DeltaView, EgSample, StageDelta, StageEg,
 };
 use crate::train::{RunDir, TrainConfig};
 use burn::tensor::Device;
@@ -100,18 +99,8 @@ pub fn train_delta(
             config.deltanet.batch_size,
             config.data.cameras_per_step,
         )?;
-        let silhouettes = draw
-            .views
-            .iter()
-            .map(|v| silhouette_image(&v.mask, &v.distance))
-            .collect::<Result<Vec<_>, _>>()?;
-        let (samples, features): (Vec<_>, Vec<_>) = draw
-            .frames
-            .iter()
-            .map(|&f| frame_inputs(&capture, &inputs, eg.character(), f))
-            .collect::<Result<Vec<_>, PipelineError>>()?
-            .into_iter()
-            .unzip();
+        let silhouettes = draw.silhouettes()?;
+        let (samples, features) = draw.inputs(&capture, &inputs, eg.character())?;
         let samples = delta_samples(&eg, samples, features)?;
         let views = (draw.pairs.iter().zip(&draw.views).zip(&silhouettes))
             .enumerate()

@@ -1,10 +1,10 @@
 //! Stage `eg` on a capture: EGNet trained with L_sil + L_arap (paper Sec. 3.3.4).
 
 use super::stage_loop::{restore_latest, run_loop, Draw, LoopSpec, StepOutcome};
-use super::{frame_inputs, motion_inputs, PipelineError, StageProgress, StageSummary};
+use super::{motion_inputs, PipelineError, StageProgress, StageSummary};
 use crate::capture::{Capture, LoadOptions, Rng};
 use crate::nets::SagcnConfig;
-use crate::stages::{silhouette_image, EgBatch, EgConfig, EgView, StageEg};
+use crate::stages::{EgBatch, EgConfig, EgView, StageEg};
 use crate::train::{RunDir, TrainConfig};
 use burn::tensor::Device;
 use std::path::Path;
@@ -71,16 +71,8 @@ pub fn train_eg(
             config.egnet.batch_size,
             config.data.cameras_per_step,
         )?;
-        let images = draw
-            .views
-            .iter()
-            .map(|v| silhouette_image(&v.mask, &v.distance))
-            .collect::<Result<Vec<_>, _>>()?;
-        let samples = draw
-            .frames
-            .iter()
-            .map(|&f| Ok(frame_inputs(&capture, &inputs, stage.character(), f)?.0))
-            .collect::<Result<Vec<_>, PipelineError>>()?;
+        let images = draw.silhouettes()?;
+        let (samples, _) = draw.inputs(&capture, &inputs, stage.character())?;
         let views = draw
             .pairs
             .iter()

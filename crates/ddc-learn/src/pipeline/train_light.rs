@@ -7,7 +7,7 @@ use super::stage_loop::{
     StepOutcome,
 };
 use super::train_eg::{load_stage_eg, open_training_capture};
-use super::{frame_inputs, motion_inputs, point_rows, PipelineError, StageProgress, StageSummary};
+use super::{motion_inputs, point_rows, PipelineError, StageProgress, StageSummary};
 use crate::capture::{Capture, Rng};
 use crate::stages::{LightBatch, LightConfig, LightView, StageEg, StageLight};
 use crate::train::{RunDir, TrainConfig};
@@ -71,11 +71,7 @@ pub fn train_light(
             config.lighting.batch_size,
             config.data.cameras_per_step,
         )?;
-        let samples = draw
-            .frames
-            .iter()
-            .map(|&f| Ok(frame_inputs(&capture, &inputs, eg.character(), f)?.0))
-            .collect::<Result<Vec<_>, PipelineError>>()?;
+        let (samples, _) = draw.inputs(&capture, &inputs, eg.character())?;
         let frames = point_rows(eg.coarse_vertices(&samples)?)?;
         let views = draw
             .pairs

@@ -284,6 +284,14 @@ fn dense_block(
     true
 }
 
+/// Rows per task when a pass of `n` rows of `work` multiply-adds each is worth splitting
+/// across rayon's threads (a few chunks per thread balance uneven rows without much
+/// scheduling), else `None`.
+fn split(n: usize, width: usize, work: usize) -> Option<usize> {
+    let threads = rayon::current_num_threads();
+    (threads > 1 && n * work >= PAR_WORK && width > 0).then(|| n.div_ceil(threads * 4).max(16))
+}
+
 /// Runs `f(first_row, rows)` over `out: [n, width]`, split across rayon's threads when the
 /// pass is large enough (`work` multiply-adds per row).
 fn rows(
@@ -293,16 +301,13 @@ fn rows(
     out: &mut [f32],
     f: impl Fn(usize, &mut [f32]) + Sync,
 ) {
-    let threads = rayon::current_num_threads();
-    if threads <= 1 || n * work < PAR_WORK || width == 0 {
-        f(0, out);
-        return;
+    match split(n, width, work) {
+        None => f(0, out),
+        Some(per) => out
+            .par_chunks_mut(per * width)
+            .enumerate()
+            .for_each(|(c, chunk)| f(c * per, chunk)),
     }
-    // A few chunks per thread balance uneven rows without much scheduling.
-    let per = n.div_ceil(threads * 4).max(16);
-    out.par_chunks_mut(per * width)
-        .enumerate()
-        .for_each(|(c, chunk)| f(c * per, chunk));
 }
 
 /// [`rows`] over two outputs of the same row width split at the same rows.
@@ -314,16 +319,14 @@ fn rows2(
     b: &mut [f32],
     f: impl Fn(usize, &mut [f32], &mut [f32]) + Sync,
 ) {
-    let threads = rayon::current_num_threads();
-    if threads <= 1 || n * work < PAR_WORK || width == 0 {
-        f(0, a, b);
-        return;
+    match split(n, width, work) {
+        None => f(0, a, b),
+        Some(per) => a
+            .par_chunks_mut(per * width)
+            .zip(b.par_chunks_mut(per * width))
+            .enumerate()
+            .for_each(|(c, (ca, cb))| f(c * per, ca, cb)),
     }
-    let per = n.div_ceil(threads * 4).max(16);
-    a.par_chunks_mut(per * width)
-        .zip(b.par_chunks_mut(per * width))
-        .enumerate()
-        .for_each(|(c, (ca, cb))| f(c * per, ca, cb));
 }
 
 /// A SAGCN exported for inference on slices, one sample ([`Self::run`]) or a batch of up to

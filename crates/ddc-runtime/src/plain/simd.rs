@@ -155,10 +155,12 @@ pub(crate) fn mix<const FO: usize>(
     add: bool,
 ) {
     let fo = if FO > 0 { FO } else { fout };
-    if FO > 0 && FO <= 16 && batch > 1 {
-        // A narrow layer (the output layers: 3 or 6 features) in a batch: each neighbour's B
-        // rows are one contiguous block, summed as vectors in chunks, with the same four
-        // partial sums per element as the single-row path below (bit-identical rows).
+    if FO > 0 && FO <= 16 {
+        // Constant width (the output layers: 3 or 6 features): each neighbour's B rows are one
+        // contiguous block, summed as vectors in chunks with four partial sums over alternate
+        // neighbours (four independent add chains instead of one that waits ~4 cycles per
+        // neighbour). Each element is summed in the same order for every batch size, so a
+        // batch gives exactly the single-frame rows.
         const CH: usize = 64;
         let width = FO * batch;
         for (r, yk) in y.chunks_exact_mut(width).enumerate() {
@@ -186,71 +188,23 @@ pub(crate) fn mix<const FO: usize>(
         }
         return;
     }
-    if FO > 0 && FO <= 16 {
-        // Constant width: each row's sum stays in registers, in the same order for every
-        // batch size (so that a batch gives exactly the single-frame rows).
-        for (r, yrow) in y.chunks_exact_mut(FO).enumerate() {
-            let (k, j) = (first + r / batch, r % batch);
-            let b = &bias[k * FO..(k + 1) * FO];
-            // Four partial sums over alternate neighbours: four independent add chains
-            // instead of one that waits ~4 cycles per neighbour.
-            let mut acc = [[0f32; 16]; 4];
-            let (nb, a) = graph.row(k);
-            for (ls, als) in nb.chunks(4).zip(a.chunks(4)) {
-                for ((&l, &akl), part) in ls.iter().zip(als).zip(acc.iter_mut()) {
-                    let at = (l as usize * batch + j) * FO;
-                    let hrow = &h[at..at + FO];
-                    for (o, v) in part[..FO].iter_mut().zip(hrow) {
-                        *o += akl * v;
-                    }
-                }
-            }
-            let [a0, a1, a2, a3] = &acc;
-            for o in 0..FO {
-                let s = (a0[o] + a1[o]) + (a2[o] + a3[o]);
-                yrow[o] = if add { yrow[o] + b[o] + s } else { b[o] + s };
-            }
-        }
-        return;
-    }
-    if batch > 1 {
-        // Each neighbour contributes one contiguous block of B rows.
-        let width = fo * batch;
-        for (r, yk) in y.chunks_exact_mut(width).enumerate() {
-            let k = first + r;
-            let b = &bias[k * fo..(k + 1) * fo];
-            for yrow in yk.chunks_exact_mut(fo) {
-                if add {
-                    yrow.iter_mut().zip(b).for_each(|(o, v)| *o += v);
-                } else {
-                    yrow.copy_from_slice(b);
-                }
-            }
-            let (nb, a) = graph.row(k);
-            for (&l, &akl) in nb.iter().zip(a) {
-                let l = l as usize;
-                let hl = &h[l * width..(l + 1) * width];
-                for (o, v) in yk.iter_mut().zip(hl) {
-                    *o += akl * v;
-                }
-            }
-        }
-        return;
-    }
-    for (r, yrow) in y.chunks_exact_mut(fo).enumerate() {
+    // Each neighbour contributes one contiguous block of B rows.
+    let width = fo * batch;
+    for (r, yk) in y.chunks_exact_mut(width).enumerate() {
         let k = first + r;
-        let yrow = &mut yrow[..fo];
         let b = &bias[k * fo..(k + 1) * fo];
-        if add {
-            yrow.iter_mut().zip(b).for_each(|(o, v)| *o += v);
-        } else {
-            yrow.copy_from_slice(b);
+        for yrow in yk.chunks_exact_mut(fo) {
+            if add {
+                yrow.iter_mut().zip(b).for_each(|(o, v)| *o += v);
+            } else {
+                yrow.copy_from_slice(b);
+            }
         }
         let (nb, a) = graph.row(k);
         for (&l, &akl) in nb.iter().zip(a) {
             let l = l as usize;
-            let hrow = &h[l * fo..(l + 1) * fo];
-            for (o, v) in yrow.iter_mut().zip(hrow) {
+            let hl = &h[l * width..(l + 1) * width];
+            for (o, v) in yk.iter_mut().zip(hl) {
                 *o += akl * v;
             }
         }
