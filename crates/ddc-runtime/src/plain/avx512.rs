@@ -13,7 +13,7 @@
 
 use std::arch::x86_64::*;
 
-use ddc_learn::sagc::SagcGraph;
+use ddc_learn::sagc::SagcTopology;
 
 use super::simd::{Bf16, PreAct};
 
@@ -259,13 +259,14 @@ pub(crate) struct Next<'a, W> {
 /// registers and its kernel is loaded once): `next.h[r, b] = K'_kᵀ pre'(y[r, b])`.
 ///
 /// # Safety
-/// AVX-512F must be available.
+/// AVX-512F must be available. The neighbour ids are not re-checked on every pass: a
+/// [`SagcTopology`] only holds a graph that `SagcTopology::sparse` validated.
 #[target_feature(enable = "avx512f,avx512vl,avx512bw,avx2,fma")]
 #[allow(clippy::too_many_arguments)]
 pub(crate) unsafe fn mix16<W: Load16>(
     first: usize,
     batch: usize,
-    graph: &SagcGraph,
+    topology: &SagcTopology,
     bias: &[f32],
     h: &[f32],
     y: &mut [f32],
@@ -273,14 +274,12 @@ pub(crate) unsafe fn mix16<W: Load16>(
     store: bool,
     next: Option<Next<'_, W>>,
 ) {
+    let graph = topology.graph().expect("a sparse layer");
     let width = 16 * batch;
     let rows = y.len() / width;
     let n = graph.num_nodes();
     assert!(h.len() >= n * width && bias.len() >= (first + rows) * 16);
-    for r in 0..rows {
-        let (nb, a) = graph.row(first + r);
-        assert!(nb.iter().all(|&l| (l as usize) < n) && a.len() == nb.len());
-    }
+    assert!(first + rows <= n);
     let hp = h.as_ptr();
     let yp = y.as_mut_ptr();
     #[allow(clippy::too_many_arguments)]

@@ -2,7 +2,7 @@
 //! for the baseline target, AVX2 + FMA and AVX-512, with constant feature counts for the
 //! 16-wide layers that dominate the networks (so that each row is one or two vector registers).
 
-use ddc_learn::sagc::SagcGraph;
+use ddc_learn::sagc::{SagcGraph, SagcTopology};
 
 #[cfg(target_arch = "x86_64")]
 use super::avx512;
@@ -178,12 +178,13 @@ pub(crate) fn mix(
     first: usize,
     fout: usize,
     batch: usize,
-    graph: &SagcGraph,
+    topology: &SagcTopology,
     bias: &[f32],
     h: &[f32],
     y: &mut [f32],
     add: bool,
 ) {
+    let graph = topology.graph().expect("a sparse layer");
     match isa {
         Isa::Base => {
             specialised!(16, fout, mix_base [] (first, fout, batch, graph, bias, h, y, add))
@@ -195,7 +196,7 @@ pub(crate) fn mix(
         },
         #[cfg(target_arch = "x86_64")]
         Isa::Avx512 if fout == 16 => unsafe {
-            avx512::mix16::<f32>(first, batch, graph, bias, h, y, add, true, None)
+            avx512::mix16::<f32>(first, batch, topology, bias, h, y, add, true, None)
         },
         #[cfg(target_arch = "x86_64")]
         Isa::Avx512 => unsafe {
@@ -221,7 +222,7 @@ pub(crate) fn mix_product16<W: Weight>(
     isa: Isa,
     first: usize,
     batch: usize,
-    graph: &SagcGraph,
+    topology: &SagcTopology,
     bias: &[f32],
     h: &[f32],
     y: &mut [f32],
@@ -236,8 +237,8 @@ pub(crate) fn mix_product16<W: Weight>(
     // SAFETY: `fused` only holds for AVX-512, which `Isa::detect` checked.
     unsafe {
         let next = avx512::Next { w, pre, h: hn };
-        avx512::mix16(first, batch, graph, bias, h, y, add, store, Some(next))
+        avx512::mix16(first, batch, topology, bias, h, y, add, store, Some(next))
     }
     #[cfg(not(target_arch = "x86_64"))]
-    let _ = (first, batch, graph, bias, h, y, add, store, w, pre, hn);
+    let _ = (first, batch, topology, bias, h, y, add, store, w, pre, hn);
 }

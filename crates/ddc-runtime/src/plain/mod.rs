@@ -205,7 +205,7 @@ impl Layer {
                         isa,
                         first,
                         batch,
-                        graph,
+                        &self.topology,
                         &self.bias,
                         h,
                         yc,
@@ -219,7 +219,7 @@ impl Layer {
                         isa,
                         first,
                         batch,
-                        graph,
+                        &self.topology,
                         &self.bias,
                         h,
                         yc,
@@ -238,7 +238,17 @@ impl Layer {
                 let h = &*h;
                 let work = graph.nnz() / n.max(1) * width;
                 rows(n, width, work, y, |first, chunk| {
-                    isa::mix(isa, first, fo, batch, graph, &self.bias, h, chunk, add)
+                    isa::mix(
+                        isa,
+                        first,
+                        fo,
+                        batch,
+                        &self.topology,
+                        &self.bias,
+                        h,
+                        chunk,
+                        add,
+                    )
                 });
             }
             None => {
