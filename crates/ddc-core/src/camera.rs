@@ -5,11 +5,13 @@ use glam::{Mat3, Mat4, Vec3, Vec4Swizzles};
 /// A calibrated camera. Pixel centres are at integer + 0.5 (pixel (0,0) covers [0,1)²).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Camera {
+    /// Camera name (Skeletool calibrations number them `0 … C−1`).
     pub name: String,
     /// Sensor size in mm, as the calibration file states it (informational).
     pub sensor: [f32; 2],
-    /// Image width and height in pixels.
+    /// Image width in pixels.
     pub width: u32,
+    /// Image height in pixels.
     pub height: u32,
     /// Intrinsics K: `[[fx, s, cx], [0, fy, cy], [0, 0, 1]]` (stored column-major by glam).
     pub intrinsic: Mat3,

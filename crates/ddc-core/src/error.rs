@@ -77,15 +77,20 @@ impl fmt::Display for Location {
 #[derive(Debug, Clone, thiserror::Error)]
 #[error("{}: {location}: field `{field}`: {kind_str}: {message}", file.display(), kind_str = kind.as_str())]
 pub struct InputError {
+    /// What kind of problem it is.
     pub kind: ErrorKind,
+    /// The file the problem is in (for writers: the file being written).
     pub file: PathBuf,
+    /// Where in the file.
     pub location: Location,
     /// The field being read, e.g. `joints`, `vertex weights`, `intrinsic`.
     pub field: String,
+    /// Human-readable detail.
     pub message: String,
 }
 
 impl InputError {
+    /// An error of `kind` in `file` at `location`, while reading `field`.
     pub fn new(
         kind: ErrorKind,
         file: impl AsRef<Path>,

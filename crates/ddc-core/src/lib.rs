@@ -2,12 +2,17 @@
 //!
 //! Every other crate speaks these types: `ddc-formats` produces them from files (converting
 //! millimetres and degrees at the boundary), `ddc-character` poses them, `ddc-render` draws
-//! them. The types hold data only; the maths lives in the crates that own it.
+//! them. The types hold data only; the maths lives in the crates that own it, except two
+//! small utilities every crate shares: the atomic file writer ([`atomic`]) and the
+//! deterministic random generator ([`rng`]).
+#![warn(missing_docs)]
 
+pub mod atomic;
 pub mod camera;
 pub mod error;
 pub mod mesh;
 pub mod motion;
+pub mod rng;
 pub mod skeleton;
 pub mod skin;
 
@@ -16,5 +21,6 @@ pub use error::{ErrorKind, InputError, Location};
 pub use glam;
 pub use mesh::{Aabb, Mesh};
 pub use motion::Motion;
+pub use rng::SplitMix64;
 pub use skeleton::{Dof, Joint, JointKind, Marker, ScalingJoint, Skeleton};
 pub use skin::Skin;

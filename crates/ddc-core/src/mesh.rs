@@ -6,7 +6,9 @@ use std::path::PathBuf;
 /// An axis-aligned bounding box in metres.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Aabb {
+    /// Smallest coordinate per axis.
     pub min: Vec3,
+    /// Largest coordinate per axis.
     pub max: Vec3,
 }
 
@@ -20,6 +22,7 @@ impl Aabb {
         Some(Aabb { min, max })
     }
 
+    /// Extent per axis, `max − min`.
     pub fn size(&self) -> Vec3 {
         self.max - self.min
     }
@@ -50,18 +53,22 @@ pub struct Mesh {
 }
 
 impl Mesh {
+    /// Number of vertices `N`.
     pub fn vertex_count(&self) -> usize {
         self.positions.len()
     }
 
+    /// Number of triangles `F`.
     pub fn face_count(&self) -> usize {
         self.faces.len()
     }
 
+    /// Whether the mesh has per-corner texture coordinates.
     pub fn has_uvs(&self) -> bool {
         !self.face_uvs.is_empty()
     }
 
+    /// Bounding box of the vertex positions; `None` for a mesh without vertices.
     pub fn bbox(&self) -> Option<Aabb> {
         Aabb::of_points(&self.positions)
     }

@@ -15,10 +15,12 @@ pub struct Motion {
 }
 
 impl Motion {
+    /// Number of frames.
     pub fn frame_count(&self) -> usize {
         self.frames.len()
     }
 
+    /// Number of DOFs per frame (from the first frame, or the DOF names of an empty motion).
     pub fn dof_count(&self) -> usize {
         self.frames.first().map_or(self.dof_names.len(), Vec::len)
     }
