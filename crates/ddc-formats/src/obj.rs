@@ -267,7 +267,7 @@ pub fn write_obj_scaled(path: &Path, mesh: &Mesh, unit_scale: f32) -> Result<()>
             "newmtl material0\nKa 1 1 1\nKd 1 1 1\nKs 0 0 0\nmap_Kd {}\n",
             rel.display()
         );
-        crate::atomic::write_atomic(&dir.join(&mtl_name), |w| w.write_all(mtl.as_bytes()))?;
+        ddc_core::atomic::write_atomic(&dir.join(&mtl_name), |w| w.write_all(mtl.as_bytes()))?;
         let _ = writeln!(s, "mtllib ./{mtl_name}");
     }
     let scale = decimal(unit_scale);
@@ -306,7 +306,7 @@ pub fn write_obj_scaled(path: &Path, mesh: &Mesh, unit_scale: f32) -> Result<()>
         }
         s.push('\n');
     }
-    crate::atomic::write_atomic(path, |w| w.write_all(s.as_bytes()))
+    ddc_core::atomic::write_atomic(path, |w| w.write_all(s.as_bytes()))
 }
 
 /// Checks that faces index `positions` and face uvs index `uvs`.

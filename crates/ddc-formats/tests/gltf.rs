@@ -4,6 +4,7 @@
 
 use ddc_core::{ErrorKind, JointKind, Location, Skeleton};
 use ddc_formats::gltf_import::{import, import_with, node_globals, GltfCharacter, ImportOptions};
+use ddc_testkit::{assert_vec3_close, Tol};
 use glam::{Mat3, Mat4, Quat, Vec3};
 use std::f32::consts::FRAC_1_SQRT_2;
 use std::path::{Path, PathBuf};
@@ -347,10 +348,6 @@ fn tiny(dir: &Path, fault: Fault) -> Tiny {
     }
 }
 
-fn close(a: Vec3, b: Vec3) -> bool {
-    (a - b).length() < 1e-5
-}
-
 #[test]
 fn tiny_gltf_mesh_skin_and_z_up_root() {
     let dir = tempfile::tempdir().unwrap();
@@ -384,7 +381,7 @@ fn tiny_gltf_mesh_skin_and_z_up_root() {
         Vec3::new(1., 2., -1.),
     ];
     for (i, (g, w)) in c.mesh.positions.iter().zip(want).enumerate() {
-        assert!(close(*g, w), "vertex {i}: {g} vs {w}");
+        assert_vec3_close(&format!("vertex {i}"), *g, w, Tol::abs(1e-5));
     }
     // u8 joints of primitive 0 → bone 0, u16 joints of primitive 1 → bone 1; the welded
     // corner keeps the first duplicate's (primitive 0) weights.
@@ -395,10 +392,11 @@ fn tiny_gltf_mesh_skin_and_z_up_root() {
     assert_eq!(c.mesh.colors, [Vec3::ONE, Vec3::ONE, Vec3::ONE, Vec3::X]);
     let a_joint = c.skin.bone_joints[0];
     let g = fk(&c.skeleton, &c.rest.frames[0]);
-    assert!(
-        close(g[a_joint].w_axis.truncate(), Vec3::new(0., 1., 0.)),
-        "A at rest: {}",
-        g[a_joint].w_axis
+    assert_vec3_close(
+        "A at rest",
+        g[a_joint].w_axis.truncate(),
+        Vec3::new(0., 1., 0.),
+        Tol::abs(1e-5),
     );
 }
 
@@ -444,7 +442,7 @@ fn tiny_gltf_step_and_linear_sampling_exact() {
     let b = c.nodes.iter().position(|n| n.name == "B").unwrap();
     let g = fk(&c.skeleton, &m.frames[4]);
     let pb = g[c.nodes[b].joint.unwrap()].w_axis.truncate();
-    assert!(close(pb, Vec3::new(2., 2., 0.)), "B at t=1: {pb}");
+    assert_vec3_close("B at t=1", pb, Vec3::new(2., 2., 0.), Tol::abs(1e-5));
     let (dp, dr) = fk_vs_direct(&c);
     println!("tiny FK vs direct: {dp:.2e} m, {dr:.2e} rad");
 }
@@ -518,7 +516,12 @@ fn tiny_gltf_centimetre_root_is_baked_and_animated_scale_skips_the_clip() {
     )
     .unwrap();
     for (i, (a, b)) in cm.mesh.positions.iter().zip(&m.mesh.positions).enumerate() {
-        assert!(close(*a, *b * 0.01), "vertex {i}: {a} vs 0.01 × {b}");
+        assert_vec3_close(
+            &format!("vertex {i}: centimetre root vs 0.01 × metre root"),
+            *a,
+            *b * 0.01,
+            Tol::abs(1e-5),
+        );
     }
     let tx = cm.skeleton.dof_index("A_tx").unwrap();
     let (cf, mf) = (&cm.clips[0].1.frames, &m.clips[0].1.frames);

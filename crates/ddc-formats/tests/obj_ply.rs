@@ -4,17 +4,13 @@ use ddc_core::glam::{Vec2, Vec3};
 use ddc_core::{ErrorKind, Mesh};
 use ddc_formats::obj::{read_obj, read_obj_scaled, write_obj, write_obj_scaled};
 use ddc_formats::ply::{read_ply, write_ply, PlyEncoding};
+use ddc_testkit::{assert_slices_close, Tol};
 use std::path::{Path, PathBuf};
 
 fn put(dir: &Path, name: &str, data: &[u8]) -> PathBuf {
     let p = dir.join(name);
     std::fs::write(&p, data).unwrap();
     p
-}
-
-fn close3(a: Vec3, b: Vec3, tol: f32, what: &str) {
-    let d = (a - b).abs().max_element();
-    assert!(d <= tol, "{what}: {a} vs {b} (diff {d})");
 }
 
 /// A closed octahedron with normals, colours and per-corner uvs (seams included).
@@ -115,9 +111,19 @@ fn obj_corner_forms_negative_indices_and_polygons() {
     assert_eq!(m.face_uvs[3], [4, 4, 4]);
     assert_eq!(m.uvs[4], Vec2::ZERO);
     // Vertex 0 sees +z twice and -z once: the average of unit normals points to +z.
-    close3(m.normals[0], Vec3::Z, 1e-6, "normal 0");
+    assert_slices_close(
+        "normal 0",
+        &m.normals[0].to_array(),
+        &Vec3::Z.to_array(),
+        Tol::abs(1e-6),
+    );
     // Vertex 4 sees -z (from the second face) and -z: unit -z.
-    close3(m.normals[4], -Vec3::Z, 1e-6, "normal 4");
+    assert_slices_close(
+        "normal 4",
+        &m.normals[4].to_array(),
+        &(-Vec3::Z).to_array(),
+        Tol::abs(1e-6),
+    );
     assert_eq!(m.normals.len(), 5);
 }
 
@@ -148,7 +154,12 @@ fn ply_round_trip_both_encodings() {
             "{enc:?}"
         );
         for (i, (a, b)) in back.colors.iter().zip(&m.colors).enumerate() {
-            close3(*a, *b, 0.5 / 255.0, &format!("{enc:?} colour {i}"));
+            assert_slices_close(
+                &format!("{enc:?} colour {i}"),
+                &a.to_array(),
+                &b.to_array(),
+                Tol::abs(0.5 / 255.0),
+            );
         }
         assert_eq!(back.colors.len(), 6);
         assert_eq!(corner_uvs(&back), corner_uvs(&m), "{enc:?} uvs per corner");
@@ -199,11 +210,11 @@ property int flags\r\nproperty list int uint vertex_index\r\nelement edge 1\r\np
     let m = read_ply(&put(dir.path(), "q.ply", &b)).unwrap();
     assert_eq!(m.positions[2], Vec3::new(1.5, 2.5, 0.0));
     assert_eq!(m.faces, vec![[0, 1, 2], [0, 2, 3]]);
-    close3(
-        m.colors[0],
-        Vec3::new(1.0, 0.0, 32768.0 / 65535.0),
-        1e-6,
+    assert_slices_close(
         "ushort colour",
+        &m.colors[0].to_array(),
+        &Vec3::new(1.0, 0.0, 32768.0 / 65535.0).to_array(),
+        Tol::abs(1e-6),
     );
     assert_eq!(m.face_uvs, m.faces, "per-vertex uvs indexed like the faces");
     assert_eq!(m.uvs[3], Vec2::new(0.75, 0.5));

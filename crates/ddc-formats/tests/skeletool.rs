@@ -3,22 +3,9 @@
 use ddc_core::glam::{Mat3, Mat4, Vec2, Vec3};
 use ddc_core::{Camera, JointKind, Mesh, Motion, Skeleton, Skin};
 use ddc_formats::skeletool::*;
+use ddc_testkit::{assert_close, assert_slices_close, Tol};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-
-fn close(a: f32, b: f32, tol: f32, what: &str) {
-    let d = (a - b).abs();
-    assert!(
-        d <= tol * (1.0 + a.abs().max(b.abs())),
-        "{what}: {a} vs {b} (diff {d})"
-    );
-}
-
-fn close3(a: Vec3, b: Vec3, tol: f32, what: &str) {
-    for k in 0..3 {
-        close(a[k], b[k], tol, &format!("{what}[{k}]"));
-    }
-}
 
 fn put(dir: &Path, name: &str, text: &str) -> PathBuf {
     let p = dir.join(name);
@@ -94,9 +81,24 @@ fn assert_skeletons_close(a: &Skeleton, b: &Skeleton) {
             (&y.name, y.kind, y.parent),
             "joint {i}"
         );
-        close3(x.offset, y.offset, 1e-6, &format!("joint {i} offset"));
-        close3(x.axis, y.axis, 1e-6, &format!("joint {i} axis"));
-        close(x.scale, y.scale, 1e-6, &format!("joint {i} scale"));
+        assert_slices_close(
+            &format!("joint {i} offset"),
+            &x.offset.to_array(),
+            &y.offset.to_array(),
+            Tol::new(1e-6, 1e-6),
+        );
+        assert_slices_close(
+            &format!("joint {i} axis"),
+            &x.axis.to_array(),
+            &y.axis.to_array(),
+            Tol::new(1e-6, 1e-6),
+        );
+        assert_close(
+            &format!("joint {i} scale"),
+            x.scale,
+            y.scale,
+            Tol::new(1e-6, 1e-6),
+        );
     }
     assert_eq!(a.markers.len(), b.markers.len(), "marker count");
     for (i, (x, y)) in a.markers.iter().zip(&b.markers).enumerate() {
@@ -105,9 +107,24 @@ fn assert_skeletons_close(a: &Skeleton, b: &Skeleton) {
             (&y.name, y.joint, y.orientation),
             "marker {i}"
         );
-        close3(x.offset, y.offset, 1e-6, &format!("marker {i} offset"));
-        close(x.size, y.size, 1e-6, &format!("marker {i} size"));
-        close3(x.color, y.color, 1e-6, &format!("marker {i} color"));
+        assert_slices_close(
+            &format!("marker {i} offset"),
+            &x.offset.to_array(),
+            &y.offset.to_array(),
+            Tol::new(1e-6, 1e-6),
+        );
+        assert_close(
+            &format!("marker {i} size"),
+            x.size,
+            y.size,
+            Tol::new(1e-6, 1e-6),
+        );
+        assert_slices_close(
+            &format!("marker {i} color"),
+            &x.color.to_array(),
+            &y.color.to_array(),
+            Tol::new(1e-6, 1e-6),
+        );
     }
     assert_eq!(a.scaling_joints, b.scaling_joints);
     assert_eq!(a.dofs.len(), b.dofs.len(), "dof count");
@@ -119,7 +136,12 @@ fn assert_skeletons_close(a: &Skeleton, b: &Skeleton) {
         );
         for (k, (p, q)) in x.joints.iter().zip(&y.joints).enumerate() {
             assert_eq!(p.0, q.0, "dof {i} joint {k}");
-            close(p.1, q.1, 1e-6, &format!("dof {i} weight {k}"));
+            assert_close(
+                &format!("dof {i} weight {k}"),
+                p.1,
+                q.1,
+                Tol::new(1e-6, 1e-6),
+            );
         }
     }
 }
@@ -141,17 +163,22 @@ fn skeleton_107_dofs_units_and_round_trip() {
         "scale DOF weight 10 mm → 0.01 m"
     );
     // Offsets mm → m.
-    close3(
-        sk.joints[8].offset,
-        Vec3::new(0.0, 0.102, -0.0025),
-        1e-7,
+    assert_slices_close(
         "spine_2 offset",
+        &sk.joints[8].offset.to_array(),
+        &Vec3::new(0.0, 0.102, -0.0025).to_array(),
+        Tol::new(1e-7, 1e-7),
     );
     assert_eq!(sk.joints[8].kind, JointKind::Revolute);
     assert_eq!(sk.joints[8].parent, Some(7));
     let m = &sk.markers[0];
-    close3(m.offset, Vec3::new(0.01, 0.02, 0.03), 1e-7, "marker offset");
-    close(m.size, 0.015, 1e-7, "marker size");
+    assert_slices_close(
+        "marker offset",
+        &m.offset.to_array(),
+        &Vec3::new(0.01, 0.02, 0.03).to_array(),
+        Tol::new(1e-7, 1e-7),
+    );
+    assert_close("marker size", m.size, 0.015, Tol::new(1e-7, 1e-7));
     assert_eq!(m.color, Vec3::new(1.0, 0.0, 0.5));
     assert_eq!(
         sk.markers[1].orientation,
@@ -164,8 +191,8 @@ fn skeleton_107_dofs_units_and_round_trip() {
     values[0] = 1.5;
     values[6] = 0.5;
     let theta = sk.joint_params(&values);
-    close(theta[0], 1.5, 1e-7, "Root_tx θ");
-    close(theta[8], 0.3, 1e-7, "spine_2 θ");
+    assert_close("Root_tx θ", theta[0], 1.5, Tol::new(1e-7, 1e-7));
+    assert_close("spine_2 θ", theta[8], 0.3, Tol::new(1e-7, 1e-7));
 
     let q = dir.path().join("b.skeleton");
     write_skeleton(&q, &sk).unwrap();
@@ -307,19 +334,34 @@ fn calibration_units_and_round_trip() {
         (766.3206, 765.7619, 635.1871, 448.8466, 0.0)
     );
     // Row-major extrinsic: row 0 is (R00 R01 R02 tx); translation mm → m.
-    close(c.extrinsic.x_axis.x, -0.453446, 1e-7, "R00");
-    close(c.extrinsic.y_axis.x, -0.3859819, 1e-7, "R01");
-    close(c.extrinsic.x_axis.y, 0.6526945, 1e-7, "R10");
-    close3(
-        c.extrinsic.w_axis.truncate(),
-        Vec3::new(0.7038229, 0.150761, 4.868044),
-        1e-6,
+    assert_close("R00", c.extrinsic.x_axis.x, -0.453446, Tol::new(1e-7, 1e-7));
+    assert_close(
+        "R01",
+        c.extrinsic.y_axis.x,
+        -0.3859819,
+        Tol::new(1e-7, 1e-7),
+    );
+    assert_close("R10", c.extrinsic.x_axis.y, 0.6526945, Tol::new(1e-7, 1e-7));
+    assert_slices_close(
         "t",
+        &c.extrinsic.w_axis.truncate().to_array(),
+        &Vec3::new(0.7038229, 0.150761, 4.868044).to_array(),
+        Tol::new(1e-6, 1e-6),
     );
     // Camera 1 sits 3 m behind the origin along -z; the origin projects to the principal point.
     let p = cams[1].project(Vec3::ZERO);
-    close3(p, Vec3::new(320.0, 240.0, 3.0), 1e-6, "projection");
-    close3(cams[1].center(), Vec3::new(0.0, 0.0, -3.0), 1e-6, "centre");
+    assert_slices_close(
+        "projection",
+        &p.to_array(),
+        &Vec3::new(320.0, 240.0, 3.0).to_array(),
+        Tol::new(1e-6, 1e-6),
+    );
+    assert_slices_close(
+        "centre",
+        &cams[1].center().to_array(),
+        &Vec3::new(0.0, 0.0, -3.0).to_array(),
+        Tol::new(1e-6, 1e-6),
+    );
     let q = dir.path().join("b.calibration");
     write_calibration(&q, &cams).unwrap();
     let back = read_calibration(&q).unwrap();
@@ -335,7 +377,12 @@ fn calibration_units_and_round_trip() {
             .zip(b.extrinsic.to_cols_array())
             .enumerate()
         {
-            close(*x, y, 1e-6, &format!("extrinsic element {k}"));
+            assert_close(
+                &format!("extrinsic element {k}"),
+                *x,
+                y,
+                Tol::new(1e-6, 1e-6),
+            );
         }
     }
     let crlf = read_calibration(&put(
@@ -438,7 +485,12 @@ fn character_round_trip_in_millimetres() {
         .zip(&c.mesh.positions)
         .enumerate()
     {
-        close3(*a, *b, 1e-6, &format!("vertex {i}"));
+        assert_slices_close(
+            &format!("vertex {i}"),
+            &a.to_array(),
+            &b.to_array(),
+            Tol::new(1e-6, 1e-6),
+        );
     }
     assert_eq!(
         (&back.mesh.faces, &back.mesh.colors),

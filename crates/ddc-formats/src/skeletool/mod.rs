@@ -37,5 +37,5 @@ pub(crate) fn fmt_f32(v: f32) -> String {
 
 /// Writes `text` to `path` atomically.
 pub(crate) fn write_lines(path: &Path, text: &str) -> Result<()> {
-    crate::atomic::write_atomic(path, |w| w.write_all(text.as_bytes()))
+    ddc_core::atomic::write_atomic(path, |w| w.write_all(text.as_bytes()))
 }
