@@ -6,9 +6,7 @@
 
 use crate::image::{GrayImage, Image, Mask, RgbImage};
 use ddc_core::{ErrorKind, InputError, Location};
-use std::io::Write;
-use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::path::Path;
 
 fn decode(path: &Path) -> Result<image::DynamicImage, InputError> {
     let reader = image::ImageReader::open(path).map_err(|e| InputError::io(path, &e))?;
@@ -144,33 +142,11 @@ fn write_png(
     image::codecs::png::PngEncoder::new(&mut encoded)
         .write_image(bytes, w, h, color)
         .map_err(|e| image_error(path, e))?;
-    write_atomic(path, &encoded)
+    ddc_core::atomic::write_atomic_bytes(path, &encoded)
 }
 
-/// Writes `bytes` to a unique temporary file beside `path`, syncs it and renames it over
-/// `path`; on failure the temporary file is removed and `path` is untouched.
+/// Writes `bytes` to `path` atomically: [`ddc_core::atomic::write_atomic_bytes`], kept under
+/// this name for existing callers (new code calls [`ddc_core::atomic`] directly).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), InputError> {
-    let tmp = temp_path(path);
-    let result = (|| {
-        let mut file = std::fs::File::create(&tmp)?;
-        file.write_all(bytes)?;
-        file.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    result.map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        InputError::io(path, &e)
-    })
-}
-
-/// `dir/.name.<pid>.<n>.tmp`: unique per process and call, so parallel writers (e.g. a
-/// dataset rendered view by view on several threads) never share a temporary file.
-fn temp_path(path: &Path) -> PathBuf {
-    static COUNTER: AtomicU64 = AtomicU64::new(0);
-    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-    let name = path
-        .file_name()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "out".into());
-    path.with_file_name(format!(".{name}.{}.{n}.tmp", std::process::id()))
+    ddc_core::atomic::write_atomic_bytes(path, bytes)
 }

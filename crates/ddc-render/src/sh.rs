@@ -1,4 +1,6 @@
-//! Second-order real spherical harmonics and the Lambertian SH lighting of Sec. 3.4 (Eq. 8–10).
+//! Second-order real spherical harmonics and the Lambertian SH lighting of the paper's
+//! lighting section (`sec:lighting`): the rendering function, Eq. 10 (`eq:renderingfunction`),
+//! the albedo, Eq. 11 (unlabelled), and the SH irradiance, Eq. 12 (unlabelled).
 //!
 //! Basis, for a unit normal `n = (x, y, z)`, index `j` in this order:
 //!
@@ -22,6 +24,10 @@
 //!
 //! The normal's frame is the caller's choice ([`crate::shade::NormalSpace`]); world space
 //! is the default in this crate.
+//!
+//! This is the project's one table of SH constants: the differentiable shading of
+//! `ddc-learn` takes [`SH_C0`]…[`SH_C4`], [`SH_QUADRATIC_TO_BASIS`] and
+//! [`SH_IDENTITY_L0`] from here.
 
 use glam::Vec3;
 
@@ -36,11 +42,54 @@ pub const SH_C3: f32 = 0.315_391_57;
 /// `√(15 / (16π))`: `x² − y²` of band 2.
 pub const SH_C4: f32 = 0.546_274_2;
 
+/// Number of basis functions of order ≤ 2.
+pub const SH_COUNT: usize = 9;
+
+/// The coefficient `l_0` of irradiance 1 in every direction: `1 / C0` (the identity
+/// lighting `I_sh` of Eq. 18, `eq:lossTexture`, has `l_0 = SH_IDENTITY_L0` per channel and
+/// every other coefficient 0).
+pub const SH_IDENTITY_L0: f32 = 1.0 / SH_C0;
+
+/// Number of quadratic features of a normal, `(1, x, y, z, n_a n_b)`: see
+/// [`SH_QUADRATIC_TO_BASIS`].
+pub const SH_QUADRATIC_FEATURES: usize = 13;
+
+/// The linear map `[13, 9]` from the quadratic features of a unit normal to its SH basis:
+/// `Y_j(n) = Σ_f q_f(n) · SH_QUADRATIC_TO_BASIS[f][j]`, with features
+/// `q = (1, x, y, z, xx, xy, xz, yx, yy, yz, zx, zy, zz)` (constant, the normal, then its
+/// outer product row-major: `q[4 + 3a + b] = n_a n_b`). Every entry not listed in the module
+/// table is zero; `3z² − 1` uses the constant feature for its `−C3`. Exact for unit normals
+/// only (no normalisation happens), so a batched, differentiable evaluator can be one matrix
+/// product.
+pub const SH_QUADRATIC_TO_BASIS: [[f32; SH_COUNT]; SH_QUADRATIC_FEATURES] = {
+    let mut m = [[0.0f32; SH_COUNT]; SH_QUADRATIC_FEATURES];
+    const fn nn(a: usize, b: usize) -> usize {
+        4 + 3 * a + b
+    }
+    m[0][0] = SH_C0;
+    m[2][1] = SH_C1; // y
+    m[3][2] = SH_C1; // z
+    m[1][3] = SH_C1; // x
+    m[nn(0, 1)][4] = SH_C2;
+    m[nn(1, 2)][5] = SH_C2;
+    m[nn(2, 2)][6] = 3.0 * SH_C3;
+    m[0][6] = -SH_C3;
+    m[nn(0, 2)][7] = SH_C2;
+    m[nn(0, 0)][8] = SH_C4;
+    m[nn(1, 1)][8] = -SH_C4;
+    m
+};
+
 /// The 9 basis values `Y_j(n)` in the order of the module table. `n` is normalised first;
 /// a zero (or non-finite) normal gives `Y_j(0)`, i.e. only the constant and `−C3` terms.
-pub fn sh_basis(n: Vec3) -> [f32; 9] {
-    let n = n.normalize_or_zero();
-    let (x, y, z) = (n.x, n.y, n.z);
+pub fn sh_basis(n: Vec3) -> [f32; SH_COUNT] {
+    sh_basis_unit(n.normalize_or_zero().to_array())
+}
+
+/// The 9 basis values `Y_j(n)` of a normal `n = [x, y, z]` taken as it is (the caller has
+/// normalised it), in the order of the module table.
+pub fn sh_basis_unit(n: [f32; 3]) -> [f32; SH_COUNT] {
+    let [x, y, z] = n;
     [
         SH_C0,
         SH_C1 * y,
@@ -70,10 +119,10 @@ impl Default for ShLighting {
 
 impl ShLighting {
     /// Irradiance 1 in every direction and channel (`l_0 = 1/C0`, the rest 0), so the pixel
-    /// colour is the albedo: the "identity lighting" of TexNet's stage.
+    /// colour is the albedo: the identity lighting `I_sh` of Eq. 18 (`eq:lossTexture`).
     pub fn identity() -> Self {
         let mut coeffs = [[0.0; 3]; 9];
-        coeffs[0] = [1.0 / SH_C0; 3];
+        coeffs[0] = [SH_IDENTITY_L0; 3];
         ShLighting { coeffs }
     }
 

@@ -2,21 +2,14 @@
 //! against its direct formulae.
 
 use ddc_render::procedural::look_at;
-use ddc_render::sh::{sh_basis, ShLighting};
+use ddc_render::sh::{
+    sh_basis, sh_basis_unit, ShLighting, SH_C0, SH_COUNT, SH_IDENTITY_L0, SH_QUADRATIC_FEATURES,
+    SH_QUADRATIC_TO_BASIS,
+};
 use ddc_render::{project_with_jacobian, supersampled};
+use ddc_testkit::{assert_close, assert_gradient, assert_slices_close, TestRng, Tol};
 use glam::{DVec3, Mat3, Vec3};
 use std::f64::consts::PI;
-
-/// Deterministic pseudo-random numbers in [0, 1) (xorshift), so tests need no extra crate.
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
 
 #[test]
 fn projection_jacobian_matches_finite_differences() {
@@ -30,12 +23,12 @@ fn projection_jacobian_matches_finite_differences() {
         Vec3::Y,
     );
     cam.intrinsic.y_axis.x = 2.5; // a skew term, so s enters the derivative too
-    let mut rng = Rng(0x9e3779b97f4a7c15);
+    let mut rng = TestRng::new(0x9e3779b97f4a7c15);
     for k in 0..50 {
         let p = Vec3::new(
-            rng.next() as f32 - 0.5,
-            2.0 * rng.next() as f32,
-            rng.next() as f32 - 0.5,
+            rng.unit() as f32 - 0.5,
+            2.0 * rng.unit() as f32,
+            rng.unit() as f32 - 0.5,
         );
         let pr = project_with_jacobian(&cam, p).expect("in front");
         let q = cam.project(p);
@@ -52,21 +45,16 @@ fn projection_jacobian_matches_finite_differences() {
             let h = k * c;
             [h.x / h.z, h.y / h.z]
         };
-        let h = 1e-6;
-        for axis in 0..3 {
-            let mut e = DVec3::ZERO;
-            e[axis] = h;
-            let (a, b) = (proj(p.as_dvec3() + e), proj(p.as_dvec3() - e));
-            for row in 0..2 {
-                let fd = (a[row] - b[row]) / (2.0 * h);
-                let an = pr.jacobian[row][axis] as f64;
-                let err = (fd - an).abs();
-                assert!(
-                    err < 1e-3 * fd.abs().max(1.0),
-                    "point {k} d{}/dp{axis}: analytic {an}, fd {fd}, diff {err}",
-                    ["u", "v"][row]
-                );
-            }
+        for row in 0..2 {
+            let analytic = pr.jacobian[row].to_array();
+            assert_gradient(
+                &format!("point {k}: d{}/dp", ["u", "v"][row]),
+                &p.as_dvec3().to_array(),
+                &analytic,
+                1e-6,
+                Tol::new(1e-3, 1e-3),
+                |x| proj(DVec3::from_slice(x))[row],
+            );
         }
     }
     // Behind the camera: no projection.
@@ -99,9 +87,9 @@ fn supersampled_camera_maps_pixel_blocks() {
 
 #[test]
 fn sh_basis_matches_direct_formulae() {
-    let mut rng = Rng(12345);
+    let mut rng = TestRng::new(12345);
     for k in 0..100 {
-        let d = DVec3::new(rng.next() - 0.5, rng.next() - 0.5, rng.next() - 0.5).normalize();
+        let d = DVec3::new(rng.unit() - 0.5, rng.unit() - 0.5, rng.unit() - 0.5).normalize();
         let (x, y, z) = (d.x, d.y, d.z);
         let direct = [
             0.5 * (1.0 / PI).sqrt(),
@@ -115,17 +103,58 @@ fn sh_basis_matches_direct_formulae() {
             0.25 * (15.0 / PI).sqrt() * (x * x - y * y),
         ];
         // Unnormalised input: the basis normalises first.
-        let got = sh_basis(d.as_vec3() * 2.5);
-        for j in 0..9 {
-            let diff = (got[j] as f64 - direct[j]).abs();
-            assert!(
-                diff < 1e-6,
-                "direction {k}, basis {j}: {} vs {}, diff {diff}",
-                got[j],
-                direct[j]
-            );
-        }
+        let got = sh_basis(d.as_vec3() * 2.5).map(f64::from);
+        assert_slices_close(&format!("direction {k}"), &got, &direct, Tol::abs(1e-6));
     }
+}
+
+#[test]
+fn quadratic_feature_map_gives_the_basis_of_unit_normals() {
+    let mut rng = TestRng::new(4242);
+    for k in 0..100 {
+        let n = rng.unit_vec3();
+        let [x, y, z] = n.to_array();
+        let q = [
+            1.0,
+            x,
+            y,
+            z,
+            x * x,
+            x * y,
+            x * z,
+            y * x,
+            y * y,
+            y * z,
+            z * x,
+            z * y,
+            z * z,
+        ];
+        let via_map: Vec<f32> = (0..SH_COUNT)
+            .map(|j| {
+                (0..SH_QUADRATIC_FEATURES)
+                    .map(|f| q[f] * SH_QUADRATIC_TO_BASIS[f][j])
+                    .sum()
+            })
+            .collect();
+        assert_slices_close(
+            &format!("normal {k}"),
+            &via_map,
+            &sh_basis_unit(n.to_array()),
+            Tol::abs(1e-6),
+        );
+        assert_slices_close(
+            &format!("normal {k}, unit vs normalising"),
+            &sh_basis_unit(n.to_array()),
+            &sh_basis(n),
+            Tol::abs(1e-6),
+        );
+    }
+    assert_close(
+        "C0 · SH_IDENTITY_L0",
+        SH_C0 * SH_IDENTITY_L0,
+        1.0,
+        Tol::abs(1e-7),
+    );
 }
 
 #[test]

@@ -2,16 +2,7 @@
 
 use ddc_render::dt::{contour_distance, distance_to, distance_to_complement, squared_distance_to};
 use ddc_render::Mask;
-
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
+use ddc_testkit::TestRng;
 
 fn brute_sq(mask: &Mask) -> Vec<f32> {
     let (w, h) = (mask.width as i64, mask.height as i64);
@@ -31,7 +22,7 @@ fn brute_sq(mask: &Mask) -> Vec<f32> {
 
 #[test]
 fn squared_edt_equals_brute_force_on_random_masks() {
-    let mut rng = Rng(777);
+    let mut rng = TestRng::new(777);
     for (k, &(w, h, density)) in [
         (1, 1, 0.5),
         (7, 1, 0.3),
@@ -45,7 +36,7 @@ fn squared_edt_equals_brute_force_on_random_masks() {
     .iter()
     .enumerate()
     {
-        let mask = Mask::from_fn(w, h, |_, _| rng.next() < density);
+        let mask = Mask::from_fn(w, h, |_, _| rng.unit() < density);
         let got = squared_distance_to(&mask);
         let want = brute_sq(&mask);
         for (i, (&g, &b)) in got.data.iter().zip(&want).enumerate() {

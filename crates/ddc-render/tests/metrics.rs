@@ -2,16 +2,7 @@
 
 use ddc_render::metrics::{amviou, iou, mse, ssim, ssim_plain};
 use ddc_render::{compare, Mask, RenderError, RgbImage};
-
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
+use ddc_testkit::TestRng;
 
 #[test]
 fn iou_hand_cases() {
@@ -90,16 +81,16 @@ fn naive_ssim(a: &[f64], b: &[f64], w: usize, h: usize, l: f64) -> f64 {
 }
 
 fn random_pair(w: u32, h: u32, seed: u64) -> (RgbImage, RgbImage) {
-    let mut rng = Rng(seed);
+    let mut rng = TestRng::new(seed);
     let a = RgbImage::from_fn(w, h, |x, y| {
         let base = ((x as f64 * 0.3).sin() * 0.3 + (y as f64 * 0.2).cos() * 0.2 + 0.5) as f32;
         [
             base,
-            (base * 0.5 + rng.next() as f32 * 0.2),
-            rng.next() as f32,
+            (base * 0.5 + rng.unit() as f32 * 0.2),
+            rng.unit() as f32,
         ]
     });
-    let b = a.map(|p| p.map(|v| (v + (rng.next() as f32 - 0.5) * 0.2).clamp(0.0, 1.0)));
+    let b = a.map(|p| p.map(|v| (v + (rng.unit() as f32 - 0.5) * 0.2).clamp(0.0, 1.0)));
     (a, b)
 }
 
