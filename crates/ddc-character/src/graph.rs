@@ -21,6 +21,7 @@
 
 use crate::error::{check_csr, check_len, CharacterError, Result};
 use crate::geodesic::{Adjacency, EdgeGraph};
+use ddc_core::rng::splitmix64;
 use ddc_core::Mesh;
 use glam::Vec3;
 
@@ -252,14 +253,6 @@ fn nearest_vertex(positions: &[Vec3], p: Vec3) -> u32 {
     best.1
 }
 
-/// SplitMix64: a tiny deterministic generator, so graphs do not depend on a crate's RNG.
-fn splitmix(mut x: u64) -> u64 {
-    x = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    x ^ (x >> 31)
-}
-
 /// Farthest-point sampling by geodesic distance, per connected component.
 fn farthest_point_sample(eg: &EdgeGraph, params: &GraphParams) -> Result<Vec<u32>> {
     let n = eg.len();
@@ -293,7 +286,8 @@ fn farthest_point_sample(eg: &EdgeGraph, params: &GraphParams) -> Result<Vec<u32
     let mut nodes = Vec::new();
     for (c, m) in members.iter().enumerate() {
         let k = alloc[c].clamp(1, m.len());
-        let start = m[(splitmix(params.seed ^ splitmix(c as u64)) % m.len() as u64) as usize];
+        // SplitMix64 hashes (ddc_core::rng), so graphs do not depend on a crate's RNG.
+        let start = m[(splitmix64(params.seed ^ splitmix64(c as u64)) % m.len() as u64) as usize];
         let mut next = start;
         for _ in 0..k {
             nodes.push(next);

@@ -2,8 +2,9 @@
 
 mod common;
 
-use common::{assert_points_close, cylinder, twist_rig};
+use common::{cylinder, twist_rig};
 use ddc_character::{Character, CharacterParts, Deformation, GraphParams, PoseBuffers, Skinning};
+use ddc_testkit::{assert_vec3s_close, Tol};
 use glam::{Affine3A, Vec3};
 
 fn character(rest: Vec<f32>) -> Character {
@@ -28,10 +29,15 @@ fn character_rest_pose_reproduces_the_template() {
     let c = character(vec![0.5, -0.3]);
     for m in [Skinning::Dqs, Skinning::Lbs] {
         let v = c.pose(&c.rest_pose, m).unwrap();
-        assert_points_close(&v, &c.mesh.positions, 1e-5, &format!("{m:?} rest pose"));
+        assert_vec3s_close(
+            &format!("{m:?} rest pose"),
+            &v,
+            &c.mesh.positions,
+            Tol::abs(1e-5),
+        );
     }
     let (nodes, xf) = c.pose_nodes(&c.rest_pose, Skinning::Dqs).unwrap();
-    assert_points_close(&nodes, &c.graph.positions, 1e-5, "rest nodes");
+    assert_vec3s_close("rest nodes", &nodes, &c.graph.positions, Tol::abs(1e-5));
     assert!(xf.iter().all(|t| t.abs_diff_eq(Affine3A::IDENTITY, 1e-5)));
 }
 
@@ -59,14 +65,14 @@ fn eq1_equals_eq2_then_skinning_plus_translation() {
     let mut want =
         ddc_character::skinning::skin_points(&c.skin_weights, &pose, Skinning::Dqs, &y).unwrap();
     want.iter_mut().for_each(|p| *p += z);
-    assert_points_close(&v, &want, 1e-5, "Eq. 1");
+    assert_vec3s_close("Eq. 1", &v, &want, Tol::abs(1e-5));
     // The allocation-free path, reusing buffers across frames, agrees.
     let mut buffers = PoseBuffers::new(&c);
     let mut out = vec![Vec3::ZERO; c.vertex_count()];
     for _ in 0..2 {
         c.pose_into(&dofs, z, Some(&d), Skinning::Dqs, &mut buffers, &mut out)
             .unwrap();
-        assert_points_close(&out, &v, 1e-6, "pose_into");
+        assert_vec3s_close("pose_into", &out, &v, Tol::abs(1e-6));
     }
 }
 

@@ -2,10 +2,11 @@
 
 mod common;
 
-use common::{assert_points_close, cylinder, grid, union};
+use common::{cylinder, grid, union};
 use ddc_character::deform::{embedded_deformation, euler_to_matrix, Deformation};
 use ddc_character::rigidity::{edge_rigidity, node_rigidity, vertex_rigidity, RIGID, SOFT};
 use ddc_character::{Adjacency, EmbeddedGraph, GraphParams, Rings};
+use ddc_testkit::{assert_vec3s_close, Tol};
 use glam::{Mat3, Vec3};
 use std::collections::{HashMap, VecDeque};
 
@@ -126,7 +127,7 @@ fn zero_graph_parameters_leave_the_mesh_unchanged() {
         displacements: &[],
     };
     let y = embedded_deformation(&mesh.positions, &g, &d).unwrap();
-    assert_points_close(&y, &mesh.positions, 1e-6, "zero deformation");
+    assert_vec3s_close("zero deformation", &y, &mesh.positions, Tol::abs(1e-6));
     let disp: Vec<Vec3> = (0..mesh.vertex_count())
         .map(|i| Vec3::splat(i as f32 * 1e-3))
         .collect();
@@ -141,7 +142,7 @@ fn zero_graph_parameters_leave_the_mesh_unchanged() {
         .zip(&disp)
         .map(|(p, d)| *p + *d)
         .collect();
-    assert_points_close(&y, &want, 1e-6, "displacements only");
+    assert_vec3s_close("displacements only", &y, &want, Tol::abs(1e-6));
 }
 
 #[test]
@@ -161,7 +162,7 @@ fn one_rigid_transform_on_all_nodes_moves_the_mesh_rigidly() {
     };
     let y = embedded_deformation(&mesh.positions, &g, &d).unwrap();
     let want: Vec<Vec3> = mesh.positions.iter().map(|&v| r * v + c).collect();
-    assert_points_close(&y, &want, 1e-5, "rigid graph motion");
+    assert_vec3s_close("rigid graph motion", &y, &want, Tol::abs(1e-5));
 }
 
 #[test]

@@ -8,13 +8,9 @@ use ddc_character::kinematics::{
     skinning_transforms_into, validate_skeleton,
 };
 use ddc_core::{JointKind, Skeleton, Skin};
+use ddc_testkit::{assert_vec3_close, Tol};
 use glam::{Affine3A, Vec3};
 use std::f32::consts::FRAC_PI_2;
-
-fn close(got: Vec3, want: Vec3, what: &str) {
-    let d = got.distance(want);
-    assert!(d < 1e-5, "{what}: got {got:?}, want {want:?}, diff {d}");
-}
 
 /// Root at (0,1,0) about z, child 1 m along x about z, grandchild 1 m (scale 2) about y.
 fn chain() -> Skeleton {
@@ -42,28 +38,37 @@ fn fk_three_joint_chain_matches_hand_computation() {
     let g = global_transforms(&s, &[FRAC_PI_2, FRAC_PI_2, FRAC_PI_2]).unwrap();
     // G0 = T(0,1,0) Rz(90°); G1 at (0,1,0) + Rz90·(1,0,0) = (0,2,0), rotated 180° about z
     // (the non-unit axis (0,0,3) is normalised); G2 at (0,2,0) + Rz180·(2,0,0) = (-2,2,0).
-    close(g[0].transform_point3(Vec3::ZERO), Vec3::Y, "joint 0");
-    close(
+    assert_vec3_close(
+        "joint 0",
+        g[0].transform_point3(Vec3::ZERO),
+        Vec3::Y,
+        Tol::abs(1e-5),
+    );
+    assert_vec3_close(
+        "joint 1",
         g[1].transform_point3(Vec3::ZERO),
         Vec3::new(0.0, 2.0, 0.0),
-        "joint 1",
+        Tol::abs(1e-5),
     );
-    close(
+    assert_vec3_close(
+        "joint 2",
         g[2].transform_point3(Vec3::ZERO),
         Vec3::new(-2.0, 2.0, 0.0),
-        "joint 2",
+        Tol::abs(1e-5),
     );
     // A point 1 m along x of joint 2: Ry90·x = -z, then Rz180 keeps -z.
-    close(
+    assert_vec3_close(
+        "joint 2 point",
         g[2].transform_point3(Vec3::X),
         Vec3::new(-2.0, 2.0, -1.0),
-        "joint 2 point",
+        Tol::abs(1e-5),
     );
     let rest = global_transforms(&s, &[]).unwrap();
-    close(
+    assert_vec3_close(
+        "rest joint 2",
         rest[2].transform_point3(Vec3::ZERO),
         Vec3::new(3.0, 1.0, 0.0),
-        "rest joint 2",
+        Tol::abs(1e-5),
     );
 }
 
@@ -104,22 +109,25 @@ fn prismatic_joint_and_dof_weights() {
     );
     let g = global_transforms(&s, &[500.0, 2.0 * FRAC_PI_2]).unwrap();
     // Root translated to (0.5, 0, 1); j1 rotates 90° about z; j2 sits 1 m along j1's x = +y.
-    close(
+    assert_vec3_close(
+        "prismatic root",
         g[0].transform_point3(Vec3::ZERO),
         Vec3::new(0.5, 0.0, 1.0),
-        "prismatic root",
+        Tol::abs(1e-5),
     );
-    close(
+    assert_vec3_close(
+        "joint 2",
         g[2].transform_point3(Vec3::ZERO),
         Vec3::new(0.5, 1.0, 1.0),
-        "joint 2",
+        Tol::abs(1e-5),
     );
     // j2's total rotation is 135° about z: its x axis points to (-√½, √½, 0).
     let h = std::f32::consts::FRAC_1_SQRT_2;
-    close(
+    assert_vec3_close(
+        "joint 2 x axis",
         g[2].transform_vector3(Vec3::X),
         Vec3::new(-h, h, 0.0),
-        "joint 2 x axis",
+        Tol::abs(1e-5),
     );
 }
 
@@ -159,6 +167,11 @@ fn bone_names_resolve_to_the_last_matching_joint_and_bind_inverts_rest() {
     skinning_transforms_into(&g, &bj, &binds, &mut sk).unwrap();
     for (b, t) in sk.iter().enumerate() {
         let p = Vec3::new(0.3, -1.0, 2.0);
-        close(t.transform_point3(p), p, &format!("bone {b} at rest"));
+        assert_vec3_close(
+            &format!("bone {b} at rest"),
+            t.transform_point3(p),
+            p,
+            Tol::abs(1e-5),
+        );
     }
 }

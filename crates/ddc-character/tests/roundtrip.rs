@@ -3,11 +3,12 @@
 
 mod common;
 
-use common::{assert_points_close, cylinder, dof, joint, twist_rig};
+use common::{cylinder, dof, joint, twist_rig};
 use ddc_character::{Character, CharacterError, LoadOptions, Skinning};
 use ddc_core::{JointKind, Motion};
 use ddc_formats::obj::{write_obj_scaled, SKELETOOL_OBJ_SCALE};
 use ddc_formats::skeletool::{write_character, CharacterFiles};
+use ddc_testkit::{assert_vec3s_close, Tol};
 use glam::Vec3;
 
 #[test]
@@ -55,11 +56,11 @@ fn written_character_posed_at_its_rest_pose_reproduces_the_template() {
     let dir = tempfile::tempdir().unwrap();
     write_character(dir.path(), "actor", &files).unwrap();
     let c = Character::load(dir.path().join("actor.character")).unwrap();
-    assert_points_close(
+    assert_vec3s_close(
+        "template read back",
         &c.mesh.positions,
         &mesh.positions,
-        1e-5,
-        "template read back",
+        Tol::abs(1e-5),
     );
     assert_eq!(c.rest_pose.len(), 3);
     for (d, (a, b)) in c.rest_pose.iter().zip(&rest).enumerate() {
@@ -67,7 +68,12 @@ fn written_character_posed_at_its_rest_pose_reproduces_the_template() {
     }
     for m in [Skinning::Dqs, Skinning::Lbs] {
         let v = c.pose(&c.rest_pose, m).unwrap();
-        assert_points_close(&v, &c.mesh.positions, 1e-5, &format!("{m:?} rest pose"));
+        assert_vec3s_close(
+            &format!("{m:?} rest pose"),
+            &v,
+            &c.mesh.positions,
+            Tol::abs(1e-5),
+        );
     }
     assert!(
         c.rigidity.iter().any(|s| *s < 0.5),
@@ -89,14 +95,19 @@ fn written_character_posed_at_its_rest_pose_reproduces_the_template() {
     let cg = Character::load_with(dir.path().join("actor.character"), &options).unwrap();
     assert_eq!(cg.graph.node_count(), coarse.vertex_count());
     assert_eq!(cg.graph.edges, coarse.edges());
-    assert_points_close(
+    assert_vec3s_close(
+        "graph nodes read back",
         &cg.graph.positions,
         &coarse.positions,
-        1e-5,
-        "graph nodes read back",
+        Tol::abs(1e-5),
     );
     let (nodes, _) = cg.pose_nodes(&cg.rest_pose, Skinning::Dqs).unwrap();
-    assert_points_close(&nodes, &cg.graph.positions, 1e-5, "rest-posed nodes");
+    assert_vec3s_close(
+        "rest-posed nodes",
+        &nodes,
+        &cg.graph.positions,
+        Tol::abs(1e-5),
+    );
     // Posing away from rest moves it, and an unknown extension is a typed error.
     let moved = c.pose(&[0.2, 1.5, 0.7], Skinning::Dqs).unwrap();
     assert!(moved

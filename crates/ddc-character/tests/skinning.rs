@@ -2,13 +2,14 @@
 
 mod common;
 
-use common::{assert_points_close, cylinder, signed_volume, twist_rig};
+use common::{cylinder, signed_volume, twist_rig};
 use ddc_character::kinematics::{
     bind_transforms, global_transforms, resolve_bone_joints, skinning_transforms_into,
 };
 use ddc_character::skinning::{skin_points, skin_transforms};
 use ddc_character::{DualQuat, SkinWeights, Skinning, SkinningPose};
 use ddc_core::{Skeleton, Skin};
+use ddc_testkit::{assert_vec3s_close, Tol};
 use glam::{Affine3A, Quat, Vec3};
 use std::f32::consts::FRAC_PI_2;
 
@@ -30,11 +31,11 @@ fn rest_pose_skins_to_the_template_exactly() {
     let pose = pose_of(&skeleton, &skin, &rest, &rest);
     for method in [Skinning::Dqs, Skinning::Lbs] {
         let out = skin_points(&w, &pose, method, &mesh.positions).unwrap();
-        assert_points_close(
+        assert_vec3s_close(
+            &format!("{method:?} rest pose"),
             &out,
             &mesh.positions,
-            1e-5,
-            &format!("{method:?} rest pose"),
+            Tol::abs(1e-5),
         );
     }
 }
@@ -51,7 +52,7 @@ fn dqs_reproduces_a_single_bone_rigid_motion() {
     let w = SkinWeights::from_influences(&vec![vec![(0, 1.0)]; pts.len()], 1).unwrap();
     let want: Vec<Vec3> = pts.iter().map(|p| m.transform_point3(*p)).collect();
     let got = skin_points(&w, &pose, Skinning::Dqs, &pts).unwrap();
-    assert_points_close(&got, &want, 1e-5, "DQS single bone");
+    assert_vec3s_close("DQS single bone", &got, &want, Tol::abs(1e-5));
     let dq = DualQuat::from_affine(&m);
     assert!(
         dq.to_affine().abs_diff_eq(m, 1e-5),
@@ -76,7 +77,7 @@ fn dqs_equals_lbs_for_one_hot_weights() {
     let pose = pose_of(&skeleton, &skin, &[0.0, 0.0], &[0.8, 2.5]);
     let dqs = skin_points(&w, &pose, Skinning::Dqs, &mesh.positions).unwrap();
     let lbs = skin_points(&w, &pose, Skinning::Lbs, &mesh.positions).unwrap();
-    assert_points_close(&dqs, &lbs, 1e-5, "one-hot DQS vs LBS");
+    assert_vec3s_close("one-hot DQS vs LBS", &dqs, &lbs, Tol::abs(1e-5));
 }
 
 #[test]
@@ -114,11 +115,11 @@ fn antipodal_bone_quaternion_gives_the_same_result() {
     flipped.dual_quats[1] = -flipped.dual_quats[1];
     let a = skin_points(&w, &pose, Skinning::Dqs, &mesh.positions).unwrap();
     let b = skin_points(&w, &flipped, Skinning::Dqs, &mesh.positions).unwrap();
-    assert_points_close(&a, &b, 1e-5, "flipped bone 1");
+    assert_vec3s_close("flipped bone 1", &a, &b, Tol::abs(1e-5));
     // Flipping the reference bone (the first influence) too must not matter either.
     flipped.dual_quats[0] = -flipped.dual_quats[0];
     let c = skin_points(&w, &flipped, Skinning::Dqs, &mesh.positions).unwrap();
-    assert_points_close(&a, &c, 1e-5, "flipped both bones");
+    assert_vec3s_close("flipped both bones", &a, &c, Tol::abs(1e-5));
 }
 
 #[test]
@@ -134,7 +135,7 @@ fn point_transforms_pose_the_points_and_are_rotations_for_dqs() {
         .zip(&mesh.positions)
         .map(|(t, p)| t.transform_point3(*p))
         .collect();
-    assert_points_close(&via, &pts, 1e-5, "R_sk·p + t_sk");
+    assert_vec3s_close("R_sk·p + t_sk", &via, &pts, Tol::abs(1e-5));
     for (i, t) in xf.iter().enumerate() {
         let det = t.matrix3.determinant();
         assert!((det - 1.0).abs() < 1e-4, "point {i}: det R_sk = {det}");

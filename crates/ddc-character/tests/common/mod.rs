@@ -28,27 +28,6 @@ pub fn dof(name: &str, joints: &[(usize, f32)]) -> Dof {
         joints: joints.to_vec(),
     }
 }
-
-/// Asserts two point lists agree within `tol`, naming the worst index and difference.
-pub fn assert_points_close(got: &[Vec3], want: &[Vec3], tol: f32, what: &str) {
-    assert_eq!(got.len(), want.len(), "{what}: lengths differ");
-    let (i, d) = got
-        .iter()
-        .zip(want)
-        .map(|(a, b)| a.distance(*b))
-        .enumerate()
-        .fold(
-            (0, 0.0f32),
-            |acc, (i, d)| if d > acc.1 { (i, d) } else { acc },
-        );
-    assert!(
-        d <= tol,
-        "{what}: point {i} differs by {d} (> {tol}): got {:?}, want {:?}",
-        got[i],
-        want[i]
-    );
-}
-
 /// A closed cylinder along +y: radius `r`, from y=0 to y=`h`, `seg` around, `rings` rows,
 /// capped with one centre vertex per end; faces counter-clockwise seen from outside.
 pub fn cylinder(r: f32, h: f32, seg: usize, rings: usize) -> Mesh {
