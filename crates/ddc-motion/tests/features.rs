@@ -3,12 +3,13 @@
 
 mod common;
 
-use common::{character, max_abs_diff, walk, D};
+use common::{character, walk, D};
 use ddc_motion::{
     delta_features, eg_features, geometry_features_into, FeatureConfig, FeatureStats,
     FeatureWorkspace, MotionError, MotionInputs, NodeTranslation, NormaliseConfig,
     StatsAccumulator, Window,
 };
+use ddc_testkit::max_abs_diff;
 
 #[test]
 fn rest_pose_gives_template_and_graph_repeated() {
@@ -99,7 +100,7 @@ fn into_variants_equal_allocating_ones() {
     let mut eg = vec![f32::NAN; m.eg_len(&c)];
     let mut delta = vec![f32::NAN; m.delta_len(&c)];
     let (mut seg, mut sdelta) = (eg.clone(), delta.clone());
-    let mut worst = 0.0f32;
+    let mut worst = 0.0f64;
     // Offline in reverse order (the workspace must carry no state between frames); the
     // streaming path in order.
     for t in (0..frames.len()).rev() {

@@ -3,11 +3,12 @@
 
 mod common;
 
-use common::{character, character_on, max_abs_diff, rotated_y, skeleton_with, translated, walk};
+use common::{character, character_on, rotated_y, skeleton_with, translated, walk};
 use ddc_character::Character;
 use ddc_motion::{
     FeatureConfig, MotionInputs, NormaliseConfig, RotationEncoding, TranslationFrame,
 };
+use ddc_testkit::max_abs_diff;
 use glam::Vec3;
 
 const T: usize = 4;

@@ -3,12 +3,13 @@
 
 mod common;
 
-use common::{character, character_on, max_abs_diff, rotated_y, skeleton_with, translated, walk};
+use common::{character, character_on, rotated_y, skeleton_with, translated, walk};
 use ddc_character::Skinning;
 use ddc_motion::{
     window_frame_indices, FeatureConfig, MotionInputs, NodeTranslation, NormaliseConfig,
     PosedFrame, RotationEncoding, TranslationFrame,
 };
+use ddc_testkit::max_abs_diff;
 use glam::Vec3;
 
 #[test]
@@ -22,7 +23,7 @@ fn windows_from_posed_frames_equal_windows_posed_directly() {
         &rotated_y(&walk(9, true), 0.7, 3, 1.0),
         Vec3::new(0.3, 0.0, -2.0),
     );
-    let mut worst = 0f32;
+    let mut worst = 0f64;
     for c in &characters {
         for skinning in [Skinning::Dqs, Skinning::Lbs] {
             for rotation in [RotationEncoding::AxisAngle, RotationEncoding::Euler] {

@@ -223,16 +223,3 @@ pub fn rotated_y(frames: &[Vec<f32>], phi: f32, ry: usize, w: f32) -> Vec<Vec<f3
         })
         .collect()
 }
-
-/// Largest |a − b| and its index.
-pub fn max_abs_diff(a: &[f32], b: &[f32]) -> (f32, usize) {
-    assert_eq!(a.len(), b.len(), "lengths differ");
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).abs())
-        .enumerate()
-        .fold(
-            (0.0f32, 0usize),
-            |acc, (i, d)| if d > acc.0 { (d, i) } else { acc },
-        )
-}
