@@ -18,17 +18,27 @@ const NECK_Y: f32 = 1.46;
 
 /// Human-parsing (LIP) segmentation ids written to `segmentation.txt`, one per vertex.
 pub mod labels {
+    /// Hair.
     pub const HAIR: u8 = 2;
+    /// Shirt (torso and sleeves).
     pub const UPPER_CLOTHES: u8 = 5;
+    /// Trousers.
     pub const PANTS: u8 = 9;
+    /// Skirt, the simulated garment.
     pub const SKIRT: u8 = 12;
     /// Face and neck skin.
     pub const FACE: u8 = 13;
+    /// Left arm skin.
     pub const LEFT_ARM: u8 = 14;
+    /// Right arm skin.
     pub const RIGHT_ARM: u8 = 15;
+    /// Left leg skin.
     pub const LEFT_LEG: u8 = 16;
+    /// Right leg skin.
     pub const RIGHT_LEG: u8 = 17;
+    /// Left shoe.
     pub const LEFT_SHOE: u8 = 18;
+    /// Right shoe.
     pub const RIGHT_SHOE: u8 = 19;
     /// Labels of loose garments the studio simulates as cloth (skirt, dress).
     pub fn is_garment(l: u8) -> bool {
@@ -43,15 +53,17 @@ pub struct Template {
     pub positions: Vec<Vec3>,
     /// Triangles `[F]`, counter-clockwise from outside.
     pub faces: Vec<[u32; 3]>,
-    /// Per-face atlas part and per-corner tube parameters: `[F]`.
+    /// Per-face atlas part: `[F]`.
     pub face_part: Vec<Part>,
+    /// Per-corner tube parameters `(u, v)` of each face in its part: `[F]`.
     pub face_param: Vec<[Vec2; 3]>,
     /// Home part of each vertex: `[N]`.
     pub vertex_part: Vec<Part>,
     /// LIP label per vertex: `[N]`.
     pub labels: Vec<u8>,
-    /// Tube parameter `v` where shoes begin on the legs, and where sleeves end on the arms.
+    /// Tube parameter `v` where shoes begin on the legs.
     pub shoe_v: f32,
+    /// Tube parameter `v` where sleeves end on the arms.
     pub sleeve_v: f32,
 }
 

@@ -1,6 +1,6 @@
 //! The camera dome and per-camera lighting.
 
-use crate::rng::Rng;
+use ddc_core::rng::SplitMix64;
 use ddc_core::Camera;
 use glam::{Mat3, Mat4, Vec3, Vec4};
 
@@ -41,7 +41,7 @@ pub fn look_at(name: &str, eye: Vec3, target: Vec3, size: u32, fov: f32) -> Came
 /// named `0 … count−1`, each framing the 3 m-wide capture volume. Returns the cameras and the
 /// indices held out for testing (`test` of them, spread over the dome).
 pub fn dome(count: usize, test: usize, size: u32, seed: u64) -> (Vec<Camera>, Vec<usize>) {
-    let mut rng = Rng::new(seed, 7);
+    let mut rng = SplitMix64::for_stream(seed, 7);
     let count = count.max(1);
     let rings = count.div_ceil(12).clamp(1, 5);
     let mut cams = Vec::with_capacity(count);
@@ -56,14 +56,15 @@ pub fn dome(count: usize, test: usize, size: u32, seed: u64) -> (Vec<Camera>, Ve
         .to_radians();
         for i in 0..in_ring {
             let az = std::f32::consts::TAU * (i as f32 + 0.5 * ring as f32) / in_ring as f32
-                + rng.range(-0.08, 0.08);
-            let dist = 4.2 + rng.range(-0.2, 0.2);
+                + rng.range_f32(-0.08, 0.08);
+            let dist = 4.2 + rng.range_f32(-0.2, 0.2);
             let eye = Vec3::new(
                 dist * elev.cos() * az.sin(),
-                TARGET.y + dist * elev.sin() + rng.range(-0.1, 0.1),
+                TARGET.y + dist * elev.sin() + rng.range_f32(-0.1, 0.1),
                 dist * elev.cos() * az.cos(),
             );
-            let target = TARGET + Vec3::new(rng.range(-0.05, 0.05), rng.range(-0.05, 0.05), 0.0);
+            let target =
+                TARGET + Vec3::new(rng.range_f32(-0.05, 0.05), rng.range_f32(-0.05, 0.05), 0.0);
             cams.push(look_at(
                 &k.to_string(),
                 eye,
@@ -103,16 +104,16 @@ pub struct CameraLight {
 /// Per-camera lighting for `count` cameras: one studio light, seen through cameras with
 /// different white balance (gains within ±8 %) and exposure.
 pub fn lights(count: usize, seed: u64) -> Vec<CameraLight> {
-    let mut rng = Rng::new(seed, 9);
+    let mut rng = SplitMix64::for_stream(seed, 9);
     let key = Vec3::new(0.3, 0.9, 0.35).normalize();
     let base = sh_of_light(key);
     (0..count)
         .map(|_| {
-            let exposure = rng.range(0.92, 1.08);
+            let exposure = rng.range_f32(0.92, 1.08);
             let wb = [
-                exposure * rng.range(0.92, 1.08),
+                exposure * rng.range_f32(0.92, 1.08),
                 exposure,
-                exposure * rng.range(0.92, 1.08),
+                exposure * rng.range_f32(0.92, 1.08),
             ];
             let mut sh = base;
             for c in sh.iter_mut() {
@@ -120,7 +121,7 @@ pub fn lights(count: usize, seed: u64) -> Vec<CameraLight> {
                     c[ch] *= wb[ch];
                 }
             }
-            let g = rng.range(0.25, 0.4);
+            let g = rng.range_f32(0.25, 0.4);
             CameraLight {
                 sh,
                 white_balance: wb,

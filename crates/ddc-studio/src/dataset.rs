@@ -59,7 +59,9 @@ pub struct FilmOptions {
 /// Which part of the work a progress report is about.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Stage {
+    /// Cloth simulation of the motions (units: motions).
     Simulate,
+    /// Rendering the images and masks (units: frames).
     Render,
 }
 
@@ -247,8 +249,7 @@ fn film_capture(
         write_motion(&out.join(&file), &motion)?;
         let gfile = format!("groundTruth/{}.gtmesh", m.name);
         let bytes = gt::encode(&g.frames, f0 as u32);
-        std::fs::write(out.join(&gfile), bytes)
-            .map_err(|e| StudioError::io(out.join(&gfile), e))?;
+        crate::output::write_bytes(&out.join(&gfile), &bytes)?;
         let dev = g.garment_deviations(&garment);
         let (mean, p95) = mean_p95(&dev);
         if m.test {

@@ -11,11 +11,14 @@ pub enum StudioError {
     /// A file-system operation failed.
     #[error("{path}: {source}")]
     Io {
+        /// The file or folder.
         path: PathBuf,
+        /// The operating system's error.
         #[source]
         source: std::io::Error,
     },
-    /// A writer or reader of `ddc-formats` failed.
+    /// A reader or writer of `ddc-formats`, or an atomic file write, failed (the error names
+    /// the file).
     #[error(transparent)]
     Format(#[from] ddc_core::InputError),
     /// The character or motion handed to the studio is unusable (empty mesh, bad indices, …).
@@ -23,7 +26,12 @@ pub enum StudioError {
     Invalid(String),
     /// Encoding an image failed.
     #[error("image {path}: {message}")]
-    Image { path: PathBuf, message: String },
+    Image {
+        /// The image file.
+        path: PathBuf,
+        /// The encoder's message.
+        message: String,
+    },
     /// A manifest could not be serialised.
     #[error("manifest: {0}")]
     Manifest(String),

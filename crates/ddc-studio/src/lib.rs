@@ -25,6 +25,7 @@
 //!
 //! Everything is plain f32 and sequential where order matters (cloth), so the same preset and
 //! seed give byte-identical files; rayon parallelises only independent motions and frames.
+#![warn(missing_docs)]
 
 pub mod body;
 pub mod cameras;
@@ -40,7 +41,6 @@ mod output;
 pub mod preset;
 pub mod render;
 pub mod rig;
-pub mod rng;
 pub mod texture;
 pub mod tube;
 pub mod weights;

@@ -55,8 +55,10 @@ pub struct ManifestMotion {
     pub first_frame: usize,
     /// Number of frames.
     pub frame_count: usize,
+    /// Kind of a studio motion (absent for motions of a filmed character).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub kind: Option<MotionKind>,
+    /// Speed of a studio motion, in the unit its [`MotionKind`] states.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub speed: Option<f32>,
 }

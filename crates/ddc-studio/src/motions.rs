@@ -3,7 +3,7 @@
 
 use crate::preset::Preset;
 use crate::rig::Rig;
-use crate::rng::Rng;
+use ddc_core::rng::SplitMix64;
 use ddc_core::Motion;
 use serde::{Deserialize, Serialize};
 use std::f32::consts::{PI, TAU};
@@ -146,10 +146,10 @@ fn smooth(x: f32) -> f32 {
 
 /// Generates the DOF curves of `spec` for `rig` (seeded jitter of amplitudes and phase).
 pub fn generate(rig: &Rig, spec: &MotionSpec, seed: u64) -> Motion {
-    let mut rng = Rng::new(seed, 100 + spec.name.bytes().map(u64::from).sum::<u64>());
-    let amp = rng.range(0.9, 1.1);
-    let phase0 = rng.range(0.0, 0.3);
-    let dir = if rng.f32() < 0.5 { 1.0 } else { -1.0 };
+    let mut rng = SplitMix64::for_stream(seed, 100 + spec.name.bytes().map(u64::from).sum::<u64>());
+    let amp = rng.range_f32(0.9, 1.1);
+    let phase0 = rng.range_f32(0.0, 0.3);
+    let dir = if rng.unit_f32() < 0.5 { 1.0 } else { -1.0 };
     let n = spec.frames();
     let dt = 1.0 / FPS;
     let (mut dist, mut phase, mut yaw) = (0.0f32, phase0, 0.0f32);

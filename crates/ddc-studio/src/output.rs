@@ -1,4 +1,5 @@
-//! File output of a capture: preparing the folder, deterministic PNG and TOML writers.
+//! File output of a capture: preparing the folder, deterministic PNG and TOML writers. Every
+//! file is written atomically through [`ddc_core::atomic`].
 
 use crate::{Result, StudioError};
 use std::path::Path;
@@ -44,6 +45,11 @@ pub(crate) fn mkdir(p: &Path) -> Result<()> {
     std::fs::create_dir_all(p).map_err(|e| StudioError::io(p, e))
 }
 
+/// Writes `bytes` to `path` atomically (temporary file, `fsync`, rename).
+pub(crate) fn write_bytes(path: &Path, bytes: &[u8]) -> Result<()> {
+    Ok(ddc_core::atomic::write_atomic_bytes(path, bytes)?)
+}
+
 /// Encodes 8-bit pixels `raw` (`w × h`, `color` layout) as PNG; the encoder is deterministic.
 pub(crate) fn write_png(
     path: &Path,
@@ -64,7 +70,7 @@ pub(crate) fn write_png(
         path: path.to_path_buf(),
         message: e.to_string(),
     })?;
-    std::fs::write(path, bytes).map_err(|e| StudioError::io(path, e))
+    write_bytes(path, &bytes)
 }
 
 pub(crate) fn write_rgb(path: &Path, img: &image::RgbImage) -> Result<()> {
@@ -90,5 +96,5 @@ pub(crate) fn write_gray(path: &Path, img: &image::GrayImage) -> Result<()> {
 /// Serialises `v` as TOML to `path`.
 pub(crate) fn write_toml<T: serde::Serialize>(path: &Path, v: &T) -> Result<()> {
     let s = toml::to_string(v).map_err(|e| StudioError::Manifest(e.to_string()))?;
-    std::fs::write(path, s).map_err(|e| StudioError::io(path, e))
+    write_bytes(path, s.as_bytes())
 }

@@ -16,25 +16,43 @@ pub fn left_arm_dir() -> Vec3 {
     Vec3::new(a.cos(), -a.sin(), 0.0)
 }
 
-/// Named anatomical landmarks of the template pose, metres.
+/// Named anatomical landmarks of the template pose, metres; limb landmarks are those of the
+/// left side (mirror x for the right).
 #[derive(Debug, Clone, Copy)]
 pub struct Landmarks {
+    /// Pelvis (root) joint.
     pub pelvis: Vec3,
+    /// Lowest spine joint.
     pub spine1: Vec3,
+    /// Middle spine joint.
     pub spine2: Vec3,
+    /// Upper spine joint.
     pub spine3: Vec3,
+    /// Neck joint.
     pub neck: Vec3,
+    /// Head joint.
     pub head: Vec3,
+    /// Top of the head (end of the head bone).
     pub head_top: Vec3,
+    /// Left clavicle joint.
     pub clavicle: Vec3,
+    /// Left shoulder joint.
     pub shoulder: Vec3,
+    /// Left elbow joint.
     pub elbow: Vec3,
+    /// Left wrist joint.
     pub wrist: Vec3,
+    /// Tip of the left hand.
     pub hand_tip: Vec3,
+    /// Left hip joint.
     pub hip: Vec3,
+    /// Left knee joint.
     pub knee: Vec3,
+    /// Left ankle joint.
     pub ankle: Vec3,
+    /// Left toe joint (ball of the foot).
     pub toe: Vec3,
+    /// Tip of the left foot.
     pub toe_tip: Vec3,
 }
 

@@ -6,8 +6,8 @@
 //! (no gamma): images are albedo × shading in the same encoding.
 
 use crate::body::{label_of, labels, Template};
-use crate::rng::Rng;
 use crate::tube::Part;
+use ddc_core::rng::SplitMix64;
 use glam::{Vec2, Vec3};
 
 /// Atlas rectangle `(u0, v0, u1, v1)` of a part (uv origin bottom-left).
@@ -64,26 +64,35 @@ pub fn template_uvs(t: &Template) -> (Vec<Vec2>, Vec<[u32; 3]>) {
 /// Seeded colour palette of the outfit.
 #[derive(Debug, Clone, Copy)]
 pub struct Palette {
+    /// Skin.
     pub skin: Vec3,
+    /// Hair.
     pub hair: Vec3,
+    /// First colour of the shirt's stripes.
     pub shirt_a: Vec3,
+    /// Second colour of the shirt's stripes.
     pub shirt_b: Vec3,
+    /// First colour of the skirt's plaid.
     pub skirt_a: Vec3,
+    /// Second colour of the skirt's plaid, and the shirt's chest band.
     pub skirt_b: Vec3,
+    /// Thin lines of the skirt's plaid.
     pub skirt_line: Vec3,
+    /// Trousers.
     pub pants: Vec3,
+    /// Shoes.
     pub shoe: Vec3,
 }
 
 impl Palette {
     /// Palette jittered by `seed`.
     pub fn new(seed: u64) -> Palette {
-        let mut r = Rng::new(seed, 11);
+        let mut r = SplitMix64::for_stream(seed, 11);
         let mut j = |c: [f32; 3], s: f32| {
             Vec3::new(
-                (c[0] + r.range(-s, s)).clamp(0.02, 0.98),
-                (c[1] + r.range(-s, s)).clamp(0.02, 0.98),
-                (c[2] + r.range(-s, s)).clamp(0.02, 0.98),
+                (c[0] + r.range_f32(-s, s)).clamp(0.02, 0.98),
+                (c[1] + r.range_f32(-s, s)).clamp(0.02, 0.98),
+                (c[2] + r.range_f32(-s, s)).clamp(0.02, 0.98),
             )
         };
         Palette {

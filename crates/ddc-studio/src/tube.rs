@@ -10,9 +10,13 @@ use glam::{Vec2, Vec3};
 pub enum Part {
     /// Pelvis, torso, neck and head: one vertical tube.
     Trunk,
+    /// Left arm and hand.
     ArmL,
+    /// Right arm and hand.
     ArmR,
+    /// Left leg and foot.
     LegL,
+    /// Right leg and foot.
     LegR,
     /// The garment.
     Skirt,
@@ -35,8 +39,9 @@ pub struct Knot {
 pub struct Builder {
     /// Vertex positions `[N]`.
     pub pos: Vec<Vec3>,
-    /// Home part and home parameter of each vertex: `[N]`.
+    /// Home part of each vertex: `[N]`.
     pub vpart: Vec<Part>,
+    /// Home tube parameter `(u, v)` of each vertex: `[N]`.
     pub vparam: Vec<Vec2>,
     /// Triangles `[F]`.
     pub faces: Vec<[u32; 3]>,
