@@ -1,5 +1,6 @@
 //! The [`Character`]: template, skeleton, skin, bind transforms, embedded graph, rigidity and
-//! static texture, with the posing functions of Eq. 1–3.
+//! static texture, with the posing functions of Eq. 1–3 (`eq:character`, `eq:vnr`,
+//! `eq:vi`).
 
 use crate::deform::{embedded_deformation_into, Deformation};
 use crate::error::{check_len, Result};
@@ -153,7 +154,7 @@ impl Character {
         b.skinning.set(&b.bones)
     }
 
-    /// The template posed by skinning alone: `[N]` (Eq. 3 with A = T = D = 0, z = 0).
+    /// The template posed by skinning alone: `[N]` (Eq. 3, `eq:vi`, with A = T = D = 0, z = 0).
     pub fn pose(&self, dofs: &[f32], method: Skinning) -> Result<Vec<Vec3>> {
         let mut buffers = PoseBuffers::new(self);
         let mut out = vec![Vec3::ZERO; self.vertex_count()];
@@ -161,7 +162,8 @@ impl Character {
         Ok(out)
     }
 
-    /// Eq. 1: the deformed and posed vertices v `[N]` (Eq. 2, then Eq. 3 with translation z).
+    /// Eq. 1 (`eq:character`): the deformed and posed vertices v `[N]` (Eq. 2, `eq:vnr`, then
+    /// Eq. 3, `eq:vi`, with translation z).
     pub fn pose_deformed(
         &self,
         dofs: &[f32],
@@ -175,7 +177,7 @@ impl Character {
         Ok(out)
     }
 
-    /// Eq. 1 into `out: [N]` with caller-owned scratch (no allocation; the real-time path).
+    /// Eq. 1 (`eq:character`) into `out: [N]` with caller-owned scratch (no allocation; the real-time path).
     /// `deformation: None` skins the template itself.
     pub fn pose_into(
         &self,
@@ -261,7 +263,7 @@ pub struct PoseBuffers {
     pub skinning: SkinningPose,
     /// R(a_k) `[K]`.
     pub node_rotations: Vec<Mat3>,
-    /// Deformed canonical vertices y `[N]` (Eq. 2).
+    /// Deformed canonical vertices y `[N]` (Eq. 2, `eq:vnr`).
     pub canonical: Vec<Vec3>,
 }
 
@@ -305,7 +307,7 @@ impl PoseBuffers {
     }
 }
 
-/// The all-in-one deformation function C (Eq. 1): `character` posed by `dofs: [≤ D]` with
+/// The all-in-one deformation function C (Eq. 1, `eq:character`): `character` posed by `dofs: [≤ D]` with
 /// global translation `z`, deformed by `deformation` (A `[K]`, T `[K]`, D `[N]`) when given,
 /// skinned with `method`. Returns v `[N]`. For repeated frames use [`Character::pose_into`].
 pub fn pose_character(

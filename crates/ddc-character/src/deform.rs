@@ -1,9 +1,9 @@
-//! The deformation function C (paper Eq. 1–3) on plain f32.
+//! The deformation function C (paper Eq. 1–3: `eq:character`, `eq:vnr`, `eq:vi`) on plain f32.
 //!
-//! - Eq. 2 (canonical pose): y_i = d_i + Σ_k w_ik (R(a_k)(v̂_i − g_k) + g_k + t_k), with the
+//! - Eq. 2 (`eq:vnr`, canonical pose): y_i = d_i + Σ_k w_ik (R(a_k)(v̂_i − g_k) + g_k + t_k), with the
 //!   embedded graph's weights w_ik, rest node positions g_k, Euler angles a_k `[K]`, node
 //!   translations t_k `[K]` and per-vertex displacements d_i `[N]`.
-//! - Eq. 3 (posing): v_i = z + R_sk,i(θ, α) y_i + t_sk,i(θ, α), where (R_sk, t_sk) is the
+//! - Eq. 3 (`eq:vi`, posing): v_i = z + R_sk,i(θ, α) y_i + t_sk,i(θ, α), where (R_sk, t_sk) is the
 //!   skinning transform blended at vertex i from its skin weights (DQS by default, LBS on
 //!   request; see [`crate::skinning`]). The paper writes Eq. 3 as a sum over the nodes
 //!   N_vn(i) with w_ik; since Σ_k w_ik = 1 and we evaluate the skinning at the vertex itself,
@@ -36,7 +36,7 @@ pub struct Deformation<'a> {
     pub displacements: &'a [Vec3],
 }
 
-/// Eq. 2 into `out: [N]`, using `rotations: [K]` as scratch for R(a_k) (no allocation,
+/// Eq. 2 (`eq:vnr`) into `out: [N]`, using `rotations: [K]` as scratch for R(a_k) (no allocation,
 /// parallel over vertices). `template: [N]` are the rest positions v̂_i.
 pub fn embedded_deformation_into(
     template: &[Vec3],
@@ -85,7 +85,7 @@ pub fn embedded_deformation_into(
     Ok(())
 }
 
-/// Eq. 2: the deformed canonical vertices y `[N]` of `template: [N]`.
+/// Eq. 2 (`eq:vnr`): the deformed canonical vertices y `[N]` of `template: [N]`.
 pub fn embedded_deformation(
     template: &[Vec3],
     graph: &EmbeddedGraph,

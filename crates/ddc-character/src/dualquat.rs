@@ -1,5 +1,5 @@
 //! Unit dual quaternions for rigid transforms (Kavan et al. 2007), used by dual-quaternion
-//! skinning (paper Eq. 3).
+//! skinning (paper Eq. 3, `eq:vi`).
 
 use glam::{Affine3A, Mat4, Quat, Vec3};
 use std::ops::{Add, Mul, Neg};

@@ -1,5 +1,6 @@
 //! The embedded graph 𝒢 (paper Sec. 3.1, "Embedded Deformation"): K nodes with rest positions
-//! g_k, neighbours N_n(k), radii, and vertex→node weights w_ik of Eq. 2–3.
+//! g_k, neighbours N_n(k), radii, and vertex→node weights w_ik of Eq. 2–3 (`eq:vnr`,
+//! `eq:vi`).
 //!
 //! Construction, both ways sharing the same weighting:
 //! - [`EmbeddedGraph::from_graph_mesh`]: from a decimated graph OBJ (its vertices are the nodes,

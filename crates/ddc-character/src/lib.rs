@@ -1,4 +1,5 @@
-//! The character model on plain f32 (paper Sec. 3.1, Eq. 1–3): skeleton forward kinematics,
+//! The character model on plain f32 (paper Sec. 3.1, Eq. 1–3:
+//! `eq:character`, `eq:vnr`, `eq:vi`): skeleton forward kinematics,
 //! linear and dual-quaternion skinning, the embedded graph, and the deformation function C.
 //! This crate is the single source of truth that the differentiable code in `ddc-learn` is
 //! tested against.
@@ -9,12 +10,12 @@
 //! | module | contents |
 //! | --- | --- |
 //! | [`kinematics`] | DOFs → joint parameters → global joint transforms, bind transforms |
-//! | [`dualquat`], [`skinning`] | dual quaternions, LBS and DQS (Eq. 3) |
+//! | [`dualquat`], [`skinning`] | dual quaternions, LBS and DQS (Eq. 3, `eq:vi`) |
 //! | [`geodesic`], [`graph`] | mesh edge graph, Dijkstra, the embedded graph and w_ik |
-//! | [`rings`] | R-ring neighbourhoods and SAGC weights a_kl (Eq. 5–6) |
-//! | [`rigidity`] | s_i from segmentation labels, u_kl for ARAP (Eq. 9) |
-//! | [`deform`] | Euler angles, embedded deformation (Eq. 2) |
-//! | [`character`] | the [`Character`] bundle and its posing functions (Eq. 1) |
+//! | [`rings`] | R-ring neighbourhoods and SAGC weights a_kl (Eq. 5–6, unlabelled) |
+//! | [`rigidity`] | s_i from segmentation labels, u_kl for ARAP (Eq. 9, `eq:lossARAP`) |
+//! | [`deform`] | Euler angles, embedded deformation (Eq. 2, `eq:vnr`) |
+//! | [`character`] | the [`Character`] bundle and its posing functions (Eq. 1, `eq:character`) |
 //! | [`load`] | [`Character::load`] for `.character` and `.glb`/`.gltf` files |
 
 #![warn(missing_docs)]

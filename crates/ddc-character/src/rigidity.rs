@@ -1,4 +1,5 @@
-//! Material-aware rigidity (paper Sec. 3.1 "Acquisition" and the ARAP loss, Eq. 9): per-vertex
+//! Material-aware rigidity (paper Sec. 3.1 "Acquisition" and the ARAP loss, Eq. 9
+//! (`eq:lossARAP`)): per-vertex
 //! rigidity s_i from human-parsing labels, per-node means and per-edge weights u_kl.
 //!
 //! Label table (the 20 LIP human-parsing classes, 0–19; 20 is accepted as "other"):
@@ -113,7 +114,7 @@ pub fn edge_rigidity(graph: &EmbeddedGraph, s: &[f32]) -> Result<Vec<f32>> {
 }
 
 /// The same u_kl laid out like `graph.neighbors` (`[2E]`, one per (k, l ∈ N_n(k))), the
-/// order the ARAP sum of Eq. 9 runs in.
+/// order the ARAP sum of Eq. 9 (`eq:lossARAP`) runs in.
 pub fn neighbor_rigidity(graph: &EmbeddedGraph, s: &[f32]) -> Result<Vec<f32>> {
     let sums = node_sums(graph, s)?;
     let mut out = Vec::with_capacity(graph.neighbors.indices.len());

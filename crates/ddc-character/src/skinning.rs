@@ -1,4 +1,5 @@
-//! Linear blend skinning and dual-quaternion skinning (paper Eq. 3, Kavan et al. 2007).
+//! Linear blend skinning and dual-quaternion skinning (paper Eq. 3, `eq:vi`; Kavan et
+//! al. 2007).
 //!
 //! Per-bone skinning transforms S_b = G_joint(b)(θ) · B_b come from
 //! [`crate::kinematics::skinning_transforms_into`]; [`SkinningPose`] caches them together with
@@ -8,7 +9,7 @@
 //! - DQS: p' = normalise(Σ_b ±w_ib q_b) · p, where q_b's sign is flipped when
 //!   q_b.real · q_ref.real < 0 and q_ref is the point's **first** influence (antipodality fix).
 //!
-//! The blended per-point transform is the (R_sk, t_sk) of Eq. 3, which the networks' inputs
+//! The blended per-point transform is the (R_sk, t_sk) of Eq. 3 (`eq:vi`), which the networks' inputs
 //! M_eg need for the posed graph nodes. Evaluation is parallel over points with rayon.
 
 use crate::dualquat::DualQuat;
@@ -312,7 +313,7 @@ pub fn skin_points(
     Ok(out)
 }
 
-/// The blended per-point transforms (R_sk, t_sk of Eq. 3) into `out: [N]` (no allocation).
+/// The blended per-point transforms (R_sk, t_sk of Eq. 3, `eq:vi`) into `out: [N]` (no allocation).
 pub fn skin_transforms_into(
     weights: &SkinWeights,
     pose: &SkinningPose,
@@ -327,7 +328,7 @@ pub fn skin_transforms_into(
     Ok(())
 }
 
-/// The blended per-point transforms (R_sk, t_sk of Eq. 3): `[N]`.
+/// The blended per-point transforms (R_sk, t_sk of Eq. 3, `eq:vi`): `[N]`.
 pub fn skin_transforms(
     weights: &SkinWeights,
     pose: &SkinningPose,

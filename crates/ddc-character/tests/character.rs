@@ -1,4 +1,4 @@
-//! The assembled Character: rest pose, Eq. 1 end to end, allocation-free paths.
+//! The assembled Character: rest pose, Eq. 1 (`eq:character`) end to end, allocation-free paths.
 
 mod common;
 

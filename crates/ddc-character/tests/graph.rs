@@ -1,4 +1,4 @@
-//! The embedded graph, Eq. 2, rings and rigidity on tiny meshes.
+//! The embedded graph, Eq. 2 (`eq:vnr`), rings and rigidity on tiny meshes.
 
 mod common;
 

@@ -1,4 +1,5 @@
-//! Boundary vertices of a view (the set `B_c` of the silhouette loss, Eq. 7).
+//! Boundary vertices of a view (the set `B_c` of the silhouette loss, Eq. 8,
+//! `eq:lossSil`).
 //!
 //! A vertex is a boundary vertex of a view when
 //! 1. it projects inside the image, in front of the near plane, to pixel

@@ -1,4 +1,5 @@
-//! Lambertian shading with SH lighting (Eq. 8–10) and supersampled image synthesis.
+//! Lambertian shading with SH lighting (Eq. 10–12: `eq:renderingfunction` and two unlabelled
+//! equations of `sec:lighting`) and supersampled image synthesis.
 //!
 //! `pixel = albedo · E(n)` per channel ([`crate::sh`]), where the albedo comes from a
 //! texture (bilinear, uv bottom-left, see [`crate::texture::sample_texture`]), per-vertex

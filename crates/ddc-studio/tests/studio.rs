@@ -5,6 +5,7 @@ use ddc_studio::dynamics::{mean_p95, simulate};
 use ddc_studio::motions::{generate, library, MotionKind, MotionSpec};
 use ddc_studio::rig::{build_rig, global_transforms, lbs};
 use ddc_studio::*;
+use ddc_testkit::{assert_mat4_close, assert_vec3s_close, Tol};
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -78,9 +79,14 @@ fn fk_and_skinning_match_ddc_character() {
     let dofs = &m.frames[m.frames.len() / 2];
     let ours = global_transforms(&ch.skeleton, dofs);
     let theirs = ddc_character::kinematics::global_transforms(&ch.skeleton, dofs).unwrap();
-    for (a, b) in ours.iter().zip(&theirs) {
+    for (j, (a, b)) in ours.iter().zip(&theirs).enumerate() {
         let b = glam::Mat4::from(*b);
-        assert!(a.abs_diff_eq(b, 1e-4), "{a} vs {b}");
+        assert_mat4_close(
+            &format!("joint {j} global transform"),
+            *a,
+            b,
+            Tol::abs(1e-4),
+        );
     }
     let mine = lbs(
         &ch.mesh.positions,
@@ -195,9 +201,12 @@ fn formats_readers_load_the_capture_and_masks_match_ground_truth() {
         ch.segmentation.as_deref(),
         Some(ours.segmentation.as_slice())
     );
-    for (a, b) in ch.mesh.positions.iter().zip(&ours.mesh.positions) {
-        assert!(a.distance(*b) < 1e-5);
-    }
+    assert_vec3s_close(
+        "loaded template vs the studio's",
+        &ch.mesh.positions,
+        &ours.mesh.positions,
+        Tol::abs(1e-5),
+    );
     assert!(ch.mesh.texture_path.as_ref().is_some_and(|p| p.exists()));
     let cams = read_calibration(&out.join("cameras.calibration")).unwrap();
     assert_eq!(cams.len(), r.cameras);
@@ -281,12 +290,7 @@ fn pipeline_loads_the_character_and_poses_it_like_the_studio() {
         &ours.skin.influences,
         &ours.bone_transforms(dofs),
     );
-    let worst = theirs
-        .iter()
-        .zip(&mine)
-        .map(|(a, b)| a.distance(*b))
-        .fold(0.0, f32::max);
-    assert!(worst < 1e-3, "LBS differs by {worst} m");
+    assert_vec3s_close("LBS, loaded vs studio", &theirs, &mine, Tol::abs(1e-3));
 }
 
 #[test]
