@@ -4,7 +4,7 @@
 
 use std::fmt;
 
-use super::SagcError;
+use crate::SagcError;
 
 /// CSR R-ring neighbourhoods with the normalised SAGC weights a_kl of Eq. 5.
 ///
@@ -235,13 +235,12 @@ impl SagcTopology {
             Mixing::Dense => None,
         }
     }
-}
 
-impl TryFrom<&ddc_character::rings::Rings> for SagcGraph {
-    type Error = SagcError;
-
-    /// Takes the character crate's R-ring CSR with its normalised weights a_kl as they are.
-    fn try_from(r: &ddc_character::rings::Rings) -> Result<Self, SagcError> {
-        Self::new(r.offsets.clone(), r.neighbors.clone(), r.weight.clone())
+    /// The widest row max_k |N_R(k)| (for a padded formulation), 0 for the dense block.
+    pub fn max_degree(&self) -> usize {
+        match &self.mixing {
+            Mixing::Sparse { max_degree, .. } => *max_degree,
+            Mixing::Dense => 0,
+        }
     }
 }

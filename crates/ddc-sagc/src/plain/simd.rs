@@ -1,14 +1,14 @@
 //! The inner loops of [`super::PlainSagcn`], written so that the compiler vectorises them.
-//! [`super::isa`] compiles them three times (baseline, AVX2 + FMA, AVX-512) and picks one at
+//! [`super::dispatch`] compiles them three times (baseline, AVX2 + FMA, AVX-512) and picks one at
 //! run time.
 //!
 //! Layouts (row-major): activations node-major `[N, B, H]` for a batch of B frames (B = 1 is
 //! the single-frame `[N, H]`), kernels `[N, H, H']` (row l holds K_lᵀ, as in
-//! `ddc_learn::sagc::kernel`), biases `[N, H']`. Node-major activations let a batch read each
+//! [`crate::kernel`]), biases `[N, H']`. Node-major activations let a batch read each
 //! kernel once (the B products of node l run while K_l is in L1) and gather each neighbour's B
 //! rows as one contiguous block.
 
-use ddc_learn::sagc::SagcGraph;
+use crate::SagcGraph;
 
 /// A stored weight: `f32`, or the upper half of one (bf16 bits).
 pub(crate) trait Elem: Copy + Send + Sync {

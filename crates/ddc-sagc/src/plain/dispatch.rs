@@ -1,8 +1,9 @@
-//! Run-time instruction-set choice for the loops of [`super::simd`]: the same bodies compiled
-//! for the baseline target, AVX2 + FMA and AVX-512, with constant feature counts for the
-//! 16-wide layers that dominate the networks (so that each row is one or two vector registers).
+//! The inference loops per instruction set: the bodies of [`super::simd`] compiled for the
+//! baseline target, AVX2 + FMA and AVX-512, the register-blocked kernels of `super::avx512`,
+//! picked by the [`Isa`] the network runs with, with constant feature counts for the 16-wide
+//! layers that dominate the networks (so that each row is one or two vector registers).
 
-use ddc_learn::sagc::{SagcGraph, SagcTopology};
+use crate::{Isa, IsaLevel, SagcGraph, SagcTopology};
 
 #[cfg(target_arch = "x86_64")]
 use super::avx512;
@@ -16,47 +17,6 @@ pub(crate) trait Weight: Elem + avx512::Load16 {}
 pub(crate) trait Weight: Elem {}
 impl Weight for f32 {}
 impl Weight for Bf16 {}
-
-/// The instruction set the loops were compiled for.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) enum Isa {
-    Base,
-    #[cfg(target_arch = "x86_64")]
-    Avx2,
-    #[cfg(target_arch = "x86_64")]
-    Avx512,
-}
-
-impl Isa {
-    pub(crate) fn detect() -> Isa {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx512f")
-                && std::arch::is_x86_feature_detected!("avx512vl")
-                && std::arch::is_x86_feature_detected!("avx512bw")
-                && std::arch::is_x86_feature_detected!("fma")
-            {
-                return Isa::Avx512;
-            }
-            if std::arch::is_x86_feature_detected!("avx2")
-                && std::arch::is_x86_feature_detected!("fma")
-            {
-                return Isa::Avx2;
-            }
-        }
-        Isa::Base
-    }
-
-    pub(crate) fn name(self) -> &'static str {
-        match self {
-            Isa::Base => "baseline",
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 => "avx2",
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx512 => "avx512",
-        }
-    }
-}
 
 /// Picks the const-generic instance for the common feature counts (the hidden width 16 and
 /// the output widths).
@@ -127,7 +87,7 @@ product_variant!(product_avx512, "avx512f,avx512vl,avx512bw,avx2,fma");
 #[cfg(target_arch = "x86_64")]
 mix_variant!(mix_avx512, "avx512f,avx512vl,avx512bw,avx2,fma");
 
-/// [`simd::product`] with the best available instruction set.
+/// [`simd::product`] with the instruction set `isa`.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn product<W: Weight>(
     isa: Isa,
@@ -140,38 +100,41 @@ pub(crate) fn product<W: Weight>(
     pre: Option<&PreAct>,
     h: &mut [f32],
 ) {
-    match isa {
-        Isa::Base => specialised!(
-            fin,
-            fout,
-            product_base[W](first, fin, fout, batch, x, w, pre, h)
-        ),
-        // SAFETY (both arms): `Isa::detect` only returns these after detecting every feature
-        // the target-feature function is compiled with.
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx2 => unsafe {
-            specialised!(
+    #[cfg(target_arch = "x86_64")]
+    match isa.level() {
+        IsaLevel::Portable => {}
+        // SAFETY: an `Isa` at this level exists only where AVX2 and FMA were detected
+        // (`crate::isa`), every feature the target-feature function is compiled with.
+        IsaLevel::Avx2 => unsafe {
+            return specialised!(
                 fin,
                 fout,
                 product_avx2[W](first, fin, fout, batch, x, w, pre, h)
-            )
+            );
         },
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx512 if fin == 16 && fout == 16 => unsafe {
-            avx512::product16(first, batch, x, w, pre, h)
+        // SAFETY: an `Isa` at this level exists only where AVX-512 F/VL/BW, AVX2 and FMA were
+        // detected, every feature `avx512::product16` is compiled with.
+        IsaLevel::Avx512 | IsaLevel::Amx if fin == 16 && fout == 16 => unsafe {
+            return avx512::product16(first, batch, x, w, pre, h);
         },
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx512 => unsafe {
-            specialised!(
+        // SAFETY: as in the arm above, for the target-feature function.
+        IsaLevel::Avx512 | IsaLevel::Amx => unsafe {
+            return specialised!(
                 fin,
                 fout,
                 product_avx512[W](first, fin, fout, batch, x, w, pre, h)
-            )
+            );
         },
     }
+    let _ = isa;
+    specialised!(
+        fin,
+        fout,
+        product_base[W](first, fin, fout, batch, x, w, pre, h)
+    )
 }
 
-/// [`simd::mix`] with the best available instruction set.
+/// [`simd::mix`] with the instruction set `isa` (`topology` sparse).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn mix(
     isa: Isa,
@@ -184,39 +147,37 @@ pub(crate) fn mix(
     y: &mut [f32],
     add: bool,
 ) {
-    let graph = topology.graph().expect("a sparse layer");
-    match isa {
-        Isa::Base => {
-            specialised!(16, fout, mix_base [] (first, fout, batch, graph, bias, h, y, add))
-        }
-        // SAFETY (both arms): as in `product`.
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx2 => unsafe {
-            specialised!(16, fout, mix_avx2 [] (first, fout, batch, graph, bias, h, y, add))
-        },
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx512 if fout == 16 => unsafe {
-            avx512::mix16::<f32>(first, batch, topology, bias, h, y, add, true, None)
-        },
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx512 => unsafe {
-            specialised!(16, fout, mix_avx512 [] (first, fout, batch, graph, bias, h, y, add))
-        },
-    }
-}
-
-/// Whether [`mix_product16`] runs on this instruction set.
-pub(crate) fn fused(isa: Isa) -> bool {
+    let Some(graph) = topology.graph() else {
+        return;
+    };
     #[cfg(target_arch = "x86_64")]
-    if isa == Isa::Avx512 {
-        return true;
+    match isa.level() {
+        IsaLevel::Portable => {}
+        // SAFETY: as in `product`.
+        IsaLevel::Avx2 => unsafe {
+            return specialised!(16, fout, mix_avx2 [] (first, fout, batch, graph, bias, h, y, add));
+        },
+        // SAFETY: as in `product`; `graph` is the validated graph of a `SagcTopology`, which
+        // `avx512::mix16` requires.
+        IsaLevel::Avx512 | IsaLevel::Amx if fout == 16 => unsafe {
+            return avx512::mix16::<f32>(first, batch, topology, bias, h, y, add, true, None);
+        },
+        // SAFETY: as in `product`.
+        IsaLevel::Avx512 | IsaLevel::Amx => unsafe {
+            return specialised!(16, fout, mix_avx512 [] (first, fout, batch, graph, bias, h, y, add));
+        },
     }
     let _ = isa;
-    false
+    specialised!(16, fout, mix_base [] (first, fout, batch, graph, bias, h, y, add))
+}
+
+/// Whether [`mix_product16`] runs on this instruction set (AVX-512 and above).
+pub(crate) fn fused(isa: Isa) -> bool {
+    cfg!(target_arch = "x86_64") && isa.has(IsaLevel::Avx512)
 }
 
 /// The 16-wide neighbour sum fused with the next 16 → 16 layer's pre-activation and product
-/// (see `avx512::mix16`); only where [`fused`] holds.
+/// (see `avx512::mix16`); does nothing unless [`fused`] holds (callers check it first).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn mix_product16<W: Weight>(
     isa: Isa,
@@ -232,12 +193,16 @@ pub(crate) fn mix_product16<W: Weight>(
     pre: Option<&PreAct>,
     hn: &mut [f32],
 ) {
-    assert!(fused(isa), "no fused kernel for {}", isa.name());
+    if !fused(isa) {
+        debug_assert!(false, "no fused kernel for {isa}");
+        return;
+    }
     #[cfg(target_arch = "x86_64")]
-    // SAFETY: `fused` only holds for AVX-512, which `Isa::detect` checked.
-    unsafe {
+    {
         let next = avx512::Next { w, pre, h: hn };
-        avx512::mix16(first, batch, topology, bias, h, y, add, store, Some(next))
+        // SAFETY: `fused` holds only for an `Isa` at AVX-512 or above, which exists only where
+        // AVX-512 F/VL/BW, AVX2 and FMA were detected; the graph is a validated `SagcTopology`'s.
+        unsafe { avx512::mix16(first, batch, topology, bias, h, y, add, store, Some(next)) }
     }
     #[cfg(not(target_arch = "x86_64"))]
     let _ = (first, batch, topology, bias, h, y, add, store, w, pre, hn);

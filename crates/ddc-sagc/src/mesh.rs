@@ -1,12 +1,12 @@
-//! Small mesh helpers for tests and benchmarks: a triangulated grid and its R-ring CSR.
-//!
-//! The character crate builds the real neighbourhoods of the template mesh and embedded graph;
-//! these exist so that the SAGC layer can be exercised on realistic sparsity (a 3-ring of a
-//! valence-6 grid has 37 entries per interior row) without depending on it.
+//! Mesh helpers: [`ring_graph`], the R-ring neighbourhoods of an adjacency with the weights of
+//! Eq. 5 (how every network's graph is built from the character's mesh or embedded graph, in
+//! training and in the runtime alike), and [`grid_adjacency`], a triangulated grid for tests and
+//! benchmarks (a 3-ring of its valence-6 interior has 37 entries per row, the sparsity of a body
+//! template).
 
 use std::collections::VecDeque;
 
-use super::{SagcError, SagcGraph};
+use crate::{SagcError, SagcGraph};
 
 /// Vertex adjacency of an `nx × ny` grid whose quads are split along one diagonal, so that
 /// interior vertices have valence 6. Returns one sorted neighbour list per vertex.

@@ -1,0 +1,289 @@
+//! One SAGC layer of a [`super::PlainSagcn`] (kernels at the network's precision, the
+//! pre-activation of its input, its topology) and the row splitting of its passes across
+//! rayon's threads.
+
+use std::sync::Arc;
+
+use rayon::prelude::*;
+
+#[cfg(target_arch = "x86_64")]
+use super::amx;
+use super::dispatch;
+use super::simd::{Bf16, PreAct};
+use super::Precision;
+use crate::{Isa, LayerWeights, SagcTopology};
+
+/// Below this many multiply-adds a pass runs on the calling thread: splitting costs more.
+const PAR_WORK: usize = 1 << 16;
+
+/// Stored kernels `[N, H, H']`.
+pub(super) enum Kernels {
+    F32(Vec<f32>),
+    Bf16(Vec<Bf16>),
+}
+
+/// One SAGC layer with the pre-activation of its input.
+pub(super) struct Layer {
+    pub(super) fin: usize,
+    pub(super) fout: usize,
+    pub(super) kernels: Kernels,
+    pub(super) bias: Vec<f32>,
+    pub(super) topology: Arc<SagcTopology>,
+    pub(super) pre: Option<PreAct>,
+    /// The kernels in AMX pair layout `[N, 8, 16, 2]` (bf16 bits), for 16 → 16 sparse layers
+    /// at [`Precision::Bf16Amx`].
+    pub(super) tiles: Option<Vec<u16>>,
+}
+
+impl Layer {
+    /// The layer of `w` over `topology` with the pre-activation `pre`, its kernels stored at
+    /// `precision` (and packed for the AMX tiles where `precision` asks for them and the layer
+    /// is 16 → 16 and sparse).
+    pub(super) fn new(
+        w: &LayerWeights,
+        topology: Arc<SagcTopology>,
+        pre: Option<PreAct>,
+        precision: Precision,
+    ) -> Self {
+        let (fin, fout) = (w.fin, w.fout);
+        let bits = || -> Vec<u16> {
+            w.kernels
+                .iter()
+                .map(|&v| half::bf16::from_f32(v).to_bits())
+                .collect()
+        };
+        let tiles = match precision {
+            #[cfg(target_arch = "x86_64")]
+            Precision::Bf16Amx if fin == 16 && fout == 16 && topology.graph().is_some() => {
+                Some(amx::pack_kernels(&bits()))
+            }
+            _ => None,
+        };
+        let kernels = match precision {
+            Precision::F32 => Kernels::F32(w.kernels.clone()),
+            Precision::Bf16 | Precision::Bf16Amx => {
+                Kernels::Bf16(bits().into_iter().map(Bf16).collect())
+            }
+        };
+        Self {
+            fin,
+            fout,
+            kernels,
+            bias: w.bias.clone(),
+            topology,
+            pre,
+            tiles,
+        }
+    }
+
+    pub(super) fn nodes(&self) -> usize {
+        self.topology.num_nodes()
+    }
+
+    pub(super) fn weight_bytes(&self) -> usize {
+        let k = match &self.kernels {
+            Kernels::F32(w) => w.len() * 4,
+            Kernels::Bf16(w) => w.len() * 2,
+        };
+        k + self.bias.len() * 4
+    }
+
+    /// Whether [`Self::run`] can fuse `next`'s product into this layer's neighbour sum.
+    fn fuses(&self, isa: Isa, next: &Layer) -> bool {
+        dispatch::fused(isa)
+            && self.fout == 16
+            && self.topology.graph().is_some()
+            && next.fin == 16
+            && next.fout == 16
+            && matches!(
+                (&self.kernels, &next.kernels),
+                (Kernels::F32(_), Kernels::F32(_)) | (Kernels::Bf16(_), Kernels::Bf16(_))
+            )
+    }
+
+    /// y (=, or += when `add`) SAGC(pre(x)) for `batch` samples, node-major: `x: [N, B, H]`,
+    /// `h` scratch ≥ `[N, B, H']`, `y: [N, B, H']`. With `ready`, `h` already holds this
+    /// layer's product (a fused pass computed it) and `x` is not read. With `next` and where
+    /// [`Self::fuses`] holds, the next layer's product of y goes into `next.1` in the same
+    /// pass (y is then only written when `store`) and `true` is returned.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn run(
+        &self,
+        isa: Isa,
+        batch: usize,
+        x: &[f32],
+        h: &mut [f32],
+        ready: bool,
+        y: &mut [f32],
+        add: bool,
+        store: bool,
+        next: Option<(&Layer, &mut [f32])>,
+    ) -> bool {
+        let (n, fi, fo) = (self.nodes(), self.fin, self.fout);
+        let width = fo * batch;
+        let h = &mut h[..n * width];
+        let pre = self.pre.as_ref();
+        if !ready {
+            rows(n, width, fi * width, h, |first, chunk| {
+                match &self.kernels {
+                    Kernels::F32(w) => {
+                        dispatch::product(isa, first, fi, fo, batch, x, &w[..], pre, chunk)
+                    }
+                    Kernels::Bf16(w) => {
+                        dispatch::product(isa, first, fi, fo, batch, x, &w[..], pre, chunk)
+                    }
+                }
+            });
+        }
+        if let Some((nl, hn)) = next.filter(|(nl, _)| self.fuses(isa, nl)) {
+            let Some(graph) = self.topology.graph() else {
+                return false;
+            };
+            let h = &*h;
+            let hn = &mut hn[..n * width];
+            let work = (graph.nnz() / n.max(1) + 16) * width;
+            let npre = nl.pre.as_ref();
+            rows2(
+                n,
+                width,
+                work,
+                &mut y[..n * width],
+                hn,
+                |first, yc, hc| match &nl.kernels {
+                    Kernels::F32(w) => dispatch::mix_product16(
+                        isa,
+                        first,
+                        batch,
+                        &self.topology,
+                        &self.bias,
+                        h,
+                        yc,
+                        add,
+                        store,
+                        &w[..],
+                        npre,
+                        hc,
+                    ),
+                    Kernels::Bf16(w) => dispatch::mix_product16(
+                        isa,
+                        first,
+                        batch,
+                        &self.topology,
+                        &self.bias,
+                        h,
+                        yc,
+                        add,
+                        store,
+                        &w[..],
+                        npre,
+                        hc,
+                    ),
+                },
+            );
+            return true;
+        }
+        match self.topology.graph() {
+            Some(graph) => {
+                let h = &*h;
+                let work = graph.nnz() / n.max(1) * width;
+                rows(n, width, work, y, |first, chunk| {
+                    dispatch::mix(
+                        isa,
+                        first,
+                        fo,
+                        batch,
+                        &self.topology,
+                        &self.bias,
+                        h,
+                        chunk,
+                        add,
+                    )
+                });
+            }
+            None => {
+                // Dense block: Σ_l h_l is the same for every k; sum it into row 0 once.
+                let (s, rest) = h.split_at_mut(width);
+                for row in rest.chunks_exact(width) {
+                    s.iter_mut().zip(row).for_each(|(a, b)| *a += b);
+                }
+                for (yk, b) in y.chunks_exact_mut(width).zip(self.bias.chunks_exact(fo)) {
+                    for (yrow, sb) in yk.chunks_exact_mut(fo).zip(s.chunks_exact(fo)) {
+                        for ((o, bv), sv) in yrow.iter_mut().zip(b).zip(sb) {
+                            *o = if add { *o + bv + sv } else { bv + sv };
+                        }
+                    }
+                }
+            }
+        }
+        false
+    }
+}
+
+/// The dense block on the stream `s: [N, B, H]` where the network has one: s ← s + D(s)
+/// with the skip, else D(s) (`t` scratch, `ready` as in [`Layer::run`]). Returns whether it
+/// ran (the next layer's product is then not ready).
+#[allow(clippy::too_many_arguments)]
+pub(super) fn dense_block(
+    dense: Option<&Layer>,
+    skip: bool,
+    isa: Isa,
+    batch: usize,
+    s: &mut [f32],
+    h: &mut [f32],
+    ready: bool,
+    t: &mut [f32],
+) -> bool {
+    let Some(d) = dense else { return false };
+    d.run(isa, batch, s, h, ready, t, false, true, None);
+    if skip {
+        s.iter_mut().zip(t.iter()).for_each(|(a, b)| *a += b);
+    } else {
+        s.copy_from_slice(t);
+    }
+    true
+}
+
+/// Rows per task when a pass of `n` rows of `work` multiply-adds each is worth splitting
+/// across rayon's threads (a few chunks per thread balance uneven rows without much
+/// scheduling), else `None`.
+pub(super) fn split(n: usize, width: usize, work: usize) -> Option<usize> {
+    let threads = rayon::current_num_threads();
+    (threads > 1 && n * work >= PAR_WORK && width > 0).then(|| n.div_ceil(threads * 4).max(16))
+}
+
+/// Runs `f(first_row, rows)` over `out: [n, width]`, split across rayon's threads when the
+/// pass is large enough (`work` multiply-adds per row).
+pub(super) fn rows(
+    n: usize,
+    width: usize,
+    work: usize,
+    out: &mut [f32],
+    f: impl Fn(usize, &mut [f32]) + Sync,
+) {
+    match split(n, width, work) {
+        None => f(0, out),
+        Some(per) => out
+            .par_chunks_mut(per * width)
+            .enumerate()
+            .for_each(|(c, chunk)| f(c * per, chunk)),
+    }
+}
+
+/// [`rows`] over two outputs of the same row width split at the same rows.
+pub(super) fn rows2(
+    n: usize,
+    width: usize,
+    work: usize,
+    a: &mut [f32],
+    b: &mut [f32],
+    f: impl Fn(usize, &mut [f32], &mut [f32]) + Sync,
+) {
+    match split(n, width, work) {
+        None => f(0, a, b),
+        Some(per) => a
+            .par_chunks_mut(per * width)
+            .zip(b.par_chunks_mut(per * width))
+            .enumerate()
+            .for_each(|(c, (ca, cb))| f(c * per, ca, cb)),
+    }
+}
