@@ -187,8 +187,15 @@ mod tests {
     fn available_levels_start_portable_and_include_the_detected_one() {
         let all = Isa::available();
         assert_eq!(all.first().map(|i| i.level()), Some(IsaLevel::Portable));
-        assert!(all.contains(&Isa::detect()), "{all:?} lacks {}", Isa::detect());
-        assert!(all.windows(2).all(|w| w[0] < w[1]), "not ascending: {all:?}");
+        assert!(
+            all.contains(&Isa::detect()),
+            "{all:?} lacks {}",
+            Isa::detect()
+        );
+        assert!(
+            all.windows(2).all(|w| w[0] < w[1]),
+            "not ascending: {all:?}"
+        );
         for level in IsaLevel::ALL {
             let state = match Isa::new(level) {
                 Some(_) => "available",

@@ -62,7 +62,8 @@ fn kernel_isas(test: &str) -> Vec<Isa> {
 
 /// (batch, H, H') covering the row-by-row loops and the node-major passes (H' = 16 on rings)
 /// with batches that fill groups of four exactly, partly, and not at all.
-const CASES: [(usize, usize, usize); 5] = [(3, 5, 4), (4, 16, 16), (5, 16, 16), (6, 7, 16), (1, 16, 16)];
+const CASES: [(usize, usize, usize); 5] =
+    [(3, 5, 4), (4, 16, 16), (5, 16, 16), (6, 7, 16), (1, 16, 16)];
 
 #[test]
 fn kernel_forward_matches_naive_sparse_and_dense_on_every_isa() {
@@ -189,10 +190,20 @@ fn kernel_gradients_match_central_differences_on_every_isa() {
                     })
                     .collect()
             };
-            assert_close(&format!("{isa}: dL/dx vs FD"), &grads.x, &fd(0, x.len()), 1e-4);
+            assert_close(
+                &format!("{isa}: dL/dx vs FD"),
+                &grads.x,
+                &fd(0, x.len()),
+                1e-4,
+            );
             let dk = fd(1, w.len());
             assert_close(&format!("{isa}: dL/dK vs FD"), &grads.kernels, &dk, 1e-4);
-            assert_close(&format!("{isa}: dL/db vs FD"), &grads.bias, &fd(2, b.len()), 1e-4);
+            assert_close(
+                &format!("{isa}: dL/db vs FD"),
+                &grads.bias,
+                &fd(2, b.len()),
+                1e-4,
+            );
         }
     }
 }

@@ -24,8 +24,8 @@ mod nodes;
 mod rows;
 
 use crate::graph::{Mixing, SagcTopology};
-use rows::{backward_rows, mix_forward, per_node_product};
 use crate::{Isa, SagcError};
+use rows::{backward_rows, mix_forward, per_node_product};
 
 /// Sizes of one SAGC application.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -167,7 +167,9 @@ pub fn forward_with(
 ) -> Result<Vec<f32>, SagcError> {
     let len = d.batch * d.nodes * d.fout;
     let mut y = vec![0f32; len];
-    with_scratch(len, |h| forward_into_with(isa, topo, d, x, w, bias, h, &mut y))?;
+    with_scratch(len, |h| {
+        forward_into_with(isa, topo, d, x, w, bias, h, &mut y)
+    })?;
     Ok(y)
 }
 

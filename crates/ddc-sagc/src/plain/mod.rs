@@ -42,7 +42,6 @@ use simd::PreAct;
 #[cfg(target_arch = "x86_64")]
 use tiles::AmxState;
 
-
 /// Storage precision of the kernel weights (biases, batch norm and all arithmetic stay f32).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub enum Precision {

@@ -103,7 +103,17 @@ impl PlainSagcn {
                     pre: c2.pre.as_ref(),
                     hv: &mut *hv2,
                 };
-                kernels::mix(tile_isa, tiles, b, &c1.bias, hv, t, false, false, Some(next));
+                kernels::mix(
+                    tile_isa,
+                    tiles,
+                    b,
+                    &c1.bias,
+                    hv,
+                    t,
+                    false,
+                    false,
+                    Some(next),
+                );
                 let then = list.get(i + 1).map_or(then, |[n1, _]| n1);
                 let next = then.tiles.as_deref().map(|k| NextTiles {
                     kernels: k,

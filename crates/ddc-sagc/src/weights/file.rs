@@ -203,11 +203,10 @@ impl SagcnWeights {
             path: path.clone(),
             message: e.to_string(),
         })?;
-        let (_, header) =
-            SafeTensors::read_metadata(bytes).map_err(|e| WeightsError::Format {
-                path: path.clone(),
-                message: e.to_string(),
-            })?;
+        let (_, header) = SafeTensors::read_metadata(bytes).map_err(|e| WeightsError::Format {
+            path: path.clone(),
+            message: e.to_string(),
+        })?;
         let empty = HashMap::new();
         let meta = Meta {
             path: &path,

@@ -130,7 +130,9 @@ impl SagcnWeights {
     /// Whether the residual and dense blocks have batch norm (all of them, or none: see
     /// [`Self::validate`]).
     pub fn batch_norm(&self) -> bool {
-        self.norm_slots().first().is_some_and(|(_, bn)| bn.is_some())
+        self.norm_slots()
+            .first()
+            .is_some_and(|(_, bn)| bn.is_some())
     }
 
     /// Every batch-norm slot (residual blocks' bn1 and bn2, the dense block's bn) with its

@@ -7,7 +7,9 @@ use std::arch::x86_64::*;
 
 use rayon::prelude::*;
 
-use super::{pair_at, pair_buffer_len, TileGraph, BLOCK, GROUP, PAIR_ROW, SAMPLES, TILE_STRIDE, WINDOW};
+use super::{
+    pair_at, pair_buffer_len, TileGraph, BLOCK, GROUP, PAIR_ROW, SAMPLES, TILE_STRIDE, WINDOW,
+};
 use crate::plain::avx512::Pre;
 use crate::plain::simd::PreAct;
 use crate::{Isa, IsaLevel};
@@ -272,7 +274,8 @@ unsafe fn blocks(
                             let sc = _mm512_set1_ps(tiles.scale[k]);
                             let b = _mm512_loadu_ps(bias.as_ptr().add(k * 16));
                             for j in 0..cs {
-                                let yp = y.as_mut_ptr().add(((qi * BLOCK + r) * batch + c0 + j) * 16);
+                                let yp =
+                                    y.as_mut_ptr().add(((qi * BLOCK + r) * batch + c0 + j) * 16);
                                 let mut v = _mm512_fmadd_ps(
                                     _mm512_loadu_ps(s.y.as_ptr().add((j * BLOCK + r) * 16)),
                                     sc,
@@ -336,7 +339,8 @@ unsafe fn blocks(
                 for pr in 0..rows.div_ceil(2) {
                     let r = 2 * pr;
                     for j in 0..cs {
-                        let lo = round_bf16(_mm512_loadu_ps(s.p.as_ptr().add((r * SAMPLES + j) * 16)));
+                        let lo =
+                            round_bf16(_mm512_loadu_ps(s.p.as_ptr().add((r * SAMPLES + j) * 16)));
                         let hi = if r + 1 < rows {
                             let p1 = s.p.as_ptr().add(((r + 1) * SAMPLES + j) * 16);
                             round_bf16(_mm512_loadu_ps(p1))

@@ -50,8 +50,7 @@ fn tile_kernels_equal_a_naive_sum_over_the_bf16_operands() {
     for l in 0..n {
         for b in 0..batch {
             for c in 0..16 {
-                hv[pair_at(tiles.pairs(), l / 2, b) + c * 2 + l % 2] =
-                    h[(l * batch + b) * 16 + c];
+                hv[pair_at(tiles.pairs(), l / 2, b) + c * 2 + l % 2] = h[(l * batch + b) * 16 + c];
             }
         }
     }
@@ -66,7 +65,17 @@ fn tile_kernels_equal_a_naive_sum_over_the_bf16_operands() {
         pre: None,
         hv: &mut out,
     };
-    mix(isa, &tiles, batch, &bias, &hv, &mut y, true, true, Some(next));
+    mix(
+        isa,
+        &tiles,
+        batch,
+        &bias,
+        &hv,
+        &mut y,
+        true,
+        true,
+        Some(next),
+    );
     let mut worst = (0f64, 0usize);
     for k in 0..n {
         let (nb, a) = g.row(k);
@@ -77,9 +86,7 @@ fn tile_kernels_equal_a_naive_sum_over_the_bf16_operands() {
                 let sum: f64 = nb
                     .iter()
                     .zip(a)
-                    .map(|(&l, &v)| {
-                        f(bf16_bits(v / s)) * f(h[(l as usize * batch + b) * 16 + c])
-                    })
+                    .map(|(&l, &v)| f(bf16_bits(v / s)) * f(h[(l as usize * batch + b) * 16 + c]))
                     .sum();
                 let at = (k * batch + b) * 16 + c;
                 row[c] = sum * s as f64 + bias[k * 16 + c] as f64 + old[at] as f64;
@@ -97,14 +104,15 @@ fn tile_kernels_equal_a_naive_sum_over_the_bf16_operands() {
             // The product of the stored row (rounded to bf16, no pre-activation).
             for o in 0..16 {
                 let want: f64 = (0..16)
-                    .map(|i| {
-                        f(bf16_bits(y[(k * batch + b) * 16 + i])) * f(w[k * 256 + i * 16 + o])
-                    })
+                    .map(|i| f(bf16_bits(y[(k * batch + b) * 16 + i])) * f(w[k * 256 + i * 16 + o]))
                     .sum();
                 let got = f(out[pair_at(tiles.pairs(), k / 2, b) + o * 2 + k % 2]);
                 let d = (got - want).abs();
                 // One bf16 rounding of the f32 product.
-                assert!(d <= 2f64.powi(-8) * want.abs() + 1e-6, "product at node {k} sample {b} output {o}: {got} vs {want}, difference {d}");
+                assert!(
+                    d <= 2f64.powi(-8) * want.abs() + 1e-6,
+                    "product at node {k} sample {b} output {o}: {got} vs {want}, difference {d}"
+                );
             }
         }
     }
@@ -147,7 +155,17 @@ fn tile_product_equals_the_fused_product() {
             pre: Some(&pre),
             hv: &mut fused,
         };
-        mix(isa, &tiles, batch, &bias, &hv, &mut y, false, true, Some(next));
+        mix(
+            isa,
+            &tiles,
+            batch,
+            &bias,
+            &hv,
+            &mut y,
+            false,
+            true,
+            Some(next),
+        );
         product(isa, &tiles, batch, &y, &kernels, Some(&pre), &mut alone);
     }
     assert_eq!(fused, alone);
