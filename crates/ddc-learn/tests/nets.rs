@@ -1,10 +1,13 @@
-//! SAGCN / EGNet / DeltaNet: shapes, fused ≡ composed, burnpack round trip, the plain-f32
-//! inference path against the burn forward, configs through serde.
+//! SAGCN / EGNet / DeltaNet: shapes, fused ≡ composed, burnpack round trip, plain weights
+//! (export, import, the plain evaluator against the burn forward in inference mode), configs
+//! through serde.
 
+use burn::module::Module;
 use burn::tensor::{Device, Distribution, Tensor, TensorData};
-use ddc_learn::nets::{split_egnet_output, NetError, Sagcn, SagcnConfig, SagcnInference};
+use ddc_learn::nets::{split_egnet_output, NetError, Sagcn, SagcnConfig};
 use ddc_learn::sagc::mesh::grid_adjacency;
 use ddc_learn::sagc::SagcImpl;
+use ddc_sagc::{PlainSagcn, Precision};
 
 fn data(t: Tensor<3>) -> Vec<f32> {
     t.into_data().try_into_vec::<f32>().unwrap_or_default()
@@ -127,28 +130,110 @@ fn burnpack_round_trip() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// Node-major `[N, B, H]` rows of batch-major `[B, N, H]` values.
+fn node_major(x: &[f32], b: usize, n: usize, h: usize) -> Vec<f32> {
+    let mut out = vec![0f32; x.len()];
+    for j in 0..b {
+        for l in 0..n {
+            let (src, dst) = ((j * n + l) * h, (l * b + j) * h);
+            out[dst..dst + h].copy_from_slice(&x[src..src + h]);
+        }
+    }
+    out
+}
+
+/// A few training-mode forwards on an autodiff device, so that batch norm's running statistics
+/// leave their initial values (otherwise inference and training mode could not be told apart).
+fn trained(cfg: &SagcnConfig, adj: &[Vec<u32>]) -> Sagcn {
+    let device = Device::flex().autodiff();
+    let net = Sagcn::from_adjacency(cfg, adj, &device).expect("net");
+    let n = adj.len();
+    for _ in 0..3 {
+        let x = Tensor::<3>::random([2, n, cfg.input], Distribution::Normal(0.5, 2.0), &device);
+        let _ = net.forward(x).expect("training-mode forward");
+    }
+    net
+}
+
 #[test]
-fn plain_inference_matches_burn_forward() {
+fn plain_evaluator_matches_burn_inference_forward() {
     for cfg in [
         small(SagcnConfig::egnet(2)),
         small(SagcnConfig::deltanet(2)),
+        SagcnConfig {
+            batch_norm: true,
+            ..small(SagcnConfig::deltanet(2))
+        },
     ] {
-        let device = Device::flex();
         let adj = grid_adjacency(6, 5);
-        let net = Sagcn::from_adjacency(&cfg, &adj, &device).expect("net");
+        let net = trained(&cfg, &adj);
+        let weights = net.plain_weights().expect("export");
+        if cfg.batch_norm {
+            let bn = weights.before[0].bn1.as_ref().expect("bn");
+            assert!(
+                bn.running_mean.iter().any(|m| m.abs() > 1e-3),
+                "running mean still at its initial zeros: {:?}",
+                bn.running_mean
+            );
+        }
+        // Inference mode: no autodiff, batch norm with the running statistics.
+        let valid = net.valid();
+        let device = Device::flex();
         let (b, n) = (2, 30);
         let input: Vec<f32> = (0..b * n * cfg.input)
             .map(|i| ((i * 37 % 101) as f32 / 50.0) - 1.0)
             .collect();
         let x = Tensor::<3>::from_data(TensorData::new(input.clone(), [b, n, cfg.input]), &device);
-        let want = data(net.forward(x).expect("forward"));
-        let mut rt = SagcnInference::from_module(&net, b).expect("export");
-        let got = rt.run(&input).expect("run").to_vec();
-        assert_close("plain inference vs burn", &got, &want, 1e-4);
+        let want = node_major(&data(valid.forward(x).expect("forward")), b, n, cfg.output);
+        let mut plain = PlainSagcn::from_adjacency(&weights, &adj, Precision::F32)
+            .expect("plain")
+            .with_batch_capacity(b);
+        let got = plain
+            .run_batch(&node_major(&input, b, n, cfg.input), b)
+            .expect("run")
+            .to_vec();
+        assert_close("plain evaluator vs burn inference mode", &got, &want, 1e-5);
         // A second call reuses the buffers and gives the same answer.
-        assert_close("second run", rt.run(&input).expect("run"), &got, 0.0);
-        assert!(matches!(rt.run(&input[1..]), Err(NetError::Config(_))));
+        let again = plain
+            .run_batch(&node_major(&input, b, n, cfg.input), b)
+            .expect("run");
+        assert_close("second run", again, &got, 0.0);
     }
+}
+
+#[test]
+fn plain_weights_round_trip_into_a_fresh_network() {
+    let cfg = small(SagcnConfig::egnet(2));
+    let adj = grid_adjacency(5, 4);
+    let net = trained(&cfg, &adj).valid();
+    let weights = net.plain_weights().expect("export");
+    let device = Device::flex();
+    let fresh = Sagcn::from_adjacency(&cfg, &adj, &device).expect("fresh");
+    let x = Tensor::<3>::random([2, 20, 18], Distribution::Normal(0.0, 1.0), &device);
+    let before = data(fresh.forward(x.clone()).expect("forward"));
+    let loaded = fresh.load_plain_weights(&weights).expect("import");
+    assert_eq!(loaded.plain_weights().expect("export"), weights);
+    let want = data(net.forward(x.clone()).expect("forward"));
+    assert_close(
+        "imported vs exported",
+        &data(loaded.forward(x).expect("forward")),
+        &want,
+        0.0,
+    );
+    assert!(
+        before != want,
+        "a fresh network should differ before the import"
+    );
+    // Weights of another network are an error.
+    let other = Sagcn::from_adjacency(&small(SagcnConfig::deltanet(2)), &adj, &device)
+        .expect("deltanet")
+        .plain_weights()
+        .expect("export");
+    let fresh = Sagcn::from_adjacency(&cfg, &adj, &device).expect("fresh");
+    assert!(matches!(
+        fresh.load_plain_weights(&other),
+        Err(NetError::Config(_))
+    ));
 }
 
 #[test]

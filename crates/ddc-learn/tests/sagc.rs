@@ -1,10 +1,10 @@
-//! SAGC (Eq. 4–5): fused kernel ≡ composed tensors ≡ naive loops, gradients against central
-//! differences, edge cases (N = 0, N = 1), the dense block against the O(N²) definition.
+//! The burn SAGC layer (Eq. 4–5): the fused custom op ≡ the composed tensors, forward and all
+//! three gradients; pooled buffers; edge cases (N = 0, N = 1); bad inputs. The kernels
+//! themselves (naive loops, central differences, instruction sets) are tested in ddc-sagc.
 
 use std::sync::Arc;
 
 use burn::tensor::{Device, Distribution, Tensor, TensorData};
-use ddc_learn::sagc::kernel::{self, SagcDims, SagcGradsMut};
 use ddc_learn::sagc::mesh::{grid_adjacency, ring_graph};
 use ddc_learn::sagc::{Sagc, SagcConfig, SagcError, SagcGraph, SagcImpl, SagcTopology};
 
@@ -48,135 +48,6 @@ fn data(t: Tensor<3>) -> Vec<f32> {
 fn small_topology() -> SagcTopology {
     let g = ring_graph(&grid_adjacency(6, 5), 2).expect("ring graph");
     SagcTopology::sparse(g).expect("topology")
-}
-
-/// Eq. 4 by definition, straight loops: y[b,k] = bias_k + Σ a_kl K_l x[b,l].
-fn naive(topo: &SagcTopology, d: &SagcDims, x: &[f32], w: &[f32], bias: &[f32]) -> Vec<f32> {
-    let (n, fi, fo) = (d.nodes, d.fin, d.fout);
-    let mut y = vec![0f32; d.batch * n * fo];
-    for b in 0..d.batch {
-        for k in 0..n {
-            let pairs: Vec<(usize, f32)> = match topo.graph() {
-                Some(g) => {
-                    let (nb, a) = g.row(k);
-                    nb.iter()
-                        .map(|&l| l as usize)
-                        .zip(a.iter().copied())
-                        .collect()
-                }
-                None => (0..n).map(|l| (l, 1.0)).collect(),
-            };
-            for o in 0..fo {
-                let mut acc = bias[k * fo + o];
-                for &(l, a) in &pairs {
-                    for i in 0..fi {
-                        acc += a * w[(l * fi + i) * fo + o] * x[(b * n + l) * fi + i];
-                    }
-                }
-                y[(b * n + k) * fo + o] = acc;
-            }
-        }
-    }
-    y
-}
-
-#[test]
-fn kernel_forward_matches_naive_sparse_and_dense() {
-    // (3, 5, 4): row-by-row loops; H' = 16 on rings: node-major passes, batches that fill
-    // groups of four exactly, partly, and not at all.
-    for (batch, fin, fout) in [(3, 5, 4), (4, 16, 16), (5, 16, 16), (6, 7, 16), (1, 16, 16)] {
-        for topo in [small_topology(), SagcTopology::dense(30)] {
-            let d = SagcDims {
-                batch,
-                nodes: 30,
-                fin,
-                fout,
-            };
-            let x = values(batch * 30 * fin, 1);
-            let w = values(30 * fin * fout, 2);
-            let b = values(30 * fout, 3);
-            let y = kernel::forward(&topo, &d, &x, &w, &b).expect("forward");
-            let what = format!("kernel vs naive, {d:?}");
-            assert_close(&what, &y, &naive(&topo, &d, &x, &w, &b), 1e-5);
-        }
-    }
-}
-
-#[test]
-fn kernel_into_buffers_overwrites_stale_contents() {
-    // The op reuses gradient buffers without clearing them; backward_into must overwrite.
-    for (batch, fin, fout) in [(5, 16, 16), (2, 3, 4)] {
-        let topo = small_topology();
-        let d = SagcDims {
-            batch,
-            nodes: 30,
-            fin,
-            fout,
-        };
-        let x = values(batch * 30 * fin, 11);
-        let w = values(30 * fin * fout, 12);
-        let g = values(batch * 30 * fout, 13);
-        let want = kernel::backward(&topo, &d, &x, &w, &g).expect("backward");
-        let mut gx = vec![f32::NAN; want.x.len()];
-        let mut gk = vec![7.0; want.kernels.len()];
-        let mut gb = vec![-3.0; want.bias.len()];
-        let grads = SagcGradsMut {
-            x: &mut gx,
-            kernels: &mut gk,
-            bias: &mut gb,
-        };
-        kernel::backward_into(&topo, &d, &x, &w, &g, grads).expect("backward_into");
-        assert_close("dL/dx into stale buffer", &gx, &want.x, 0.0);
-        assert_close("dL/dK into stale buffer", &gk, &want.kernels, 0.0);
-        assert_close("dL/db into stale buffer", &gb, &want.bias, 0.0);
-    }
-}
-
-#[test]
-fn kernel_gradients_match_central_differences() {
-    // L = Σ y ⊙ g is linear in each of x, w, bias separately, so a central difference with a
-    // large step is exact up to rounding.
-    let cases = [
-        (small_topology(), 2, 3, 4),
-        (SagcTopology::dense(30), 2, 3, 4),
-        (small_topology(), 5, 3, 16),
-    ];
-    for (topo, batch, fin, fout) in cases {
-        let d = SagcDims {
-            batch,
-            nodes: 30,
-            fin,
-            fout,
-        };
-        let x = values(batch * 30 * fin, 4);
-        let w = values(30 * fin * fout, 5);
-        let b = values(30 * fout, 6);
-        let g = values(batch * 30 * fout, 7);
-        let loss = |x: &[f32], w: &[f32], b: &[f32]| -> f64 {
-            let y = kernel::forward(&topo, &d, x, w, b).expect("forward");
-            y.iter()
-                .zip(&g)
-                .map(|(a, b)| (*a as f64) * (*b as f64))
-                .sum()
-        };
-        let grads = kernel::backward(&topo, &d, &x, &w, &g).expect("backward");
-        let h = 0.5f32;
-        let fd = |which: usize, len: usize| -> Vec<f32> {
-            (0..len)
-                .map(|i| {
-                    let mut args = [x.clone(), w.clone(), b.clone()];
-                    args[which][i] += h;
-                    let p = loss(&args[0], &args[1], &args[2]);
-                    args[which][i] -= 2.0 * h;
-                    let m = loss(&args[0], &args[1], &args[2]);
-                    ((p - m) / (2.0 * h as f64)) as f32
-                })
-                .collect()
-        };
-        assert_close("dL/dx vs FD", &grads.x, &fd(0, x.len()), 1e-4);
-        assert_close("dL/dK vs FD", &grads.kernels, &fd(1, w.len()), 1e-4);
-        assert_close("dL/db vs FD", &grads.bias, &fd(2, b.len()), 1e-4);
-    }
 }
 
 /// Forward and all three gradients of the fused custom op against the composed layer.
@@ -289,17 +160,6 @@ fn fused_op_matches_composed_single_node() {
 fn empty_graph_gives_empty_output() {
     let g = SagcGraph::new(vec![0], vec![], vec![]).expect("empty graph");
     let topo = SagcTopology::sparse(g).expect("topology");
-    let d = SagcDims {
-        batch: 2,
-        nodes: 0,
-        fin: 3,
-        fout: 4,
-    };
-    assert!(kernel::forward(&topo, &d, &[], &[], &[])
-        .expect("forward")
-        .is_empty());
-    let grads = kernel::backward(&topo, &d, &[], &[], &[]).expect("backward");
-    assert!(grads.x.is_empty() && grads.kernels.is_empty() && grads.bias.is_empty());
     let device = Device::flex().autodiff();
     let topo = Arc::new(topo);
     for imp in [SagcImpl::Auto, SagcImpl::Composed] {
@@ -309,29 +169,6 @@ fn empty_graph_gives_empty_output() {
             .expect("forward");
         assert_eq!(y.dims(), [2, 0, 4], "{imp:?}");
     }
-}
-
-#[test]
-fn dense_block_is_o_n_and_matches_naive_at_scale() {
-    // 2000 nodes: the naive loop is O(N²); the kernel must agree with it.
-    let n = 2000;
-    let topo = SagcTopology::dense(n);
-    let d = SagcDims {
-        batch: 1,
-        nodes: n,
-        fin: 2,
-        fout: 2,
-    };
-    let x = values(n * 2, 8);
-    let w = values(n * 4, 9);
-    let b = values(n * 2, 10);
-    let y = kernel::forward(&topo, &d, &x, &w, &b).expect("forward");
-    assert_close(
-        "dense kernel vs naive",
-        &y,
-        &naive(&topo, &d, &x, &w, &b),
-        1e-4,
-    );
 }
 
 #[test]
@@ -353,53 +190,8 @@ fn bad_inputs_are_errors() {
         Err(SagcError::ZeroRingSum { node: 0, .. })
     ));
     let topo = small_topology();
-    let d = SagcDims {
-        batch: 1,
-        nodes: 30,
-        fin: 2,
-        fout: 2,
-    };
-    assert!(matches!(
-        kernel::forward(&topo, &d, &[0.0; 3], &[], &[]),
-        Err(SagcError::Shape { .. })
-    ));
     let device = Device::flex();
     let layer = Sagc::new(&SagcConfig::new(2, 2), Arc::new(topo), &device);
     let wrong = Tensor::<3>::from_data(TensorData::new(vec![0f32; 6], [1, 3, 2]), &device);
     assert!(matches!(layer.forward(wrong), Err(SagcError::Shape { .. })));
-}
-
-#[test]
-fn ring_weights_are_normalised() {
-    let g = ring_graph(&grid_adjacency(8, 8), 3).expect("rings");
-    for k in 0..g.num_nodes() {
-        let (nb, a) = g.row(k);
-        let s: f32 = a.iter().sum();
-        assert!((s - 1.0).abs() < 1e-5, "row {k} sums to {s}");
-        assert!(nb.contains(&(k as u32)), "row {k} lacks its own node");
-    }
-    // An interior vertex of a valence-6 grid has 1 + 6 + 12 + 18 = 37 nodes in its 3-ring.
-    assert_eq!(g.row(8 * 4 + 4).0.len(), 37);
-}
-
-#[test]
-fn bench_runs_on_a_small_grid() {
-    let cfg = ddc_learn::sagc::bench::BenchConfig {
-        side: 12,
-        runs: 1,
-        ..Default::default()
-    };
-    let r = ddc_learn::sagc::bench::bench(&cfg).expect("bench");
-    assert_eq!(r.nodes, 144);
-    assert!(r.kernel_ms > 0.0 && r.composed_ms > 0.0, "{r:?}");
-}
-
-/// The full benchmark (N ≈ 5000, B = 4, 16 → 16, 3-ring); run with `--ignored --nocapture`.
-#[test]
-#[ignore]
-fn bench_report() {
-    for _ in 0..3 {
-        let r = ddc_learn::sagc::bench::bench(&Default::default()).expect("bench");
-        println!("{r:?}");
-    }
 }

@@ -9,8 +9,8 @@ mod shading_common;
 use burn::tensor::{Int, Tensor, TensorData};
 use ddc_core::glam::Vec3;
 use ddc_learn::shading::{
-    bench_shade, sample_bilinear, sh_basis, shade, PixelSet, ShadeError, ShadeInputs, Texture,
-    ViewCameras, ViewRaster,
+    sample_bilinear, sh_basis, shade, PixelSet, ShadeError, ShadeInputs, Texture, ViewCameras,
+    ViewRaster,
 };
 use ddc_render::{Albedo, GrayImage, RgbImage, ShLighting, ShadeOptions, Surface};
 use shading_common::*;
@@ -490,25 +490,4 @@ fn bad_inputs_are_typed_errors() {
     assert!(matches!(r, Err(ShadeError::Size { .. })));
     assert!(Texture::from_rows(t2(vec![0.5; 15], [5, 3], &dev), 2, 2).is_err());
     assert!(pixels.clone().with_texture_layers(&[0, 1]).is_err());
-}
-
-#[test]
-fn bench_shade_runs() {
-    let b = bench_shade(&device(), 32, 2, 200, 1).unwrap();
-    assert!(
-        b.shade_ms.is_finite() && b.shade_ms > 0.0 && b.pixels > 100,
-        "{b:?}"
-    );
-}
-
-/// The demo-sized benchmark: `cargo test --release -p ddc-learn --test shading -- --ignored
-/// --nocapture bench_shade_demo`.
-#[test]
-#[ignore]
-fn bench_shade_demo() {
-    let b = bench_shade(&device(), 128, 8, 2000, 5).unwrap();
-    println!(
-        "shade_ms = {:.1} (forward {:.1}; {} pixels, {} vertices, {} views)",
-        b.shade_ms, b.forward_ms, b.pixels, b.verts, b.views
-    );
 }

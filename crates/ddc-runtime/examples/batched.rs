@@ -1,4 +1,5 @@
-//! Batched geometry throughput at paper scale: `cargo run --release -p ddc-runtime --example
+//! Batched geometry throughput at paper scale (networks at random initialisation, built with
+//! burn and exported as plain weights): `cargo run --release -p ddc-runtime --example
 //! batched -- [batch] [frames] [f32|bf16|amx]` prints frames/s and per-frame stage times.
 
 use std::time::Instant;
@@ -30,11 +31,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         &deltanet_adjacency(&character)?,
         &device,
     )?;
+    let (egnet, deltanet) = (egnet.plain_weights()?, deltanet.plain_weights()?);
     let motion = synth::walk(frames + batch + 8);
     let mut rt = GeometryRuntime::new(
         character,
-        NetSource::Module(&egnet),
-        Some(NetSource::Module(&deltanet)),
+        NetSource::Weights(&egnet),
+        Some(NetSource::Weights(&deltanet)),
         RuntimeOptions {
             precision,
             ..RuntimeOptions::default()

@@ -4,30 +4,28 @@
 //! ```text
 //! DOFs ─► motion window ─► M_eg [K, 6(F+1)], M_delta [N, 3(F+1)]   (ddc-motion, into buffers;
 //!                          each frame skinned once and re-used by the next F windows)
-//!       ─► EGNet, DeltaNet on plain f32 / bf16 / AMX tiles ─► A, T [K, 3], D [N, 3]   (plain)
+//!       ─► EGNet, DeltaNet on plain f32 / bf16 / AMX tiles ─► A, T [K, 3], D [N, 3]   (ddc-sagc)
 //!       ─► Eq. 2 + Eq. 3 with DQS (ddc-character `pose_into`) ─► posed vertices [N]
 //! ```
 //!
 //! with every buffer allocated once: [`GeometryRuntime::push`] allocates nothing. Offline,
 //! [`GeometryRuntime::frames`] evaluates a batch of frames per call (each weight read once for
-//! the batch).
+//! the batch). The networks come as plain weights ([`SagcnWeights`], in memory or as the
+//! `.safetensors` files the checkpoints write): no tensor framework is involved.
 //!
 //! | module | contents |
 //! | --- | --- |
-//! | [`plain`] | [`PlainSagcn`]: a SAGCN forward on slices, f32 or bf16 weights, or bf16 activations on AMX tiles ([`Precision`]), f32 accumulation |
-//! | [`runtime`] | [`GeometryRuntime`]: the per-frame pipeline, checkpoint loading |
-//! | [`synth`] | a procedural character of any size (tests and the paper-scale bench) |
-//! | [`bench`] | [`bench_geometry`]: fps (f32, bf16, batched, burn), memory floors, bf16 accuracy |
+//! | [`runtime`] | [`GeometryRuntime`]: the per-frame pipeline, [`NetSource`] (plain weights in memory or in a file) |
+//! | [`synth`] | a procedural character of any size, public for the tests and the `ddc bench geometry` benchmark |
+//!
+//! The network evaluator itself is `ddc_sagc::PlainSagcn` (re-exported with [`Precision`]).
 
 #![warn(missing_docs)]
 
-pub mod bench;
-pub mod plain;
 pub mod runtime;
 pub mod synth;
 
-pub use bench::{bench_geometry, memory_bandwidth_gbs, GeometryBench, GeometryBenchConfig};
-pub use plain::{PlainSagcn, Precision};
+pub use ddc_sagc::{PlainSagcn, Precision, SagcnWeights};
 pub use runtime::{
     deltanet_adjacency, egnet_adjacency, GeometryRuntime, NetSource, RuntimeOptions, StageTimes,
 };
@@ -35,9 +33,26 @@ pub use runtime::{
 /// Errors of the runtime.
 #[derive(Debug, thiserror::Error)]
 pub enum RuntimeError {
-    /// A network could not be built, loaded or exported.
+    /// A network could not be built or evaluated.
     #[error(transparent)]
-    Net(#[from] ddc_learn::nets::NetError),
+    Sagc(#[from] ddc_sagc::SagcError),
+    /// A weight file could not be read, or its weights are inconsistent.
+    #[error(transparent)]
+    Weights(#[from] ddc_sagc::WeightsError),
+    /// A network's weights do not fit the character or the options.
+    #[error("{net} ({origin}): {what}: expected {expected}, got {got}")]
+    Mismatch {
+        /// Which network.
+        net: &'static str,
+        /// Where its weights came from (the file, or in-memory weights).
+        origin: String,
+        /// Which quantity.
+        what: &'static str,
+        /// What the character and options need.
+        expected: usize,
+        /// What the weights have.
+        got: usize,
+    },
     /// Building the network inputs failed.
     #[error(transparent)]
     Motion(#[from] ddc_motion::MotionError),
@@ -61,15 +76,3 @@ pub enum RuntimeError {
 
 /// Result alias of the runtime.
 pub type Result<T, E = RuntimeError> = std::result::Result<T, E>;
-
-pub(crate) fn check(what: &'static str, expected: usize, got: usize) -> Result<()> {
-    if expected == got {
-        Ok(())
-    } else {
-        Err(RuntimeError::Shape {
-            what,
-            expected,
-            got,
-        })
-    }
-}

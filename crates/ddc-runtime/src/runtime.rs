@@ -3,9 +3,7 @@
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use burn::tensor::Device;
 use ddc_character::{Character, Deformation, PoseBuffers, Skinning};
-use ddc_learn::nets::{Sagcn, SagcnConfig};
 use ddc_motion::{
     window_frame_indices, FeatureConfig, InputWorkspace, MotionInputs, NormaliseConfig, PosedFrame,
 };
@@ -13,8 +11,9 @@ use glam::Vec3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::plain::{PlainSagcn, Precision};
-use crate::{check, Result, RuntimeError};
+use ddc_sagc::{PlainSagcn, Precision, SagcnWeights};
+
+use crate::{Result, RuntimeError};
 
 /// Options of a [`GeometryRuntime`]; the default is the paper's (F = 2, DQS, f32 weights).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -45,18 +44,16 @@ impl Default for RuntimeOptions {
     }
 }
 
-/// Where a network's weights come from.
+/// Where a network's weights come from: plain [`SagcnWeights`] (e.g. exported from a trained
+/// burn module), in memory or in the `.safetensors` file [`SagcnWeights::save`] wrote. The
+/// network's graph is rebuilt from the character (its R-ring neighbourhoods with the weights'
+/// R); the weights' node count and feature sizes must fit it.
 #[derive(Clone, Copy, Debug)]
 pub enum NetSource<'a> {
-    /// An in-memory network.
-    Module(&'a Sagcn),
-    /// A burnpack file written by `Sagcn::save`, with the configuration it was trained with.
-    Checkpoint {
-        /// The network's configuration.
-        config: &'a SagcnConfig,
-        /// The `.bpk` file.
-        path: &'a Path,
-    },
+    /// In-memory weights.
+    Weights(&'a SagcnWeights),
+    /// A `.safetensors` file written by [`SagcnWeights::save`].
+    File(&'a Path),
 }
 
 /// Adjacency EGNet convolves over: the embedded graph's edges, `[K]` neighbour lists.
@@ -164,25 +161,58 @@ fn interleave(src: &[f32], width: usize, batch: usize, j: usize, dst: &mut [f32]
     }
 }
 
-/// Exports a network, building and loading it first when it is a checkpoint.
+/// What a network must look like in the runtime: its name, node count and feature sizes.
+struct Expected {
+    net: &'static str,
+    nodes: (&'static str, usize),
+    input: (&'static str, usize),
+    output: usize,
+}
+
+/// The plain network of `src` over the ring graph of `adjacency`, after checking that the
+/// weights fit `expected` (each mismatch an error naming the network and where its weights
+/// came from).
 fn build(
     src: NetSource<'_>,
+    expected: Expected,
     adjacency: impl FnOnce() -> Result<Vec<Vec<u32>>>,
     precision: Precision,
 ) -> Result<PlainSagcn> {
-    match src {
-        NetSource::Module(net) => PlainSagcn::from_module(net, precision),
-        NetSource::Checkpoint { config, path } => {
-            let device = Device::flex();
-            let net = Sagcn::from_adjacency(config, &adjacency()?, &device)?.load(path)?;
-            PlainSagcn::from_module(&net, precision)
+    let loaded;
+    let (weights, origin) = match src {
+        NetSource::Weights(w) => (w, "in-memory weights".to_string()),
+        NetSource::File(path) => {
+            loaded = SagcnWeights::load(path)?;
+            (&loaded, path.display().to_string())
         }
-    }
+    };
+    let fits = |what: &'static str, want: usize, got: usize| -> Result<()> {
+        if want == got {
+            return Ok(());
+        }
+        Err(RuntimeError::Mismatch {
+            net: expected.net,
+            origin: origin.clone(),
+            what,
+            expected: want,
+            got,
+        })
+    };
+    fits(expected.nodes.0, expected.nodes.1, weights.nodes)?;
+    fits(expected.input.0, expected.input.1, weights.input)?;
+    fits("output features", expected.output, weights.output)?;
+    Ok(PlainSagcn::from_adjacency(
+        weights,
+        &adjacency()?,
+        precision,
+    )?)
 }
 
 impl GeometryRuntime {
-    /// Exports EGNet (`[K, 6(F+1)]` → `[K, 6]`) and optionally DeltaNet (`[N, 3(F+1)]` →
-    /// `[N, 3]`) for `character`; without DeltaNet the displacements are zero (EGNet-only).
+    /// Builds EGNet (`[K, 6(F+1)]` → `[K, 6]`) and optionally DeltaNet (`[N, 3(F+1)]` →
+    /// `[N, 3]`) for `character` from their plain weights; without DeltaNet the displacements
+    /// are zero (EGNet-only). Errors: weights that do not fit the character or the window
+    /// length (node count, feature sizes), unreadable weight files.
     pub fn new(
         character: Character,
         egnet: NetSource<'_>,
@@ -191,22 +221,25 @@ impl GeometryRuntime {
     ) -> Result<Self> {
         let f = options.frames_before;
         let inputs = MotionInputs::new(&character, f, options.features, options.normalise)?;
-        let eg = build(egnet, || Ok(egnet_adjacency(&character)), options.precision)?;
         let (k, n) = (character.graph.node_count(), character.vertex_count());
-        check("EGNet nodes (K)", k, eg.nodes())?;
-        check("EGNet input features 6(F+1)", 6 * (f + 1), eg.features().0)?;
-        check("EGNet output features", 6, eg.features().1)?;
+        let eg_shape = Expected {
+            net: "EGNet",
+            nodes: ("graph nodes K", k),
+            input: ("input features 6(F+1)", 6 * (f + 1)),
+            output: 6,
+        };
+        let adjacency = || Ok(egnet_adjacency(&character));
+        let eg = build(egnet, eg_shape, adjacency, options.precision)?;
         let delta = match deltanet {
             Some(src) => {
-                let d = build(src, || deltanet_adjacency(&character), options.precision)?;
-                check("DeltaNet nodes (N)", n, d.nodes())?;
-                check(
-                    "DeltaNet input features 3(F+1)",
-                    3 * (f + 1),
-                    d.features().0,
-                )?;
-                check("DeltaNet output features", 3, d.features().1)?;
-                Some(d)
+                let shape = Expected {
+                    net: "DeltaNet",
+                    nodes: ("template vertices N", n),
+                    input: ("input features 3(F+1)", 3 * (f + 1)),
+                    output: 3,
+                };
+                let adjacency = || deltanet_adjacency(&character);
+                Some(build(src, shape, adjacency, options.precision)?)
             }
             None => None,
         };

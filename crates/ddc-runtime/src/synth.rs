@@ -1,4 +1,5 @@
-//! A procedural character of any size for tests and the paper-scale benchmark: a closed tube
+//! A procedural character of any size, public for the tests (here and in the crates that compare
+//! with the runtime) and the paper-scale benchmark (`ddc bench geometry`): a closed tube
 //! (`rings × segments` vertices plus two caps) on an 11-DOF skeleton whose root chain is
 //! tx, ty, tz (prismatic), ry, rz, rx (revolute), with a two-joint spine and a leg, and a
 //! synthetic walk.

@@ -12,6 +12,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 struct Counting;
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
+// SAFETY: every call is forwarded unchanged to the system allocator, which upholds the
+// `GlobalAlloc` contract; the counter has no effect on the memory handed out.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
         ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
@@ -47,6 +49,10 @@ fn steady_state_frames_allocate_nothing() {
         .expect("egnet");
     let adj = deltanet_adjacency(&c).expect("mesh adjacency");
     let delta = Sagcn::from_adjacency(&SagcnConfig::deltanet(2), &adj, &device).expect("deltanet");
+    let (eg, delta) = (
+        eg.plain_weights().expect("egnet weights"),
+        delta.plain_weights().expect("deltanet weights"),
+    );
     let motion = synth::walk(40);
     for precision in [Precision::F32, Precision::Bf16, Precision::Bf16Amx] {
         let options = RuntimeOptions {
@@ -55,8 +61,8 @@ fn steady_state_frames_allocate_nothing() {
         };
         let mut rt = GeometryRuntime::new(
             c.clone(),
-            NetSource::Module(&eg),
-            Some(NetSource::Module(&delta)),
+            NetSource::Weights(&eg),
+            Some(NetSource::Weights(&delta)),
             options,
         )
         .expect("runtime")

@@ -1,15 +1,17 @@
-//! The plain runtime against burn and the reference pipeline; bf16 accuracy; checkpoints;
-//! errors instead of panics.
+//! The plain runtime against burn and the reference pipeline; weight files; batches against
+//! single frames; errors instead of panics. (The plain evaluator's own tests, every precision
+//! and instruction set, are in ddc-sagc; the inference-mode equality with burn for batches of
+//! 1 and 16 in `inference_mode.rs`.)
 
 use burn::module::Param;
 use burn::tensor::{Device, Distribution, Tensor, TensorData};
 use ddc_character::{pose_character, Deformation, Skinning};
-use ddc_learn::nets::{Sagcn, SagcnConfig, SagcnInference};
-use ddc_motion::MotionInputs;
+use ddc_learn::nets::{Sagcn, SagcnConfig};
+use ddc_motion::{MotionError, MotionInputs};
 use ddc_runtime::synth::{self, SynthSpec};
 use ddc_runtime::{
-    bench_geometry, deltanet_adjacency, egnet_adjacency, GeometryBenchConfig, GeometryRuntime,
-    NetSource, PlainSagcn, Precision, RuntimeOptions,
+    deltanet_adjacency, egnet_adjacency, GeometryRuntime, NetSource, PlainSagcn, Precision,
+    RuntimeError, RuntimeOptions, SagcnWeights,
 };
 use glam::Vec3;
 
@@ -67,46 +69,35 @@ fn nets(c: &ddc_character::Character) -> (Sagcn, Sagcn) {
     (eg, d)
 }
 
+/// The plain weights of [`nets`].
+fn weights(c: &ddc_character::Character) -> (SagcnWeights, SagcnWeights) {
+    let (eg, d) = nets(c);
+    (
+        eg.plain_weights().expect("egnet weights"),
+        d.plain_weights().expect("deltanet weights"),
+    )
+}
+
+/// The plain evaluator built from exported weights over the character's rebuilt graph equals
+/// the burn forward (fresh networks on a plain device: batch norm in inference mode).
 #[test]
-fn plain_forward_matches_burn_and_infer() {
+fn plain_forward_matches_burn() {
     let c = synth::character(SPEC).expect("character");
     let (eg, d) = nets(&c);
     let device = Device::flex();
-    for net in [&eg, &d] {
+    let adjacency = [
+        egnet_adjacency(&c),
+        deltanet_adjacency(&c).expect("adjacency"),
+    ];
+    for (net, adj) in [&eg, &d].into_iter().zip(&adjacency) {
         let (n, h) = (net.num_nodes(), net.config().input);
         let x = Tensor::<3>::random([1, n, h], Distribution::Normal(0.0, 1.0), &device);
         let want = data(net.forward(x.clone()).expect("burn"));
         let xv = data(x);
-        let mut plain = PlainSagcn::from_module(net, Precision::F32).expect("plain");
+        let w = net.plain_weights().expect("weights");
+        let mut plain = PlainSagcn::from_adjacency(&w, adj, Precision::F32).expect("plain");
         let got = plain.run(&xv).expect("run").to_vec();
         assert_close("plain vs burn", &got, &want, 2e-5);
-        let mut infer = SagcnInference::from_module(net, 1).expect("infer");
-        assert_close(
-            "plain vs SagcnInference",
-            &got,
-            infer.run(&xv).expect("infer"),
-            2e-5,
-        );
-        // bf16 weights: within bf16's relative precision (2^-8) of the f32 result.
-        let mut half = PlainSagcn::from_module(net, Precision::Bf16).expect("bf16");
-        let got16 = half.run(&xv).expect("run");
-        let scale = want.iter().fold(0f32, |m, v| m.max(v.abs()));
-        let worst = got16
-            .iter()
-            .zip(&want)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0f32, f32::max);
-        println!("bf16 network output error {worst:.3e} of max |y| {scale:.3e}");
-        assert!(
-            worst < 0.03 * scale,
-            "bf16 error {worst} vs output scale {scale}"
-        );
-        // Kernels halve, biases stay f32.
-        let ratio = half.weight_bytes() as f64 / plain.weight_bytes() as f64;
-        assert!(
-            (0.5..0.6).contains(&ratio),
-            "bf16 / f32 weight bytes {ratio}"
-        );
         assert!(plain.run(&xv[1..]).is_err(), "short input is an error");
     }
 }
@@ -117,12 +108,16 @@ fn plain_forward_matches_burn_and_infer() {
 fn runtime_matches_reference_pipeline() {
     let c = synth::character(SPEC).expect("character");
     let (eg, d) = nets(&c);
+    let (we, wd) = (
+        eg.plain_weights().expect("egnet"),
+        d.plain_weights().expect("deltanet"),
+    );
     let device = Device::flex();
     let motion = synth::walk(6);
     let mut rt = GeometryRuntime::new(
         c.clone(),
-        NetSource::Module(&eg),
-        Some(NetSource::Module(&d)),
+        NetSource::Weights(&we),
+        Some(NetSource::Weights(&wd)),
         RuntimeOptions::default(),
     )
     .expect("runtime");
@@ -170,7 +165,7 @@ fn runtime_matches_reference_pipeline() {
     // EGNet-only: zero displacements.
     let mut only = GeometryRuntime::new(
         c.clone(),
-        NetSource::Module(&eg),
+        NetSource::Weights(&we),
         None,
         RuntimeOptions::default(),
     )
@@ -180,37 +175,31 @@ fn runtime_matches_reference_pipeline() {
 }
 
 #[test]
-fn checkpoints_load_into_the_runtime() {
+fn weight_files_load_into_the_runtime() {
     let c = synth::character(SPEC).expect("character");
-    let (eg, d) = nets(&c);
+    let (we, wd) = weights(&c);
     let dir = tempfile::tempdir().expect("tempdir");
     let (pe, pd) = (
-        dir.path().join("egnet.bpk"),
-        dir.path().join("deltanet.bpk"),
+        dir.path().join("egnet.safetensors"),
+        dir.path().join("deltanet.safetensors"),
     );
-    eg.save(&pe).expect("save egnet");
-    d.save(&pd).expect("save deltanet");
+    we.save(&pe).expect("save egnet");
+    wd.save(&pd).expect("save deltanet");
     let motion = synth::walk(4);
     let mut from_mem = GeometryRuntime::new(
         c.clone(),
-        NetSource::Module(&eg),
-        Some(NetSource::Module(&d)),
+        NetSource::Weights(&we),
+        Some(NetSource::Weights(&wd)),
         RuntimeOptions::default(),
     )
     .expect("runtime");
     let mut from_file = GeometryRuntime::new(
         c.clone(),
-        NetSource::Checkpoint {
-            config: eg.config(),
-            path: &pe,
-        },
-        Some(NetSource::Checkpoint {
-            config: d.config(),
-            path: &pd,
-        }),
+        NetSource::File(&pe),
+        Some(NetSource::File(&pd)),
         RuntimeOptions::default(),
     )
-    .expect("runtime from checkpoints");
+    .expect("runtime from files");
     for f in &motion {
         let a: Vec<f32> = from_mem
             .push(f)
@@ -224,103 +213,87 @@ fn checkpoints_load_into_the_runtime() {
             .iter()
             .flat_map(|v| v.to_array())
             .collect();
-        assert_close("checkpoint vs in-memory", &b, &a, 0.0);
+        assert_close("file vs in-memory", &b, &a, 0.0);
     }
     assert_eq!(from_file.weight_bytes(), from_mem.weight_bytes());
-    // A missing file, or a checkpoint of the other network, is an error.
-    let missing = dir.path().join("none.bpk");
-    let bad = [
-        NetSource::Checkpoint {
-            config: eg.config(),
-            path: &missing,
-        },
-        NetSource::Checkpoint {
-            config: eg.config(),
-            path: &pd,
-        },
-    ];
-    for src in bad {
-        assert!(GeometryRuntime::new(c.clone(), src, None, RuntimeOptions::default()).is_err());
-    }
+    // A missing file, or the other network's file, is an error naming it.
+    let missing = dir.path().join("none.safetensors");
+    let e = GeometryRuntime::new(
+        c.clone(),
+        NetSource::File(&missing),
+        None,
+        Default::default(),
+    )
+    .err()
+    .expect("missing file");
+    assert!(matches!(e, RuntimeError::Weights(_)), "{e}");
+    assert!(e.to_string().contains("none.safetensors"), "{e}");
+    let e = GeometryRuntime::new(c.clone(), NetSource::File(&pd), None, Default::default())
+        .err()
+        .expect("DeltaNet's file as EGNet");
+    assert!(
+        matches!(
+            &e,
+            RuntimeError::Mismatch {
+                net: "EGNet",
+                what: "graph nodes K",
+                ..
+            }
+        ),
+        "{e}"
+    );
+    assert!(e.to_string().contains("deltanet.safetensors"), "{e}");
 }
 
 #[test]
 fn mismatched_networks_and_inputs_are_errors() {
     let c = synth::character(SPEC).expect("character");
-    let (eg, d) = nets(&c);
+    let (eg, d) = weights(&c);
     let o = RuntimeOptions::default();
+    let mismatch = |r: Result<GeometryRuntime, RuntimeError>, what: &str| match r {
+        Err(RuntimeError::Mismatch { what: w, .. }) if w == what => {}
+        Err(e) => panic!("expected a mismatch of {what}, got {e}"),
+        Ok(_) => panic!("expected a mismatch of {what}, got a runtime"),
+    };
     // DeltaNet in EGNet's place (wrong node count), EGNet in DeltaNet's.
-    assert!(GeometryRuntime::new(c.clone(), NetSource::Module(&d), None, o).is_err());
-    assert!(GeometryRuntime::new(
+    let r = GeometryRuntime::new(c.clone(), NetSource::Weights(&d), None, o);
+    mismatch(r, "graph nodes K");
+    let r = GeometryRuntime::new(
         c.clone(),
-        NetSource::Module(&eg),
-        Some(NetSource::Module(&eg)),
-        o
-    )
-    .is_err());
+        NetSource::Weights(&eg),
+        Some(NetSource::Weights(&eg)),
+        o,
+    );
+    mismatch(r, "template vertices N");
     // A window length the networks were not built for.
     let f1 = RuntimeOptions {
         frames_before: 1,
         ..o
     };
-    assert!(GeometryRuntime::new(c.clone(), NetSource::Module(&eg), None, f1).is_err());
+    let r = GeometryRuntime::new(c.clone(), NetSource::Weights(&eg), None, f1);
+    mismatch(r, "input features 6(F+1)");
     let mut rt = GeometryRuntime::new(
         c.clone(),
-        NetSource::Module(&eg),
-        Some(NetSource::Module(&d)),
+        NetSource::Weights(&eg),
+        Some(NetSource::Weights(&d)),
         o,
     )
     .expect("runtime");
     assert!(rt.push(&[0.0; 40]).is_err(), "too many DOFs");
     assert!(rt.push(&[f32::NAN; 3]).is_err(), "non-finite DOFs");
-    assert!(rt.frame(&synth::walk(3), 7).is_ok() || rt.frame(&[], 0).is_err());
+    let motion = synth::walk(3);
+    assert!(rt.frame(&motion, 2).is_ok(), "the last frame of the motion");
+    assert!(
+        matches!(
+            rt.frame(&motion, 7),
+            Err(RuntimeError::Motion(MotionError::IndexOutOfRange {
+                index: 7,
+                ..
+            }))
+        ),
+        "a frame past the end of the motion"
+    );
     assert!(rt.frame(&[], 0).is_err(), "empty motion");
-}
-
-/// The benchmark runs end to end at a small scale (the paper-scale run is ignored: minutes).
-#[test]
-fn bench_runs_at_small_scale() {
-    let cfg = GeometryBenchConfig {
-        rings: 10,
-        segments: 10,
-        nodes: 12,
-        frames: 5,
-        rounds: 1,
-        burn_frames: 2,
-        bandwidth_mib: 8,
-        batch: 3,
-    };
-    let b = bench_geometry(&cfg).expect("bench");
-    println!("{b:?}");
-    assert_eq!(b.vertices, 102);
-    assert!(b.fps > 0.0 && b.fps_bf16 > 0.0 && b.fps_burn > 0.0 && b.memory_gbs > 0.0);
-    assert!(b.weight_bytes_bf16 < b.weight_bytes);
-    assert!(b.bf16_max_abs_m.is_finite() && b.bf16_mean_abs_m <= b.bf16_max_abs_m);
-    assert!(b.fps_batched > 0.0 && b.batch == 3);
-    assert!(
-        b.batched_max_abs_m < 1e-5,
-        "batched vs single {}",
-        b.batched_max_abs_m
-    );
-    assert!(b.memory_floor_fps_batched > b.memory_floor_fps);
-    assert!(b.fps_batched_bf16 > 0.0 && !b.isa_batched_bf16.is_empty());
-    assert!(
-        b.batched_bf16_max_abs_m < 1e-3,
-        "batched bf16 vs f32 {} m",
-        b.batched_bf16_max_abs_m
-    );
-    assert!(b.batched_bf16_mean_abs_m <= b.batched_bf16_max_abs_m);
-    for name in &b.meets_goal {
-        let known = ["fps", "fps_bf16", "fps_batched", "fps_batched_bf16"];
-        assert!(known.contains(&name.as_str()), "{name}");
-    }
-}
-
-#[test]
-#[ignore = "paper scale: builds ~22 M parameters and times hundreds of frames"]
-fn bench_geometry_paper_scale() {
-    let b = bench_geometry(&GeometryBenchConfig::default()).expect("bench");
-    println!("{}", serde_json::to_string_pretty(&b).expect("json"));
 }
 
 /// Largest |a − b| over two vertex lists, with its index; fails above `tol`.
@@ -346,7 +319,7 @@ fn assert_vertices_close(what: &str, a: &[Vec3], b: &[Vec3], tol: f32) {
 #[test]
 fn batched_frames_equal_single_frames() {
     let c = synth::character(SPEC).expect("character");
-    let (eg, d) = nets(&c);
+    let (eg, d) = weights(&c);
     let motion = synth::walk(14);
     let n = c.vertex_count();
     for precision in [Precision::F32, Precision::Bf16] {
@@ -357,8 +330,8 @@ fn batched_frames_equal_single_frames() {
         let new = || {
             GeometryRuntime::new(
                 c.clone(),
-                NetSource::Module(&eg),
-                Some(NetSource::Module(&d)),
+                NetSource::Weights(&eg),
+                Some(NetSource::Weights(&d)),
                 options,
             )
             .expect("runtime")
@@ -390,125 +363,17 @@ fn batched_frames_equal_single_frames() {
     }
 }
 
-/// `run_batch` on node-major samples equals `run` on each sample.
-#[test]
-fn plain_batch_equals_single_samples() {
-    batch_equals_single_samples(3, Precision::F32);
-}
-
-/// The same above the kernels' row blocks (16 samples per product pass, 8 per neighbour
-/// sum) and with bf16 weights.
-#[test]
-fn plain_large_batch_equals_single_samples() {
-    batch_equals_single_samples(19, Precision::F32);
-    batch_equals_single_samples(19, Precision::Bf16);
-}
-
-fn batch_equals_single_samples(batch: usize, precision: Precision) {
-    let c = synth::character(SPEC).expect("character");
-    let (eg, d) = nets(&c);
-    let device = Device::flex();
-    for net in [&eg, &d] {
-        let (n, hi, ho) = (net.num_nodes(), net.config().input, net.config().output);
-        let samples: Vec<Vec<f32>> = (0..batch)
-            .map(|_| {
-                data(Tensor::<2>::random(
-                    [n, hi],
-                    Distribution::Normal(0.0, 1.0),
-                    &device,
-                ))
-            })
-            .collect();
-        let mut packed = vec![0f32; n * batch * hi];
-        for (j, s) in samples.iter().enumerate() {
-            for l in 0..n {
-                let at = (l * batch + j) * hi;
-                packed[at..at + hi].copy_from_slice(&s[l * hi..(l + 1) * hi]);
-            }
-        }
-        let mut plain = PlainSagcn::from_module(net, precision)
-            .expect("plain")
-            .with_batch_capacity(batch);
-        let got = plain.run_batch(&packed, batch).expect("batch").to_vec();
-        for (j, s) in samples.iter().enumerate() {
-            let want = plain.run(s).expect("run").to_vec();
-            let got_j: Vec<f32> = (0..n)
-                .flat_map(|l| got[(l * batch + j) * ho..(l * batch + j + 1) * ho].to_vec())
-                .collect();
-            assert_close(
-                &format!("sample {j} batched vs single"),
-                &got_j,
-                &want,
-                1e-6,
-            );
-        }
-        assert!(
-            plain.run_batch(&packed, batch + 1).is_err(),
-            "above capacity"
-        );
-        assert!(plain.run_batch(&packed[1..], batch).is_err(), "short input");
-    }
-}
-
-/// bf16 activations on AMX tiles (where the machine has them): batch rows equal single
-/// frames, across the 16-sample passes.
-#[test]
-fn plain_tiles_batch_equals_single_samples() {
-    batch_equals_single_samples(3, Precision::Bf16Amx);
-    batch_equals_single_samples(19, Precision::Bf16Amx);
-}
-
-/// bf16 activations and weights on AMX tiles stay within a few bf16 steps of the f32
-/// network, on a graph with a partial last block and an odd node count.
-#[test]
-fn plain_tiles_match_f32_within_bf16_precision() {
-    let c = synth::character(SPEC).expect("character");
-    let (eg, d) = nets(&c);
-    let device = Device::flex();
-    for net in [&eg, &d] {
-        let (n, h) = (net.num_nodes(), net.config().input);
-        let x = data(Tensor::<2>::random(
-            [n, h],
-            Distribution::Normal(0.0, 1.0),
-            &device,
-        ));
-        let want = PlainSagcn::from_module(net, Precision::F32)
-            .expect("f32")
-            .run(&x)
-            .expect("run")
-            .to_vec();
-        let mut tiles = PlainSagcn::from_module(net, Precision::Bf16Amx).expect("tiles");
-        let got = tiles.run(&x).expect("run").to_vec();
-        let scale = want.iter().fold(0f32, |m, v| m.max(v.abs()));
-        let (worst, at) = got
-            .iter()
-            .zip(&want)
-            .map(|(a, b)| (a - b).abs())
-            .enumerate()
-            .fold((0f32, 0), |m, (i, d)| if d > m.0 { (d, i) } else { m });
-        println!(
-            "{} ({n} nodes): bf16 tiles error {worst:.3e} at {at} of max |y| {scale:.3e}, {:?} windows per block",
-            tiles.isa(),
-            tiles.tile_windows()
-        );
-        assert!(
-            worst < 0.03 * scale,
-            "bf16 tiles error {worst} at index {at} vs output scale {scale}"
-        );
-    }
-}
-
 /// Streaming re-uses each pushed frame's skinning for the next windows: after `reset` the
 /// window pads again, exactly as a fresh runtime's.
 #[test]
 fn push_after_reset_equals_a_fresh_runtime() {
     let c = synth::character(SPEC).expect("character");
-    let (eg, d) = nets(&c);
+    let (eg, d) = weights(&c);
     let make = || {
         GeometryRuntime::new(
             c.clone(),
-            NetSource::Module(&eg),
-            Some(NetSource::Module(&d)),
+            NetSource::Weights(&eg),
+            Some(NetSource::Weights(&d)),
             RuntimeOptions::default(),
         )
         .expect("runtime")

@@ -9,8 +9,12 @@
 //! ResBlock(x)   = x + SAGC(ELU(BN(SAGC(ELU(BN(x))))))          (BN optional)
 //! DenseBlock(x) = [x +] SAGC_dense(ELU(BN(x)))                 (every a_kl = 1)
 //! ```
+//!
+//! [`Sagcn::plain_weights`] exports the numbers as `ddc_sagc::SagcnWeights` (batch norm with
+//! its running statistics), the form the runtime evaluates and checkpoints store as
+//! `.safetensors`; [`Sagcn::load_plain_weights`] imports them.
 
-pub mod infer;
+mod plain;
 
 use std::path::Path;
 use std::sync::Arc;
@@ -24,7 +28,7 @@ use serde::{Deserialize, Serialize};
 use crate::sagc::mesh::ring_graph;
 use crate::sagc::{Sagc, SagcConfig, SagcError, SagcGraph, SagcImpl, SagcTopology};
 
-pub use infer::SagcnInference;
+pub use ddc_sagc::{SagcnWeights, WeightsError};
 
 /// Errors of the networks.
 #[derive(Debug, thiserror::Error)]
@@ -35,6 +39,9 @@ pub enum NetError {
     /// The configuration is unusable.
     #[error("invalid SAGCN configuration: {0}")]
     Config(String),
+    /// Plain weights are inconsistent, or a `.safetensors` file cannot be used.
+    #[error(transparent)]
+    Weights(#[from] WeightsError),
     /// Saving or loading a checkpoint failed.
     #[error("checkpoint {path}: {message}")]
     Checkpoint {

@@ -8,7 +8,7 @@
 
 use burn::tensor::{Int, Tensor, TensorData};
 
-use super::graph::{Mixing, SagcTopology};
+use ddc_sagc::SagcTopology;
 
 /// Eq. 4 on tensors. `x: [B, N, H]`, `w: [N, H, H']`, `bias: [N, H']` → `[B, N, H']`.
 ///
@@ -28,12 +28,10 @@ pub fn sagc_composed(
     // h: [N, B, H'] = per node l, the B rows of f_l times K_lᵀ.
     let h = x.swap_dims(0, 1).matmul(w);
     let bias = bias.unsqueeze_dim::<3>(1); // [N, 1, H']
-    let y = match &topo.mixing {
-        Mixing::Dense => h.sum_dim(0) + bias, // [1, B, H'] + [N, 1, H']
-        Mixing::Sparse {
-            graph, max_degree, ..
-        } => {
-            let m = (*max_degree).max(1);
+    let y = match topo.graph() {
+        None => h.sum_dim(0) + bias, // the dense block: [1, B, H'] + [N, 1, H']
+        Some(graph) => {
+            let m = topo.max_degree().max(1);
             let mut index = Vec::with_capacity(n * m);
             let mut weight = Vec::with_capacity(n * m);
             for k in 0..n {

@@ -6,16 +6,13 @@
 //! ring value. The dense block (Sec. 3.3.3) sets every a_kl = 1 over all nodes; it is computed
 //! in O(N) because Σ_l K_l f_l is the same for every k.
 //!
-//! Three implementations share one layout (`x: [B, N, H]`, kernels `[N, H, H']` holding K_lᵀ,
-//! bias `[N, H']`): the plain-Rust [`kernel`] (inference and the runtime), the same kernel as a
-//! burn custom autodiff op on the Flex CPU backend ([`op`]), and a tensor-composed version
-//! ([`composed`]) for every other backend and as the test reference.
+//! The graph, the kernels and the inference network are framework-free in `ddc_sagc` (re-exported
+//! here). This module holds the burn side, sharing its layout (`x: [B, N, H]`, kernels
+//! `[N, H, H']` holding K_lᵀ, bias `[N, H']`): the layer [`Sagc`], the training kernels of
+//! [`ddc_sagc::kernel`] as a burn custom autodiff op on the Flex CPU backend ([`op`]), and a
+//! tensor-composed version ([`composed`]) for every other backend and as the test reference.
 
-pub mod bench;
 pub mod composed;
-mod graph;
-pub mod kernel;
-pub mod mesh;
 pub mod op;
 
 use std::sync::Arc;
@@ -25,35 +22,9 @@ use burn::module::{Module, Param};
 use burn::tensor::{DType, Device, Distribution, Tensor};
 use serde::{Deserialize, Serialize};
 
-pub use graph::{SagcGraph, SagcTopology};
-pub use kernel::{SagcDims, SagcGrads, SagcGradsMut};
+pub use ddc_sagc::mesh::{self, ring_graph};
+pub use ddc_sagc::{kernel, SagcDims, SagcError, SagcGrads, SagcGradsMut, SagcGraph, SagcTopology};
 use op::SagcBackend;
-
-/// Errors of the SAGC layer and kernel.
-#[derive(Debug, thiserror::Error, Clone, PartialEq)]
-pub enum SagcError {
-    /// The CSR arrays are inconsistent.
-    #[error("invalid SAGC graph: {0}")]
-    Csr(String),
-    /// A row's inverse ring values do not sum to a positive number.
-    #[error("inverse ring values of node {node} sum to {sum}, weights undefined")]
-    ZeroRingSum {
-        /// Row index k.
-        node: usize,
-        /// The offending sum.
-        sum: f32,
-    },
-    /// A tensor or slice has the wrong size.
-    #[error("{what}: expected {expected}, got {got}")]
-    Shape {
-        /// Which argument.
-        what: &'static str,
-        /// What was expected.
-        expected: String,
-        /// What was given.
-        got: String,
-    },
-}
 
 /// Which implementation a [`Sagc`] layer runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]

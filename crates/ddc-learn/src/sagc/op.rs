@@ -26,8 +26,8 @@ use burn::backend::tensor::FloatTensor;
 use burn::backend::{backend_extension, Autodiff, Backend, Flex};
 use burn::tensor::{Bytes, DType, Shape, TensorData};
 
-use super::graph::SagcTopology;
-use super::kernel::{self, SagcDims, SagcGradsMut};
+use ddc_sagc::kernel::{self, SagcDims, SagcGradsMut};
+use ddc_sagc::SagcTopology;
 
 /// Backend extension carrying the fused SAGC forward (Eq. 4).
 #[backend_extension(Flex, Autodiff)]

@@ -18,14 +18,12 @@
 //! integer + 0.5 (see [`ddc_core::Camera`]); uv (0,0) is the bottom-left corner of a texture
 //! whose row 0 is its top row.
 
-mod bench;
 mod camera;
 mod interp;
 mod pixels;
 mod sample;
 mod sh;
 
-pub use bench::{bench_shade, ShadeBench};
 pub use camera::ViewCameras;
 pub use interp::{barycentrics, interpolate_normals, interpolate_uv, vertex_normals};
 pub use pixels::{PixelSet, ViewRaster};
