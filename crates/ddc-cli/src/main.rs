@@ -1,5 +1,6 @@
 //! `ddc`: build, inspect and pose dynamic characters (see the README for each subcommand).
 
+mod bench;
 mod cmd;
 mod progress;
 mod report;

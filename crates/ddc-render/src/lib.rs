@@ -8,10 +8,10 @@
 //! - [`shade()`] / [`render_rgb`] (SH-lit Lambertian, supersampled anti-aliasing);
 //! - [`boundary_vertices`], [`dt::contour_distance`] for the silhouette loss;
 //! - [`metrics::compare`], [`metrics::iou`], [`metrics::amviou`], [`metrics::mse`],
-//!   [`metrics::ssim`]; PNG I/O in [`io`]; [`bench::raster`].
+//!   [`metrics::ssim`]; PNG I/O in [`io`]. (The rasterizer benchmark is `ddc bench raster`;
+//!   [`raster::rasterize_naive`], its baseline, is public for it and the tests.)
 #![warn(missing_docs)]
 
-pub mod bench;
 pub mod boundary;
 pub mod camera;
 pub mod dt;

@@ -1,7 +1,7 @@
-//! PNG I/O with typed errors and atomic writes; a small benchmark run.
+//! PNG I/O with typed errors and atomic writes. (The rasterizer benchmark and its test moved to
+//! `ddc bench raster`.)
 
 use ddc_core::ErrorKind;
-use ddc_render::bench::{raster, RasterBenchOptions};
 use ddc_render::io::{read_mask, read_rgb, write_gray_png, write_mask_png, write_rgb_png};
 use ddc_render::{GrayImage, Mask, RgbImage};
 
@@ -108,25 +108,5 @@ fn compare_files_reads_and_reports() {
     assert!(
         matches!(size, ddc_render::CompareError::Render(_)),
         "{size}"
-    );
-}
-
-#[test]
-fn small_benchmark_runs_and_matches_the_reference() {
-    let r = raster(&RasterBenchOptions {
-        size: 64,
-        rings: 12,
-        segments: 16,
-        cameras: 3,
-        rounds: 2,
-        naive_rounds: 1,
-    });
-    assert!(r.matches_naive);
-    assert_eq!(r.triangles, 2 * 16 * 11);
-    assert!(r.views_per_s > 0.0 && r.naive_views_per_s > 0.0 && r.speedup > 0.0);
-    assert!(
-        r.coverage > 0.15 && r.coverage < 0.5,
-        "coverage {}",
-        r.coverage
     );
 }

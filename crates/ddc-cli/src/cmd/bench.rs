@@ -1,6 +1,7 @@
 //! `ddc bench raster|sagc [--json]`: speed goals measured against a baseline run in the same
 //! process (the ratio is printed with the numbers).
 
+use crate::bench::{geometry, raster, sagc, shade};
 use crate::report;
 use anyhow::Result;
 use burn::tensor::Device;
@@ -46,10 +47,10 @@ pub fn run(args: &Args) -> Result<()> {
     match &args.which {
         Which::Raster { json } => {
             eprintln!("rasterizing 512² views of an 11k-triangle sphere …");
-            let r = ddc_render::bench::raster(&ddc_render::bench::RasterBenchOptions::default());
+            let r = raster::raster(&raster::RasterBenchOptions::default());
             eprintln!("differentiable shading, 128² × 8 views …");
             let device = Device::flex().autodiff();
-            let s = ddc_learn::shading::bench_shade(&device, 128, 8, 2000, 5)?;
+            let s = shade::bench_shade(&device, 128, 8, 2000, 5)?;
             let mut m = to_map(serde_json::to_value(&r)?);
             m.insert("naive_ratio".into(), json!(r.speedup));
             m.insert("shade_ms".into(), json!(s.shade_ms));
@@ -59,7 +60,7 @@ pub fn run(args: &Args) -> Result<()> {
         }
         Which::Geometry { json } => {
             eprintln!("geometry runtime at paper scale (EGNet + DeltaNet + Eq. 2-3 + DQS) …");
-            let r = ddc_runtime::bench_geometry(&ddc_runtime::GeometryBenchConfig::default())?;
+            let r = geometry::bench_geometry(&geometry::GeometryBenchConfig::default())?;
             report::print(&to_map(serde_json::to_value(&r)?), *json);
             let verdict = if r.meets_goal.is_empty() {
                 "met by none of fps, fps_bf16, fps_batched, fps_batched_bf16".to_string()
@@ -85,7 +86,7 @@ pub fn run(args: &Args) -> Result<()> {
         }
         Which::Sagc { json } => {
             eprintln!("SAGC layer forward+backward, kernel vs composed …");
-            let r = ddc_learn::sagc::bench::bench(&ddc_learn::sagc::bench::BenchConfig::default())?;
+            let r = sagc::bench(&sagc::BenchConfig::default())?;
             report::print(&to_map(serde_json::to_value(&r)?), *json);
         }
     }

@@ -1,14 +1,16 @@
 //! A straightforward single-threaded reference rasterizer: the same triangle setup and
 //! coverage/depth arithmetic as the banded one, but every triangle loops over its bounding
 //! box in the full image and writes barycentrics for every fragment that passes the depth
-//! test. It must produce bit-identical rasters; the benchmark uses it as the baseline.
+//! test. It must produce bit-identical rasters; the tests compare against it and `ddc bench
+//! raster` uses it as the baseline.
 
 use super::setup::{self, TriSetup};
 use super::{inv_near, k_sign, sanitised, Raster, RasterOptions};
 use ddc_core::Camera;
 use glam::Vec3;
 
-/// Reference rasterizer with the conventions of [`super::rasterize`] (and identical output).
+/// Reference rasterizer with the conventions of [`super::rasterize`] (and identical output);
+/// public for the tests and the `ddc bench raster` baseline.
 pub fn rasterize_naive(
     camera: &Camera,
     positions: &[Vec3],

@@ -1,4 +1,4 @@
-//! Rasterizer throughput benchmark (`ddc bench raster`).
+//! `ddc bench raster`: rasterizer throughput against the naive single-threaded reference.
 //!
 //! Scene: a UV sphere of ~11k triangles (the size of a body template) seen by a ring of
 //! cameras at 512², covering ~30 % of each image like a person in a capture view. Each
@@ -6,8 +6,8 @@
 //! [`Rasterizer`] and one output [`Raster`], as training and inference loops do); the naive
 //! single-threaded reference rasterises the same cameras for the baseline ratio.
 
-use crate::procedural::{orbit_cameras, uv_sphere};
-use crate::raster::{rasterize_naive, Raster, RasterOptions, Rasterizer};
+use ddc_render::procedural::{orbit_cameras, uv_sphere};
+use ddc_render::raster::{rasterize_naive, Raster, RasterOptions, Rasterizer};
 use glam::Vec3;
 use std::time::Instant;
 
@@ -128,5 +128,30 @@ pub fn raster(opts: &RasterBenchOptions) -> RasterBench {
         speedup: views_per_s / naive_views_per_s,
         coverage: coverage / n,
         matches_naive: matches,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn small_benchmark_runs_and_matches_the_reference() {
+        let r = raster(&RasterBenchOptions {
+            size: 64,
+            rings: 12,
+            segments: 16,
+            cameras: 3,
+            rounds: 2,
+            naive_rounds: 1,
+        });
+        assert!(r.matches_naive, "fast and naive rasters differ");
+        assert_eq!(r.triangles, 2 * 16 * 11);
+        assert!(r.views_per_s > 0.0 && r.naive_views_per_s > 0.0 && r.speedup > 0.0, "{r:?}");
+        assert!(
+            r.coverage > 0.15 && r.coverage < 0.5,
+            "coverage {}",
+            r.coverage
+        );
     }
 }

@@ -1,0 +1,14 @@
+//! The benchmarks behind `ddc bench`: each measures against a baseline run in the same process
+//! (kept out of the libraries' public API).
+//!
+//! | module | `ddc bench` | measures |
+//! | --- | --- | --- |
+//! | [`raster`] | `raster` | the banded rasterizer against the naive single-threaded one |
+//! | [`shade`] | `raster` (`shade_*` fields) | differentiable shading forward + backward |
+//! | [`geometry`] | `geometry` | the geometry runtime's fps (f32, bf16, batched, AMX) against burn and the memory floor |
+//! | [`sagc`] | `sagc` | one SAGC layer forward + backward, fused kernel against the composed layer |
+
+pub mod geometry;
+pub mod raster;
+pub mod sagc;
+pub mod shade;
