@@ -1,7 +1,8 @@
-//! `shade_ms`: the differentiable shading forward + backward time on a demo-sized problem.
+//! `shade_ms` of `ddc bench raster`: the differentiable shading forward + backward time on a
+//! demo-sized problem.
 
-use super::{shade, PixelSet, ShadeError, ShadeInputs, Texture, ViewCameras, ViewRaster};
 use burn::tensor::{Device, Tensor, TensorData};
+use ddc_learn::shading::{shade, PixelSet, ShadeError, ShadeInputs, Texture, ViewCameras, ViewRaster};
 use ddc_core::glam::Vec3;
 use ddc_render::procedural::{orbit_cameras, uv_sphere};
 use ddc_render::{rasterize, RasterOptions};
@@ -13,12 +14,14 @@ pub struct ShadeBench {
     /// Median forward + backward time of one shading pass, milliseconds.
     pub shade_ms: f64,
     /// Median forward-only part of it, milliseconds.
+    #[allow(dead_code)]
     pub forward_ms: f64,
     /// Covered pixels `P` over all views.
     pub pixels: usize,
     /// Vertices of the mesh.
     pub verts: usize,
     /// Views rendered.
+    #[allow(dead_code)]
     pub views: usize,
 }
 
@@ -100,4 +103,19 @@ pub fn bench_shade(
         verts: n,
         views,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bench_shade_runs() {
+        let device = Device::flex().autodiff();
+        let b = bench_shade(&device, 32, 2, 200, 1).expect("bench");
+        assert!(
+            b.shade_ms.is_finite() && b.shade_ms > 0.0 && b.pixels > 100,
+            "{b:?}"
+        );
+    }
 }

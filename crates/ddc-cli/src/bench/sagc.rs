@@ -1,4 +1,5 @@
-//! Timing of one SAGC layer, forward + backward, fused kernel against the composed layer.
+//! `ddc bench sagc`: one SAGC layer, forward + backward, the fused kernel against the composed
+//! layer (both burn, autodiff on Flex), and the plain-slice kernel alone.
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -6,9 +7,10 @@ use std::time::Instant;
 use burn::tensor::{Device, Distribution, Tensor};
 use serde::{Deserialize, Serialize};
 
-use super::kernel::{self, SagcDims};
-use super::mesh::{grid_adjacency, ring_graph};
-use super::{Sagc, SagcConfig, SagcError, SagcImpl, SagcTopology};
+use ddc_learn::sagc::{Sagc, SagcConfig, SagcError, SagcImpl};
+use ddc_sagc::kernel::{self, SagcDims};
+use ddc_sagc::mesh::{grid_adjacency, ring_graph};
+use ddc_sagc::SagcTopology;
 
 /// Settings of [`bench`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -146,4 +148,21 @@ pub fn bench(config: &BenchConfig) -> Result<BenchReport, SagcError> {
         composed_best_ms,
         raw_kernel_ms: median(&mut raw),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bench_runs_on_a_small_grid() {
+        let cfg = BenchConfig {
+            side: 12,
+            runs: 1,
+            ..Default::default()
+        };
+        let r = bench(&cfg).expect("bench");
+        assert_eq!(r.nodes, 144);
+        assert!(r.kernel_ms > 0.0 && r.composed_ms > 0.0 && r.raw_kernel_ms > 0.0, "{r:?}");
+    }
 }

@@ -1,6 +1,9 @@
-//! [`bench_geometry`]: frames per second of the geometry runtime at a given scale (the paper's
-//! by default), with f32 and bf16 weights, batched (f32, and bf16 activations on AMX tiles
-//! where the machine has them), and through burn, against the memory-bandwidth floor.
+//! `ddc bench geometry`, [`bench_geometry`]: frames per second of the geometry runtime at a given
+//! scale (the paper's by default), with f32 and bf16 weights, batched (f32, and bf16 activations
+//! on AMX tiles where the machine has them), and through burn (`fps_burn`: the same networks as
+//! burn modules, the comparison the runtime is measured against), against the memory-bandwidth
+//! floor. The networks are built with burn at random initialisation and handed to the runtime
+//! as plain weights.
 
 use std::time::Instant;
 
@@ -13,11 +16,11 @@ use glam::Vec3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::runtime::{
-    deltanet_adjacency, egnet_adjacency, GeometryRuntime, NetSource, RuntimeOptions,
+use anyhow::{anyhow, Result};
+use ddc_runtime::synth::{self, SynthSpec};
+use ddc_runtime::{
+    deltanet_adjacency, egnet_adjacency, GeometryRuntime, NetSource, Precision, RuntimeOptions,
 };
-use crate::synth::{self, SynthSpec};
-use crate::{Precision, Result, RuntimeError};
 
 /// Settings of [`bench_geometry`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -236,8 +239,8 @@ fn time_batched(
     Ok(median(fps))
 }
 
-fn burn_err(e: impl std::fmt::Debug) -> RuntimeError {
-    RuntimeError::Config(format!("burn output: {e:?}"))
+fn burn_err(e: impl std::fmt::Debug) -> anyhow::Error {
+    anyhow!("burn output: {e:?}")
 }
 
 /// Frames per second of the same pipeline with the networks run through burn tensors.
@@ -319,6 +322,7 @@ pub fn bench_geometry(config: &GeometryBenchConfig) -> Result<GeometryBench> {
     let delta_cfg = SagcnConfig::deltanet(2);
     let deltanet = Sagcn::from_adjacency(&delta_cfg, &deltanet_adjacency(&character)?, &device)?;
     let parameters = egnet.num_params() + deltanet.num_params();
+    let (eg_weights, delta_weights) = (egnet.plain_weights()?, deltanet.plain_weights()?);
     let motion = synth::walk(config.frames * config.rounds.max(1) + 8);
     let batch = config.batch.max(1);
     // Four runtimes of the same networks: one frame per call at f32 and bf16, and batches.
@@ -328,8 +332,8 @@ pub fn bench_geometry(config: &GeometryBenchConfig) -> Result<GeometryBench> {
             ..RuntimeOptions::default()
         };
         let (eg, delta) = (
-            NetSource::Module(&egnet),
-            Some(NetSource::Module(&deltanet)),
+            NetSource::Weights(&eg_weights),
+            Some(NetSource::Weights(&delta_weights)),
         );
         Ok(GeometryRuntime::new(character.clone(), eg, delta, options)?
             .with_batch_capacity(capacity))
@@ -432,4 +436,49 @@ pub fn bench_geometry(config: &GeometryBenchConfig) -> Result<GeometryBench> {
         isa: rt32.isa().to_string(),
         threads: rayon::current_num_threads(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The benchmark runs end to end at a small scale (the paper-scale run is `ddc bench
+    /// geometry`: minutes).
+    #[test]
+    fn bench_runs_at_small_scale() {
+        let cfg = GeometryBenchConfig {
+            rings: 10,
+            segments: 10,
+            nodes: 12,
+            frames: 5,
+            rounds: 1,
+            burn_frames: 2,
+            bandwidth_mib: 8,
+            batch: 3,
+        };
+        let b = bench_geometry(&cfg).expect("bench");
+        println!("{b:?}");
+        assert_eq!(b.vertices, 102);
+        assert!(b.fps > 0.0 && b.fps_bf16 > 0.0 && b.fps_burn > 0.0 && b.memory_gbs > 0.0);
+        assert!(b.weight_bytes_bf16 < b.weight_bytes);
+        assert!(b.bf16_max_abs_m.is_finite() && b.bf16_mean_abs_m <= b.bf16_max_abs_m);
+        assert!(b.fps_batched > 0.0 && b.batch == 3);
+        assert!(
+            b.batched_max_abs_m < 1e-5,
+            "batched vs single {}",
+            b.batched_max_abs_m
+        );
+        assert!(b.memory_floor_fps_batched > b.memory_floor_fps);
+        assert!(b.fps_batched_bf16 > 0.0 && !b.isa_batched_bf16.is_empty());
+        assert!(
+            b.batched_bf16_max_abs_m < 1e-3,
+            "batched bf16 vs f32 {} m",
+            b.batched_bf16_max_abs_m
+        );
+        assert!(b.batched_bf16_mean_abs_m <= b.batched_bf16_max_abs_m);
+        for name in &b.meets_goal {
+            let known = ["fps", "fps_bf16", "fps_batched", "fps_batched_bf16"];
+            assert!(known.contains(&name.as_str()), "{name}");
+        }
+    }
 }
