@@ -5,6 +5,7 @@
 
 pub mod atomic;
 pub mod bvh;
+pub mod capture;
 pub mod gltf_import;
 pub mod obj;
 pub mod ply;

@@ -1,13 +1,20 @@
-//! Everything differentiable, on burn tensors: differentiable shading and image losses, the
-//! SAGC layer and networks, and (later) the training stages.
+//! Everything that needs autodiff, on burn tensors:
+//!
+//! - [`model`]: the character of Eq. 1–3 on tensors, differentiable in the graph's rotations
+//!   and translations and the vertex displacements;
+//! - [`shading`]: differentiable shading (Eq. 10–12, `eq:renderingfunction`);
+//! - [`losses`]: the loss terms (silhouette, ARAP, lighting, chroma, photometric, Laplacian);
+//! - [`sagc`]: the SAGC layer as a burn module with its fused custom op;
+//! - [`nets`]: the SAGCN networks EGNet and DeltaNet as burn modules;
+//! - [`baselines`]: the ablation baselines (fully connected, Chebyshev).
+//!
+//! Training (capture loading, stages, runs) is `ddc-train`'s; evaluation is `ddc-eval`'s.
+
+#![warn(missing_docs)]
 
 pub mod baselines;
-pub mod capture;
 pub mod losses;
 pub mod model;
 pub mod nets;
-pub mod pipeline;
 pub mod sagc;
 pub mod shading;
-pub mod stages;
-pub mod train;

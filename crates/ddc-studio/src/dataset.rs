@@ -3,19 +3,24 @@
 
 use crate::cameras::{dome, lights};
 use crate::character::{procedural_character, Character};
-use crate::cloth::{Cloth, ClothParams};
+use crate::cloth::{Capsule, Cloth, ClothParams};
 use crate::dynamics::{mean_p95, simulate, GroundTruth};
-use crate::manifest::{
-    CaptureManifest, GroundTruthLight, GroundTruthManifest, GroundTruthMotion, ManifestMotion,
-};
 use crate::motions::{generate, library, MotionKind, FPS};
-use crate::output::{mkdir, prepare, write_gray, write_rgb, write_toml};
+use crate::output::{mkdir, prepare, write_gray, write_rgb};
 use crate::preset::Preset;
 use crate::render::{film, float_texture, fold_occlusion, Scene};
 use crate::rig::build_rig;
-use crate::{gt, Result, StudioError};
+use crate::{Result, StudioError};
 use ddc_core::Motion;
+use ddc_formats::capture::{
+    view_file_name, write_manifest, CaptureManifest, ManifestMotion, GROUND_TRUTH_DIR, IMAGES_DIR,
+    MANIFEST_FILE, MANIFEST_FORMAT, MASKS_DIR,
+};
 use ddc_formats::skeletool::{write_calibration, write_character, write_motion, CharacterFiles};
+use ddc_groundtruth::{
+    CapsuleRecord, ClothRecord, GroundTruthLight, GroundTruthManifest, GroundTruthMotion,
+    MESH_EXTENSION,
+};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -214,7 +219,7 @@ fn film_capture(
     let train_cams: Vec<usize> = (0..cams.len()).filter(|c| !test_cams.contains(c)).collect();
     // Motions and ground truth (motions are independent: simulated in parallel).
     mkdir(&out.join("motions"))?;
-    let gdir = out.join("groundTruth");
+    let gdir = out.join(GROUND_TRUTH_DIR);
     mkdir(&gdir)?;
     let mut first = Vec::with_capacity(motions.len());
     let mut total = 0usize;
@@ -245,10 +250,8 @@ fn film_capture(
         motion.frame_ids = (f0 as i64..(f0 + motion.frames.len()) as i64).collect();
         let file = format!("motions/{}.motion", m.name);
         write_motion(&out.join(&file), &motion)?;
-        let gfile = format!("groundTruth/{}.gtmesh", m.name);
-        let bytes = gt::encode(&g.frames, f0 as u32);
-        std::fs::write(out.join(&gfile), bytes)
-            .map_err(|e| StudioError::io(out.join(&gfile), e))?;
+        let gfile = format!("{GROUND_TRUTH_DIR}/{}.{MESH_EXTENSION}", m.name);
+        ddc_groundtruth::write_mesh(&out.join(&gfile), &g.frames, f0 as u32)?;
         let dev = g.garment_deviations(&garment);
         let (mean, p95) = mean_p95(&dev);
         if m.test {
@@ -273,14 +276,14 @@ fn film_capture(
             file,
             first_frame: f0,
             frame_count: motion.frames.len(),
-            kind: m.kind,
+            kind: m.kind.map(|k| k.name().to_string()),
             speed: m.speed,
         });
     }
     // Images and masks, one task per frame.
     for c in &cams {
-        mkdir(&out.join("images").join(&c.name))?;
-        mkdir(&out.join("foregroundSegmentation").join(&c.name))?;
+        mkdir(&out.join(IMAGES_DIR).join(&c.name))?;
+        mkdir(&out.join(MASKS_DIR).join(&c.name))?;
     }
     let texture = float_texture(&ch.texture);
     let adj = ch.mesh.adjacency();
@@ -302,14 +305,9 @@ fn film_capture(
         };
         for (c, cam) in cams.iter().enumerate() {
             let (rgb, mask) = film(cam, &scene, &light[c], o.supersample);
-            let name = format!("image_c_{}_f_{f}.png", cam.name);
-            write_rgb(&out.join("images").join(&cam.name).join(&name), &rgb)?;
-            write_gray(
-                &out.join("foregroundSegmentation")
-                    .join(&cam.name)
-                    .join(&name),
-                &mask,
-            )?;
+            let name = view_file_name(&cam.name, f as i64, "png");
+            write_rgb(&out.join(IMAGES_DIR).join(&cam.name).join(&name), &rgb)?;
+            write_gray(&out.join(MASKS_DIR).join(&cam.name).join(&name), &mask)?;
         }
         let d = done.fetch_add(1, Ordering::Relaxed) + 1;
         progress(Progress {
@@ -322,7 +320,7 @@ fn film_capture(
     // Manifests.
     let cloth = Cloth::new(&ch.cloth_rest, &ch.mesh.faces, &garment);
     let gman = GroundTruthManifest {
-        format: "ddc-groundtruth-1".into(),
+        format: ddc_groundtruth::MANIFEST_FORMAT.into(),
         vertices: ch.mesh.positions.len(),
         garment_vertices: (0..garment.len() as u32)
             .filter(|&i| garment[i as usize])
@@ -334,8 +332,8 @@ fn film_capture(
             .filter(|x| *x.1)
             .map(|x| *x.0)
             .collect(),
-        cloth: o.cloth,
-        capsules: ch.capsules.clone(),
+        cloth: cloth_record(&o.cloth),
+        capsules: ch.capsules.iter().map(capsule_record).collect(),
         motions: reports.clone(),
         lighting: light
             .iter()
@@ -350,16 +348,16 @@ fn film_capture(
             })
             .collect(),
     };
-    write_toml(&gdir.join("ground_truth.toml"), &gman)?;
+    ddc_groundtruth::write_manifest(&gdir.join(ddc_groundtruth::MANIFEST_FILE), &gman)?;
     let manifest = CaptureManifest {
-        format: "ddc-capture-1".into(),
+        format: MANIFEST_FORMAT.into(),
         preset: o.preset.clone(),
         seed: o.seed,
         fps: FPS,
         character: "character/actor.character".into(),
         calibration: "cameras.calibration".into(),
-        images: "images".into(),
-        masks: "foregroundSegmentation".into(),
+        images: IMAGES_DIR.into(),
+        masks: MASKS_DIR.into(),
         image_width: o.image,
         image_height: o.image,
         frames: total,
@@ -367,7 +365,7 @@ fn film_capture(
         test_cameras: test_cams.clone(),
         motions: mm,
     };
-    write_toml(&out.join("capture.toml"), &manifest)?;
+    write_manifest(&out.join(MANIFEST_FILE), &manifest)?;
     Ok(SynthReport {
         out_dir: out.to_path_buf(),
         vertices: ch.mesh.positions.len(),
@@ -381,4 +379,28 @@ fn film_capture(
         motions: reports,
         test_deviation: mean_p95(&test_dev),
     })
+}
+
+/// The cloth parameters as `ground_truth.toml` records them.
+fn cloth_record(c: &ClothParams) -> ClothRecord {
+    ClothRecord {
+        gravity: c.gravity,
+        drag: c.drag,
+        stretch_compliance: c.stretch_compliance,
+        bend_compliance: c.bend_compliance,
+        substeps: c.substeps,
+        iterations: c.iterations,
+        collision_margin: c.collision_margin,
+        friction: c.friction,
+    }
+}
+
+/// A collision capsule as `ground_truth.toml` records it.
+fn capsule_record(c: &Capsule) -> CapsuleRecord {
+    CapsuleRecord {
+        bone: c.bone,
+        a: c.a,
+        b: c.b,
+        r: c.r,
+    }
 }

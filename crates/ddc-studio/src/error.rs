@@ -24,9 +24,12 @@ pub enum StudioError {
     /// Encoding an image failed.
     #[error("image {path}: {message}")]
     Image { path: PathBuf, message: String },
-    /// A manifest could not be serialised.
-    #[error("manifest: {0}")]
-    Manifest(String),
+    /// Writing `capture.toml` failed.
+    #[error(transparent)]
+    Capture(#[from] ddc_formats::capture::CaptureLayoutError),
+    /// Writing a ground-truth file failed.
+    #[error(transparent)]
+    GroundTruth(#[from] ddc_groundtruth::GroundTruthError),
 }
 
 impl StudioError {

@@ -9,8 +9,9 @@
 //! # Capture layout
 //! ```text
 //! out/
-//!   capture.toml                      manifest (manifest::CaptureManifest): fps, preset, seed,
-//!                                     train/test motions with global frame ranges, cameras
+//!   capture.toml                      manifest (ddc_formats::capture::CaptureManifest): fps,
+//!                                     preset, seed, train/test motions with global frame
+//!                                     ranges, cameras
 //!   cameras.calibration               Skeletool calibration (mm), cameras named 0 … C−1
 //!   character/actor.character         Skeletool character: .skeleton, .obj (mm, uvs, colours,
 //!             actor.{skeleton,obj,obj.mtl,skin,motion,png}, segmentation.txt (LIP labels)
@@ -19,8 +20,12 @@
 //!   foregroundSegmentation/<c>/image_c_<c>_f_<f>.png   8-bit mask (0 / 255)
 //!   groundTruth/ground_truth.toml     cloth parameters, capsules, garment/pinned vertices,
 //!                                     per-motion deviation and residual statistics
-//!   groundTruth/<name>.gtmesh         per-frame positions of every template vertex (gt.rs)
+//!   groundTruth/<name>.gtmesh         per-frame positions of every template vertex
 //! ```
+//! The capture part of the layout is `ddc_formats::capture`'s (one definition for this writer
+//! and the training loader); the `groundTruth/` files are `ddc_groundtruth`'s, a crate only
+//! the studio and the evaluation depend on.
+//!
 //! Segmentation ids are LIP human-parsing labels: see [`body::labels`].
 //!
 //! Everything is plain f32 and sequential where order matters (cloth), so the same preset and
@@ -33,8 +38,6 @@ pub mod cloth;
 pub mod dataset;
 pub mod dynamics;
 pub mod error;
-pub mod gt;
-pub mod manifest;
 pub mod motions;
 mod output;
 pub mod preset;

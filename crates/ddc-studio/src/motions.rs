@@ -31,6 +31,37 @@ pub enum MotionKind {
     ArmSwing,
 }
 
+impl MotionKind {
+    /// Every kind.
+    pub const ALL: [MotionKind; 7] = [
+        MotionKind::Walk,
+        MotionKind::Run,
+        MotionKind::Turn,
+        MotionKind::Dance,
+        MotionKind::JumpingJacks,
+        MotionKind::Kick,
+        MotionKind::ArmSwing,
+    ];
+
+    /// The kind's name in `capture.toml` (its serde name): `walk`, `jumping_jacks`, ….
+    pub fn name(self) -> &'static str {
+        match self {
+            MotionKind::Walk => "walk",
+            MotionKind::Run => "run",
+            MotionKind::Turn => "turn",
+            MotionKind::Dance => "dance",
+            MotionKind::JumpingJacks => "jumping_jacks",
+            MotionKind::Kick => "kick",
+            MotionKind::ArmSwing => "arm_swing",
+        }
+    }
+
+    /// The kind named `name` ([`Self::name`]), if any.
+    pub fn from_name(name: &str) -> Option<MotionKind> {
+        MotionKind::ALL.into_iter().find(|k| k.name() == name)
+    }
+}
+
 /// One motion of the library.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MotionSpec {

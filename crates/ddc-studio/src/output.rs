@@ -1,6 +1,7 @@
-//! File output of a capture: preparing the folder, deterministic PNG and TOML writers.
+//! File output of a capture: preparing the folder, deterministic PNG writers.
 
 use crate::{Result, StudioError};
+use ddc_formats::capture::{GROUND_TRUTH_DIR, IMAGES_DIR, MANIFEST_FILE, MASKS_DIR};
 use std::path::Path;
 
 /// Files and folders a capture consists of (removed first when overwriting).
@@ -8,10 +9,10 @@ pub(crate) const OUTPUTS: [&str; 7] = [
     "character",
     "cameras.calibration",
     "motions",
-    "images",
-    "foregroundSegmentation",
-    "groundTruth",
-    "capture.toml",
+    IMAGES_DIR,
+    MASKS_DIR,
+    GROUND_TRUTH_DIR,
+    MANIFEST_FILE,
 ];
 
 /// Creates `out_dir`; a non-empty one is refused unless `overwrite`, which removes only the
@@ -85,10 +86,4 @@ pub(crate) fn write_gray(path: &Path, img: &image::GrayImage) -> Result<()> {
         img.height(),
         image::ExtendedColorType::L8,
     )
-}
-
-/// Serialises `v` as TOML to `path`.
-pub(crate) fn write_toml<T: serde::Serialize>(path: &Path, v: &T) -> Result<()> {
-    let s = toml::to_string(v).map_err(|e| StudioError::Manifest(e.to_string()))?;
-    std::fs::write(path, s).map_err(|e| StudioError::io(path, e))
 }

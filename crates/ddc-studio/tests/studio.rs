@@ -202,13 +202,13 @@ fn formats_readers_load_the_capture_and_masks_match_ground_truth() {
     let cams = read_calibration(&out.join("cameras.calibration")).unwrap();
     assert_eq!(cams.len(), r.cameras);
     let text = std::fs::read_to_string(out.join("capture.toml")).unwrap();
-    let man: manifest::CaptureManifest = toml::from_str(&text).unwrap();
+    let man = ddc_formats::capture::parse_manifest(&text, &out.join("capture.toml")).unwrap();
     assert_eq!(man.frames, r.frames);
     // Test motions are unseen performances of trained kinds; kicks are never trained.
     let kinds = |split: &str| -> Vec<Option<MotionKind>> {
         (man.motions.iter())
             .filter(|m| m.split == split)
-            .map(|m| m.kind)
+            .map(|m| m.kind.as_deref().map(|k| MotionKind::from_name(k).unwrap()))
             .collect()
     };
     let (train_kinds, test_kinds) = (kinds("train"), kinds("test"));
@@ -227,7 +227,8 @@ fn formats_readers_load_the_capture_and_masks_match_ground_truth() {
         let motion = read_motion(&out.join(&m.file)).unwrap();
         assert_eq!(motion.frames.len(), m.frame_count);
         assert_eq!(motion.frame_ids[0], m.first_frame as i64);
-        let g = gt::read(&out.join(format!("groundTruth/{}.gtmesh", m.name))).unwrap();
+        let g = ddc_groundtruth::read_mesh(&out.join(format!("groundTruth/{}.gtmesh", m.name)))
+            .unwrap();
         assert_eq!(g.frames.len(), m.frame_count);
         for k in [0, m.frame_count - 1] {
             let f = m.first_frame + k;
@@ -330,7 +331,7 @@ fn synth_character_without_garment_films_pure_skinning() {
     };
     let r = synth_character(&ch, &[nm], dir.path(), &opts, &|_| {}).unwrap();
     assert_eq!(r.images, motion.frames.len() * 3);
-    let g = gt::read(&dir.path().join("groundTruth/wave.gtmesh")).unwrap();
+    let g = ddc_groundtruth::read_mesh(&dir.path().join("groundTruth/wave.gtmesh")).unwrap();
     for (f, dofs) in motion.frames.iter().enumerate() {
         let want = lbs(
             &ch.mesh.positions,
@@ -392,4 +393,14 @@ fn synth_character_films_an_imported_gltf_figure() {
         ddc_formats::skeletool::read_character(&dir.path().join("character/actor.character"))
             .is_ok()
     );
+}
+
+#[test]
+fn motion_kind_names_are_their_serde_names() {
+    for k in MotionKind::ALL {
+        let v = toml::Value::try_from(k).unwrap();
+        assert_eq!(v.as_str(), Some(k.name()), "{k:?}");
+        assert_eq!(MotionKind::from_name(k.name()), Some(k));
+    }
+    assert_eq!(MotionKind::from_name("moonwalk"), None);
 }

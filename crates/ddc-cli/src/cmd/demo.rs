@@ -3,7 +3,7 @@
 
 use super::{eval, train};
 use anyhow::{bail, Result};
-use ddc_learn::train::RunDir;
+use ddc_train::run::RunDir;
 use std::path::PathBuf;
 
 #[derive(clap::Args)]

@@ -2,8 +2,8 @@
 //! static-texture MSE / SSIM and the vertex error against ground truth (mm).
 
 use anyhow::Result;
-use ddc_learn::pipeline::{evaluate as evaluate_run, EvalRow};
-use ddc_learn::train::RunDir;
+use ddc_eval::{evaluate as evaluate_run, EvalRow};
+use ddc_train::run::RunDir;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 

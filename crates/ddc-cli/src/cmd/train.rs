@@ -3,8 +3,8 @@
 
 use crate::progress;
 use anyhow::{bail, Context, Result};
-use ddc_learn::pipeline::{trainer, StageProgress, StageSummary, STAGES};
-use ddc_learn::train::{Preset, RunDir, TrainConfig};
+use ddc_train::pipeline::{trainer, StageProgress, StageSummary, STAGES};
+use ddc_train::run::{Preset, RunDir, TrainConfig};
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Args)]

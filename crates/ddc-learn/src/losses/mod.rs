@@ -27,15 +27,21 @@ pub enum LossError {
     /// A tensor or slice of the wrong shape.
     #[error("{what}: expected shape {expected:?}, got {got:?}")]
     Shape {
+        /// The input.
         what: &'static str,
+        /// The shape it must have.
         expected: Vec<usize>,
+        /// The shape it has.
         got: Vec<usize>,
     },
     /// An index outside its table.
     #[error("{what}: index {index} out of range (< {len})")]
     Index {
+        /// The table indexed.
         what: &'static str,
+        /// The index.
         index: usize,
+        /// The table's length.
         len: usize,
     },
     /// A failure of the shared projection / sampling code.

@@ -41,20 +41,31 @@ pub enum ShadeError {
     /// Two inputs that must agree in size do not.
     #[error("{what}: expected {expected}, got {got}")]
     Size {
+        /// The input.
         what: &'static str,
+        /// The size it must have.
         expected: usize,
+        /// The size it has.
         got: usize,
     },
     /// An index (triangle, vertex, uv, frame, texture) points outside its table.
     #[error("{what}: index {index} out of range (< {len})")]
     Index {
+        /// The table indexed.
         what: &'static str,
+        /// The index.
         index: usize,
+        /// The table's length.
         len: usize,
     },
     /// A camera whose projection is unusable (zero size, singular intrinsics).
     #[error("camera {view}: {why}")]
-    Camera { view: usize, why: &'static str },
+    Camera {
+        /// The view.
+        view: usize,
+        /// What is wrong with its camera.
+        why: &'static str,
+    },
 }
 
 /// Checks `got == expected`, naming the input in the error.

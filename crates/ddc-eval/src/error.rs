@@ -1,0 +1,36 @@
+//! The typed error of the evaluation.
+
+use ddc_train::capture::CaptureError;
+use ddc_train::pipeline::PipelineError;
+use ddc_train::stages::StageError;
+
+/// Why an evaluation stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum EvalError {
+    /// The run could not be read, or a trained stage restored.
+    #[error(transparent)]
+    Pipeline(#[from] PipelineError),
+    /// The capture could not be read.
+    #[error(transparent)]
+    Capture(#[from] CaptureError),
+    /// A trained stage rejected its input.
+    #[error(transparent)]
+    Stage(#[from] StageError),
+    /// The character rejected its input.
+    #[error(transparent)]
+    Character(#[from] ddc_character::CharacterError),
+    /// The capture's ground truth could not be read.
+    #[error(transparent)]
+    GroundTruth(#[from] ddc_groundtruth::GroundTruthError),
+    /// A metric rejected its images (sizes that disagree).
+    #[error(transparent)]
+    Render(#[from] ddc_render::RenderError),
+    /// The ground truth and the character disagree in their vertex count.
+    #[error("ground truth has {truth} vertices, the character {predicted}")]
+    VertexCount {
+        /// Vertices of the ground-truth frame.
+        truth: usize,
+        /// Vertices of the posed character.
+        predicted: usize,
+    },
+}

@@ -1,0 +1,167 @@
+//! `capture.toml`, the manifest of a capture folder (format `ddc-capture-1`): the one schema
+//! ddc-studio writes ([`write_manifest`]) and the capture loader reads ([`read_manifest`]).
+//!
+//! ```toml
+//! format = "ddc-capture-1"
+//! preset = "tiny"                    # informational
+//! seed = 7                           # informational
+//! fps = 25.0
+//! character = "character/actor.character"
+//! calibration = "cameras.calibration"
+//! images = "images"                  # images/<cam>/image_c_<cam>_f_<f>.png
+//! masks = "foregroundSegmentation"   # same names
+//! image_width = 64
+//! image_height = 64
+//! frames = 120                       # total over all motions
+//! train_cameras = [0, 1, 3]          # indices into the calibration's cameras
+//! test_cameras = [2]
+//! [[motions]]
+//! name = "walk"
+//! split = "train"                    # or "test"
+//! file = "motions/walk.motion"       # frame ids = global frame indices f
+//! first_frame = 0
+//! frame_count = 60
+//! kind = "walk"                      # optional, informational
+//! speed = 1.2                        # optional, informational
+//! ```
+//! Unknown keys are ignored.
+
+use super::error::{CaptureLayoutError, Result};
+use super::guard::PathGuard;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// File name of the manifest inside a capture folder.
+pub const MANIFEST_FILE: &str = "capture.toml";
+
+/// The `format` value of [`CaptureManifest`].
+pub const MANIFEST_FORMAT: &str = "ddc-capture-1";
+
+/// `capture.toml`: the capture's manifest. Paths are relative to the capture folder; image
+/// paths follow `images/<c>/image_c_<c>_f_<f>.png` with global frame indices `f`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CaptureManifest {
+    /// `ddc-capture-1`.
+    pub format: String,
+    /// Preset name, or `custom` for a character of the user's (informational; optional in
+    /// hand-written manifests).
+    #[serde(default)]
+    pub preset: String,
+    /// Seed of the capture (informational; optional).
+    #[serde(default)]
+    pub seed: u64,
+    /// Frames per second.
+    pub fps: f32,
+    /// Path of the `.character` file.
+    pub character: String,
+    /// Path of the `.calibration` file.
+    pub calibration: String,
+    /// Folder of the RGB images.
+    pub images: String,
+    /// Folder of the foreground masks.
+    pub masks: String,
+    /// Image width, pixels.
+    pub image_width: u32,
+    /// Image height, pixels.
+    pub image_height: u32,
+    /// Total frames over all motions.
+    pub frames: usize,
+    /// Training camera indices.
+    pub train_cameras: Vec<usize>,
+    /// Held-out camera indices.
+    pub test_cameras: Vec<usize>,
+    /// Motions in global frame order.
+    pub motions: Vec<ManifestMotion>,
+}
+
+/// One motion of the capture: frames `first_frame .. first_frame + frame_count`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ManifestMotion {
+    /// Motion name.
+    pub name: String,
+    /// `train` or `test`.
+    pub split: String,
+    /// Path of the `.motion` file.
+    pub file: String,
+    /// Global index of the motion's first frame.
+    pub first_frame: usize,
+    /// Number of frames.
+    pub frame_count: usize,
+    /// What the body does, for motions of the studio's library (`walk`, `kick`, …;
+    /// informational).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kind: Option<String>,
+    /// Speed in the kind's unit (informational).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub speed: Option<f32>,
+}
+
+impl ManifestMotion {
+    /// Whether the motion is held out for testing (`split = "test"`).
+    pub fn is_test(&self) -> bool {
+        self.split == "test"
+    }
+}
+
+impl CaptureManifest {
+    /// Checks what the loader relies on: the format, every motion's split, disjoint and
+    /// non-empty training cameras. `path` names the file in the error.
+    pub fn validate(&self, path: &Path) -> Result<()> {
+        let bad = |message: String| CaptureLayoutError::manifest(path, message);
+        if self.format != MANIFEST_FORMAT {
+            return Err(bad(format!(
+                "format `{}`, expected `{MANIFEST_FORMAT}`",
+                self.format
+            )));
+        }
+        if let Some(x) = self
+            .motions
+            .iter()
+            .find(|x| x.split != "train" && x.split != "test")
+        {
+            return Err(bad(format!("motion {}: split `{}`", x.name, x.split)));
+        }
+        let cams = self.train_cameras.iter().chain(&self.test_cameras);
+        if let Some(c) = cams
+            .clone()
+            .find(|&&c| self.test_cameras.contains(&c) && self.train_cameras.contains(&c))
+        {
+            return Err(bad(format!(
+                "camera {c} is both a training and a test camera"
+            )));
+        }
+        if self.train_cameras.is_empty() {
+            return Err(bad("no training cameras".into()));
+        }
+        Ok(())
+    }
+
+    /// The manifest as TOML text (what [`write_manifest`] writes).
+    pub fn to_toml_string(&self) -> std::result::Result<String, toml::ser::Error> {
+        toml::to_string(self)
+    }
+}
+
+/// Parses and checks the text of a `capture.toml`; `path` names the file in the errors (TOML
+/// errors carry the line and column).
+pub fn parse_manifest(text: &str, path: &Path) -> Result<CaptureManifest> {
+    let m: CaptureManifest =
+        toml::from_str(text).map_err(|e| CaptureLayoutError::manifest(path, e.to_string()))?;
+    m.validate(path)?;
+    Ok(m)
+}
+
+/// Reads and checks `capture.toml` through `guard`.
+pub fn read_manifest(path: &Path, guard: &PathGuard) -> Result<CaptureManifest> {
+    parse_manifest(&guard.read_text(path)?, path)
+}
+
+/// Writes `manifest` as TOML to `path` atomically (temporary file, then rename). The bytes
+/// depend only on the manifest: the same manifest always gives the same file.
+pub fn write_manifest(path: &Path, manifest: &CaptureManifest) -> Result<()> {
+    let text = manifest
+        .to_toml_string()
+        .map_err(|e| CaptureLayoutError::manifest(path, e.to_string()))?;
+    crate::atomic::write_atomic(path, |w| w.write_all(text.as_bytes()))?;
+    Ok(())
+}

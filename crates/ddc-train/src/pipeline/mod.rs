@@ -1,0 +1,118 @@
+//! The geometry pipeline's training half on a capture folder: train the stages `eg` (EGNet),
+//! `light` (SH lighting per camera) and `delta` (DeltaNet) into a run folder (resumable,
+//! metrics, checkpoints, plots; [`stage_loop`] is their one loop), and the helpers that
+//! restore trained stages and build network inputs for later readers (the evaluation in
+//! `ddc-eval`). Training never reads the capture's ground truth: every file goes through the
+//! capture's path guard, and this crate does not depend on the ground-truth format.
+
+pub mod stage_loop;
+mod train_delta;
+mod train_eg;
+mod train_light;
+
+pub use stage_loop::{latest_checkpoint, StageProgress, StageSummary};
+pub use train_delta::{delta_config, delta_samples, load_stage_delta, train_delta};
+pub use train_eg::{eg_config, load_stage_eg, open_training_capture, train_eg};
+pub use train_light::{
+    finished_stage_eg, fitted_lighting, latest_lighting, light_config, load_stage_light,
+    train_light,
+};
+
+use crate::capture::CaptureError;
+use crate::run::TrainError;
+use crate::stages::StageError;
+
+/// A stage's training function: capture folder, run folder, progress callback.
+pub type TrainFn = fn(
+    &std::path::Path,
+    &crate::run::RunDir,
+    &mut dyn FnMut(&StageProgress),
+) -> Result<StageSummary, PipelineError>;
+
+/// The geometry stages in training order.
+pub const STAGES: [&str; 3] = ["eg", "light", "delta"];
+
+/// The training function and iteration count of stage `name` (`eg`, `light` or `delta`).
+pub fn trainer(name: &str, config: &crate::run::TrainConfig) -> Option<(TrainFn, u64)> {
+    Some(match name {
+        "eg" => (train_eg as TrainFn, config.egnet.iterations),
+        "light" => (train_light, config.lighting.iterations),
+        "delta" => (train_delta, config.deltanet.iterations),
+        _ => return None,
+    })
+}
+
+/// Why the pipeline stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum PipelineError {
+    /// The capture could not be read.
+    #[error(transparent)]
+    Capture(#[from] CaptureError),
+    /// A stage rejected its input or failed to save or load a checkpoint.
+    #[error(transparent)]
+    Stage(#[from] StageError),
+    /// The run folder could not be read or written.
+    #[error(transparent)]
+    Train(#[from] TrainError),
+    /// The motion inputs could not be built.
+    #[error(transparent)]
+    Motion(#[from] ddc_motion::MotionError),
+    /// The character rejected its input.
+    #[error(transparent)]
+    Character(#[from] ddc_character::CharacterError),
+    /// A file of a run could not be read or written.
+    #[error("{path}: {message}")]
+    Io {
+        /// The file.
+        path: String,
+        /// What went wrong.
+        message: String,
+    },
+    /// The run is not in a state the call can work with (a stage not trained, divergence).
+    #[error("{0}")]
+    Invalid(String),
+}
+
+/// The network inputs used by every geometry stage: F = 2 frames before, the paper's
+/// normalisation (ẑ_t = 0, α̂_y,t = 0) and the default feature encoding of `ddc-motion`.
+pub fn motion_inputs(
+    character: &ddc_character::Character,
+) -> Result<ddc_motion::MotionInputs, PipelineError> {
+    Ok(ddc_motion::MotionInputs::new(
+        character,
+        2,
+        ddc_motion::FeatureConfig::default(),
+        ddc_motion::NormaliseConfig::default(),
+    )?)
+}
+
+/// The inputs of frame `frame` of `capture`: stage `eg`'s sample (M_eg of the motion window,
+/// the current DOFs, z = 0) and M_delta `[N, 3(F+1)]`.
+pub fn frame_inputs(
+    capture: &crate::capture::Capture,
+    inputs: &ddc_motion::MotionInputs,
+    character: &ddc_character::Character,
+    frame: usize,
+) -> Result<(crate::stages::EgSample, Vec<f32>), PipelineError> {
+    let window = capture.window(frame)?;
+    let frames = window.dofs.to_vec();
+    let (eg, delta) = inputs.geometry(character, &frames, frames.len() - 1)?;
+    let [_, _, dofs] = window.dofs;
+    Ok((
+        crate::stages::EgSample {
+            features: eg,
+            dofs,
+            z: ddc_core::glam::Vec3::ZERO,
+        },
+        delta,
+    ))
+}
+
+/// `t: [B, R, 3]` as `B` lists of `R` points (detached).
+pub fn point_rows(
+    t: burn::tensor::Tensor<3>,
+) -> Result<Vec<Vec<ddc_core::glam::Vec3>>, PipelineError> {
+    let r = t.dims()[1].max(1);
+    let points = crate::stages::eg::detached_points(t)?;
+    Ok(points.chunks(r).map(<[_]>::to_vec).collect())
+}

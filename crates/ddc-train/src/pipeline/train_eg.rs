@@ -1,0 +1,99 @@
+//! Stage `eg` on a capture: EGNet trained with L_sil + L_arap (paper Sec. 3.3.4).
+
+use super::stage_loop::{restore_latest, run_loop, Draw, LoopSpec, StepOutcome};
+use super::{motion_inputs, PipelineError, StageProgress, StageSummary};
+use crate::capture::{Capture, LoadOptions, Rng};
+use crate::run::{RunDir, TrainConfig};
+use crate::stages::{EgBatch, EgConfig, EgView, StageEg};
+use burn::tensor::Device;
+use ddc_learn::nets::SagcnConfig;
+use std::path::Path;
+
+/// `eg` stage configuration from the run's config (the paper's weights, the preset's lr).
+///
+/// EGNet's output layer starts near zero (`output_gain = 1e-3`), so training starts at the
+/// skinned template (A ≈ T ≈ 0) and the silhouette loss only ever has to improve on skinning;
+/// with a random output layer the first deformations are noise that ARAP and the silhouette
+/// take hundreds of steps to undo.
+pub fn eg_config(config: &TrainConfig) -> EgConfig {
+    EgConfig {
+        net: SagcnConfig {
+            output_gain: 1e-3,
+            ..SagcnConfig::egnet(2)
+        },
+        learning_rate: config.egnet.lr,
+        silhouette_weight: config.egnet.weights.silhouette as f32,
+        arap_weight: config.egnet.weights.arap as f32,
+        ..EgConfig::default()
+    }
+}
+
+/// Opens the capture's training split at the run's resolution, distances cached in the run.
+pub fn open_training_capture(data: &Path, run: &RunDir) -> Result<Capture, PipelineError> {
+    let options = LoadOptions {
+        resolution: Some(run.config().data.resolution),
+        cache_dir: Some(run.cache_dir()),
+        ..LoadOptions::default()
+    };
+    Ok(Capture::open(data, &options)?)
+}
+
+/// Builds stage `eg` for the capture's character and restores the newest checkpoint of `run`.
+pub fn load_stage_eg(capture: &Capture, run: &RunDir) -> Result<StageEg, PipelineError> {
+    let character = capture.load_character(&ddc_character::load::LoadOptions::default())?;
+    let device = Device::flex().autodiff();
+    let stage = StageEg::new(character, eg_config(run.config()), &device)?;
+    restore_latest(stage, run, "eg", StageEg::load)
+}
+
+/// Trains stage `eg` of `run` on the capture at `data`, resuming from the newest checkpoint.
+/// Each step draws its frames and cameras from an RNG seeded by (run seed, step), so a resumed
+/// run draws exactly what an uninterrupted one would.
+pub fn train_eg(
+    data: &Path,
+    run: &RunDir,
+    progress: &mut dyn FnMut(&StageProgress),
+) -> Result<StageSummary, PipelineError> {
+    let config = run.config().clone();
+    let capture = open_training_capture(data, run)?;
+    let mut stage = load_stage_eg(&capture, run)?;
+    let inputs = motion_inputs(stage.character())?;
+    let spec = LoopSpec {
+        name: "eg",
+        iterations: config.egnet.iterations,
+        lr: config.egnet.lr,
+        salt: 0,
+    };
+    let step = |stage: &mut StageEg, rng: &mut Rng| {
+        let draw = Draw::new(
+            &capture,
+            rng,
+            config.egnet.batch_size,
+            config.data.cameras_per_step,
+        )?;
+        let images = draw.silhouettes()?;
+        let (samples, _) = draw.inputs(&capture, &inputs, stage.character())?;
+        let views = draw
+            .pairs
+            .iter()
+            .zip(&images)
+            .enumerate()
+            .map(|(i, (&(c, _), image))| EgView {
+                camera: &capture.cameras()[c].camera,
+                sample: draw.sample_of(i),
+                image,
+            })
+            .collect();
+        let l = stage.step(&EgBatch { samples, views })?;
+        Ok(StepOutcome {
+            total: l.total,
+            terms: vec![
+                ("silhouette", l.silhouette),
+                ("model_to_data", l.model_to_data),
+                ("data_to_model", l.data_to_model),
+                ("arap", l.arap),
+            ],
+        })
+    };
+    run_loop(run, spec, &mut stage, step, progress)
+}

@@ -1,0 +1,19 @@
+//! Training runs of the geometry stages: the config ([`config`], presets tiny / demo /
+//! paper), the run folder ([`folder`]: `config.toml`, `metrics.jsonl`, checkpoints, plots),
+//! the checkpoint folder layout ([`checkpoint`]) and loss plots ([`plot`]). The stage loop
+//! that fills a run is [`crate::pipeline::stage_loop`].
+
+pub mod checkpoint;
+pub mod config;
+pub mod error;
+pub mod folder;
+pub mod plot;
+
+pub use checkpoint::{checkpoint_path, list_checkpoints};
+pub use config::{
+    CheckpointConfig, DataConfig, DeltanetWeights, EgnetWeights, LightingWeights, Preset,
+    StageConfig, TexnetWeights, TrainConfig, PAPER_LR,
+};
+pub use error::{Result, TrainError};
+pub use folder::{RunDir, StepRecord};
+pub use plot::{plot_stage, write_loss_plot};
