@@ -147,7 +147,10 @@ mod tests {
         });
         assert!(r.matches_naive, "fast and naive rasters differ");
         assert_eq!(r.triangles, 2 * 16 * 11);
-        assert!(r.views_per_s > 0.0 && r.naive_views_per_s > 0.0 && r.speedup > 0.0, "{r:?}");
+        assert!(
+            r.views_per_s > 0.0 && r.naive_views_per_s > 0.0 && r.speedup > 0.0,
+            "{r:?}"
+        );
         assert!(
             r.coverage > 0.15 && r.coverage < 0.5,
             "coverage {}",

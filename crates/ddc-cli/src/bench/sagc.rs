@@ -163,6 +163,9 @@ mod tests {
         };
         let r = bench(&cfg).expect("bench");
         assert_eq!(r.nodes, 144);
-        assert!(r.kernel_ms > 0.0 && r.composed_ms > 0.0 && r.raw_kernel_ms > 0.0, "{r:?}");
+        assert!(
+            r.kernel_ms > 0.0 && r.composed_ms > 0.0 && r.raw_kernel_ms > 0.0,
+            "{r:?}"
+        );
     }
 }

@@ -2,8 +2,10 @@
 //! demo-sized problem.
 
 use burn::tensor::{Device, Tensor, TensorData};
-use ddc_learn::shading::{shade, PixelSet, ShadeError, ShadeInputs, Texture, ViewCameras, ViewRaster};
 use ddc_core::glam::Vec3;
+use ddc_learn::shading::{
+    shade, PixelSet, ShadeError, ShadeInputs, Texture, ViewCameras, ViewRaster,
+};
 use ddc_render::procedural::{orbit_cameras, uv_sphere};
 use ddc_render::{rasterize, RasterOptions};
 use std::time::Instant;

@@ -1,10 +1,12 @@
 //! A [`Sagcn`]'s numbers as plain [`SagcnWeights`] (what the runtime and the `.safetensors`
 //! files of the checkpoints hold), and back.
 //!
-//! Batch norm is exported as trained: γ, β, ε and the running statistics, synchronised first
-//! (burn keeps the latest training-mode update per thread until the state is read with
-//! `Module::valid`; exporting syncs the same way, so the plain weights equal the
-//! `valid()` module's).
+//! Batch norm is exported as trained: γ, β, ε and the running statistics, synchronised first.
+//! burn keeps the latest training-mode update of a `RunningState` per thread and folds it into
+//! the stored value only when the state is synchronised (`Module::valid` does; a burnpack save
+//! does not, and would store the statistics of one update earlier). Exporting synchronises the
+//! same way as `valid`, on the module's shared state, so the plain weights equal the `valid()`
+//! module's, and a burnpack saved after the export holds the same statistics.
 
 use burn::module::{Module, Param, RunningState};
 use burn::nn::BatchNorm;

@@ -24,7 +24,6 @@ pub(super) struct FrameSlot {
     pub(super) pose: PoseBuffers,
 }
 
-
 /// Writes sample `j`'s rows `src: [nodes, width]` into the node-major batch
 /// `dst: [nodes, batch, width]`.
 fn interleave(src: &[f32], width: usize, batch: usize, j: usize, dst: &mut [f32]) {
@@ -36,7 +35,6 @@ fn interleave(src: &[f32], width: usize, batch: usize, j: usize, dst: &mut [f32]
         dst[at..at + width].copy_from_slice(row);
     }
 }
-
 
 impl GeometryRuntime {
     /// Allocates the buffers for [`Self::frames`] batches of up to `capacity` frames (≥ 1).
@@ -204,5 +202,4 @@ impl GeometryRuntime {
         s.pose += t4 - t3;
         Ok(&self.batch_vertices[..count * n])
     }
-
 }

@@ -47,7 +47,6 @@ impl Default for RuntimeOptions {
     }
 }
 
-
 /// Wall time spent in each stage since the last [`GeometryRuntime::reset_stage_times`].
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct StageTimes {
@@ -62,7 +61,6 @@ pub struct StageTimes {
     /// Eq. 2 + Eq. 3.
     pub pose: Duration,
 }
-
 
 /// Motion window → network inputs → EGNet + DeltaNet → Eq. 2 + 3 → posed vertices `[N]`.
 ///
@@ -105,7 +103,6 @@ pub struct GeometryRuntime {
     times: StageTimes,
 }
 
-
 /// `count` posed-frame buffers where `inputs` re-uses posed frames, else none.
 fn reusable(inputs: &MotionInputs, character: &Character, count: usize) -> Vec<PosedFrame> {
     if inputs.reuses_posed_frames() {
@@ -115,11 +112,9 @@ fn reusable(inputs: &MotionInputs, character: &Character, count: usize) -> Vec<P
     }
 }
 
-
 /// At most this many frames per window use posed frames (a fixed array of references: no
 /// allocation); longer windows are posed directly.
 const MAX_WINDOW: usize = 8;
-
 
 impl GeometryRuntime {
     /// Builds EGNet (`[K, 6(F+1)]` → `[K, 6]`) and optionally DeltaNet (`[N, 3(F+1)]` →
@@ -355,4 +350,3 @@ impl GeometryRuntime {
         Ok(())
     }
 }
-

@@ -32,7 +32,6 @@ pub fn deltanet_adjacency(character: &Character) -> Result<Vec<Vec<u32>>> {
     Ok((0..a.len()).map(|i| a.neighbors(i).to_vec()).collect())
 }
 
-
 /// What a network must look like in the runtime: its name, node count and feature sizes.
 pub(super) struct Expected {
     pub(super) net: &'static str,
@@ -79,4 +78,3 @@ pub(super) fn build(
         precision,
     )?)
 }
-
