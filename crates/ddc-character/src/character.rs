@@ -177,7 +177,8 @@ impl Character {
         Ok(out)
     }
 
-    /// Eq. 1 (`eq:character`) into `out: [N]` with caller-owned scratch (no allocation; the real-time path).
+    /// Eq. 1 (`eq:character`) into `out: [N]` with caller-owned scratch (no allocation; the
+    /// real-time path).
     /// `deformation: None` skins the template itself.
     pub fn pose_into(
         &self,
@@ -307,9 +308,10 @@ impl PoseBuffers {
     }
 }
 
-/// The all-in-one deformation function C (Eq. 1, `eq:character`): `character` posed by `dofs: [≤ D]` with
-/// global translation `z`, deformed by `deformation` (A `[K]`, T `[K]`, D `[N]`) when given,
-/// skinned with `method`. Returns v `[N]`. For repeated frames use [`Character::pose_into`].
+/// The all-in-one deformation function C (Eq. 1, `eq:character`): `character` posed by
+/// `dofs: [≤ D]` with global translation `z`, deformed by `deformation` (A `[K]`, T `[K]`,
+/// D `[N]`) when given, skinned with `method`. Returns v `[N]`. For repeated frames use
+/// [`Character::pose_into`].
 pub fn pose_character(
     character: &Character,
     dofs: &[f32],

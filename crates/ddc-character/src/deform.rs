@@ -1,11 +1,11 @@
 //! The deformation function C (paper Eq. 1–3: `eq:character`, `eq:vnr`, `eq:vi`) on plain f32.
 //!
-//! - Eq. 2 (`eq:vnr`, canonical pose): y_i = d_i + Σ_k w_ik (R(a_k)(v̂_i − g_k) + g_k + t_k), with the
-//!   embedded graph's weights w_ik, rest node positions g_k, Euler angles a_k `[K]`, node
-//!   translations t_k `[K]` and per-vertex displacements d_i `[N]`.
-//! - Eq. 3 (`eq:vi`, posing): v_i = z + R_sk,i(θ, α) y_i + t_sk,i(θ, α), where (R_sk, t_sk) is the
-//!   skinning transform blended at vertex i from its skin weights (DQS by default, LBS on
-//!   request; see [`crate::skinning`]). The paper writes Eq. 3 as a sum over the nodes
+//! - Eq. 2 (`eq:vnr`, canonical pose): y_i = d_i + Σ_k w_ik (R(a_k)(v̂_i − g_k) + g_k + t_k),
+//!   with the embedded graph's weights w_ik, rest node positions g_k, Euler angles a_k `[K]`,
+//!   node translations t_k `[K]` and per-vertex displacements d_i `[N]`.
+//! - Eq. 3 (`eq:vi`, posing): v_i = z + R_sk,i(θ, α) y_i + t_sk,i(θ, α), where (R_sk, t_sk) is
+//!   the skinning transform blended at vertex i from its skin weights (DQS by default, LBS on
+//!   request; see [`crate::skinning`]). The paper writes Eq. 3 (`eq:vi`) as a sum over the nodes
 //!   N_vn(i) with w_ik; since Σ_k w_ik = 1 and we evaluate the skinning at the vertex itself,
 //!   this is the usual per-vertex skinning of the deformed canonical surface. z is an extra
 //!   global translation; Skeletool skeletons already carry the root translation as DOFs, so

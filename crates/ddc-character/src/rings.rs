@@ -5,8 +5,8 @@
 //! For node k, N_R(k) is every node l within R−1 hops of k (k itself included). The inverse
 //! ring value is r_kl = R − hops(k, l): R for l = k, R−1 for direct neighbours, …, 1 for the
 //! nodes exactly R−1 hops away (nodes R hops away would get 0 and are left out). The SAGC
-//! weight is a_kl = r_kl / Σ_{l ∈ N_R(k)} r_kl (Eq. 6, unlabelled), so every row of `weight` sums to 1.
-//! R = 1 gives only the node itself with a_kk = 1.
+//! weight is a_kl = r_kl / Σ_{l ∈ N_R(k)} r_kl (Eq. 6, unlabelled), so every row of `weight`
+//! sums to 1. R = 1 gives only the node itself with a_kk = 1.
 
 use crate::error::{CharacterError, Result};
 use crate::geodesic::Adjacency;

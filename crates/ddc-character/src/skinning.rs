@@ -9,8 +9,8 @@
 //! - DQS: p' = normalise(Σ_b ±w_ib q_b) · p, where q_b's sign is flipped when
 //!   q_b.real · q_ref.real < 0 and q_ref is the point's **first** influence (antipodality fix).
 //!
-//! The blended per-point transform is the (R_sk, t_sk) of Eq. 3 (`eq:vi`), which the networks' inputs
-//! M_eg need for the posed graph nodes. Evaluation is parallel over points with rayon.
+//! The blended per-point transform is the (R_sk, t_sk) of Eq. 3 (`eq:vi`), which the networks'
+//! inputs M_eg need for the posed graph nodes. Evaluation is parallel over points with rayon.
 
 use crate::dualquat::DualQuat;
 use crate::error::{check_csr, check_len, CharacterError, Result};
@@ -313,7 +313,8 @@ pub fn skin_points(
     Ok(out)
 }
 
-/// The blended per-point transforms (R_sk, t_sk of Eq. 3, `eq:vi`) into `out: [N]` (no allocation).
+/// The blended per-point transforms (R_sk, t_sk of Eq. 3, `eq:vi`) into `out: [N]` (no
+/// allocation).
 pub fn skin_transforms_into(
     weights: &SkinWeights,
     pose: &SkinningPose,

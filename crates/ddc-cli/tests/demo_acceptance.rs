@@ -1,6 +1,7 @@
 //! The demo-preset acceptance of the geometry pipeline (issue: training the geometry), on
-//! the test motions the networks never saw. Takes minutes on 2 cores: run it with
-//! `cargo test --release -p ddc-cli --test demo_acceptance -- --ignored --nocapture`.
+//! the test motions the networks never saw, seed 1. Part of `cargo test --release` (CI); it
+//! takes minutes on 2 cores: `cargo test --release -p ddc-cli --test demo_acceptance --
+//! --nocapture` prints the figures.
 
 use serde_json::Value;
 use std::process::Command;
@@ -12,7 +13,6 @@ fn row<'a>(rows: &'a [Value], method: &str, split: &str) -> &'a Value {
 }
 
 #[test]
-#[ignore = "minutes: the demo preset end to end"]
 fn demo_preset_acceptance() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("demo");

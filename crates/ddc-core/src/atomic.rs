@@ -18,8 +18,30 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Writes `path` atomically from `fill`, which streams the content into a buffered writer
-/// over the temporary file. The target is replaced only when `fill` returns `Ok`.
+/// over the temporary file. The target is replaced only when `fill` returns `Ok`; the file is
+/// `fsync`ed before the rename, so it survives a power loss once this returns.
 pub fn write_atomic<F>(path: &Path, fill: F) -> Result<(), InputError>
+where
+    F: FnOnce(&mut dyn Write) -> std::io::Result<()>,
+{
+    write_with(path, fill, true)
+}
+
+/// Writes `bytes` to `path` atomically (the whole content already in memory), `fsync`ed.
+pub fn write_atomic_bytes(path: &Path, bytes: &[u8]) -> Result<(), InputError> {
+    write_with(path, |w| w.write_all(bytes), true)
+}
+
+/// Writes `bytes` to `path` atomically but without `fsync`: readers and a crash of this
+/// process still see the old file or the whole new one (temporary file + rename), but a power
+/// loss may leave an empty file. For bulk output that can be made again — the studio's capture
+/// images, the distance-transform cache — where one `fsync` per file dominated the run time
+/// (measured: the tiny capture's 8,833 files took 42 s with `fsync`, 14 s without).
+pub fn write_atomic_bytes_unsynced(path: &Path, bytes: &[u8]) -> Result<(), InputError> {
+    write_with(path, |w| w.write_all(bytes), false)
+}
+
+fn write_with<F>(path: &Path, fill: F, sync: bool) -> Result<(), InputError>
 where
     F: FnOnce(&mut dyn Write) -> std::io::Result<()>,
 {
@@ -28,7 +50,9 @@ where
         let mut w = BufWriter::new(file);
         fill(&mut w)?;
         let file = w.into_inner().map_err(|e| e.into_error())?;
-        file.sync_all()?;
+        if sync {
+            file.sync_all()?;
+        }
         drop(file);
         std::fs::rename(&tmp, path)
     })();
@@ -36,11 +60,6 @@ where
         let _ = std::fs::remove_file(&tmp);
         InputError::io(path, &e)
     })
-}
-
-/// Writes `bytes` to `path` atomically (the whole content already in memory).
-pub fn write_atomic_bytes(path: &Path, bytes: &[u8]) -> Result<(), InputError> {
-    write_atomic(path, |w| w.write_all(bytes))
 }
 
 /// The temporary path `dir/.<name>.<pid>.<n>.tmp` for the `n`-th attempt of this process.

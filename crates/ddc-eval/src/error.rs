@@ -25,6 +25,12 @@ pub enum EvalError {
     /// A metric rejected its images (sizes that disagree).
     #[error(transparent)]
     Render(#[from] ddc_render::RenderError),
+    /// The runtime rejected the trained networks or a frame.
+    #[error(transparent)]
+    Runtime(#[from] ddc_runtime::RuntimeError),
+    /// The capture is not what the evaluation can work with.
+    #[error("{0}")]
+    Invalid(String),
     /// The ground truth and the character disagree in their vertex count.
     #[error("ground truth has {truth} vertices, the character {predicted}")]
     VertexCount {

@@ -29,12 +29,11 @@ use ddc_render::metrics::{iou, mse, ssim};
 use ddc_render::{
     rasterize, shade, Albedo, Mask, RasterOptions, RgbImage, ShLighting, ShadeOptions, Surface,
 };
+use ddc_runtime::{GeometryRuntime, NetSource, RuntimeOptions};
 use ddc_train::capture::{Capture, LoadOptions, Split, View};
-use ddc_train::pipeline::{
-    delta_samples, frame_inputs, latest_checkpoint, latest_lighting, load_stage_delta,
-    load_stage_eg, motion_inputs, open_training_capture, point_rows,
-};
+use ddc_train::pipeline::{latest_lighting, open_training_capture, trained_weights};
 use ddc_train::run::RunDir;
+use std::cell::RefCell;
 use std::path::Path;
 
 /// Which geometry (and shading) is evaluated.
@@ -141,10 +140,13 @@ impl Sums {
     }
 }
 
-/// The trained parts of a run, as far as they exist.
+/// The trained parts of a run, as far as they exist: the shipped methods as the runtime
+/// evaluates them (plain weights, batch norm with its running statistics).
 struct Trained {
-    eg: Option<ddc_train::stages::StageEg>,
-    delta: Option<ddc_train::stages::StageDelta>,
+    /// EGNet alone (method `eg`).
+    eg: Option<RefCell<GeometryRuntime>>,
+    /// EGNet + DeltaNet (method `eg+delta`).
+    delta: Option<RefCell<GeometryRuntime>>,
     lighting: Option<Vec<[f32; 27]>>,
 }
 
@@ -152,32 +154,35 @@ struct Trained {
 pub fn evaluate(data: &Path, run: &RunDir, stride: usize) -> Result<Vec<EvalRow>, EvalError> {
     let stride = stride.max(1);
     let train = open_training_capture(data, run)?;
-    let has = |stage: &str| -> Result<bool, EvalError> {
-        Ok(latest_checkpoint(&run.checkpoint_dir(stage))?.is_some())
-    };
     let lighting = latest_lighting(run)?;
+    let weights = trained_weights(&train, run)?;
+    let character = match &weights {
+        Some(w) => w.character.clone(),
+        None => train.load_character(&ddc_character::load::LoadOptions::default())?,
+    };
+    let runtime = |deltanet: Option<&ddc_sagc::SagcnWeights>| -> Result<_, EvalError> {
+        let Some(w) = &weights else { return Ok(None) };
+        let rt = GeometryRuntime::new(
+            character.clone(),
+            NetSource::Weights(&w.egnet),
+            deltanet.map(NetSource::Weights),
+            RuntimeOptions::default(),
+        )?;
+        Ok(Some(RefCell::new(rt)))
+    };
     let trained = Trained {
-        eg: if has("eg")? {
-            Some(load_stage_eg(&train, run)?)
-        } else {
-            None
-        },
-        delta: match (&lighting, has("delta")? && has("eg")?) {
-            (Some(l), true) => Some(load_stage_delta(&train, run, l)?),
+        eg: runtime(None)?,
+        // DeltaNet is trained with the fitted lighting: without it there is no delta stage.
+        delta: match (
+            &lighting,
+            weights.as_ref().and_then(|w| w.deltanet.as_ref()),
+        ) {
+            (Some(_), Some(d)) => runtime(Some(d))?,
             _ => None,
         },
         lighting,
     };
-    // The stage owns the character it was trained on; load it only without a stage.
-    let loaded;
-    let character = match &trained.eg {
-        Some(stage) => stage.character(),
-        None => {
-            loaded = train.load_character(&ddc_character::load::LoadOptions::default())?;
-            &loaded
-        }
-    };
-    let inputs = motion_inputs(character)?;
+    let character = &character;
     let texture = character.texture.as_ref().map(float_texture);
     let mut rows = Vec::new();
     // Vertex errors of each motion split, filled by its first camera split.
@@ -210,7 +215,6 @@ pub fn evaluate(data: &Path, run: &RunDir, stride: usize) -> Result<Vec<EvalRow>
         let ctx = SplitContext {
             capture: &capture,
             character,
-            inputs: &inputs,
             trained: &trained,
             texture: texture.as_ref(),
             lights: &lights,
@@ -274,7 +278,6 @@ fn float_texture(t: &image::RgbImage) -> RgbImage {
 struct SplitContext<'a> {
     capture: &'a Capture,
     character: &'a Character,
-    inputs: &'a ddc_motion::MotionInputs,
     trained: &'a Trained,
     texture: Option<&'a RgbImage>,
     lights: &'a Option<Vec<ShLighting>>,
@@ -285,19 +288,28 @@ impl SplitContext<'_> {
     /// Adds frame `f` (every camera) to the sums, indexed as [`Method::ALL`].
     fn frame(&self, f: usize, sums: &mut [Sums; 4]) -> Result<(), EvalError> {
         let character = self.character;
-        let (sample, features) = frame_inputs(self.capture, self.inputs, character, f)?;
-        let skinned = character.pose(&sample.dofs, Skinning::Dqs)?;
-        let mut geometry: [Option<Vec<Vec3>>; 3] = [Some(skinned), None, None];
-        if let Some(eg) = &self.trained.eg {
-            let one = std::slice::from_ref(&sample);
-            geometry[1] = point_rows(eg.coarse_vertices(one)?)?.pop();
-            if let Some(delta) = &self.trained.delta {
-                let samples = delta_samples(eg, vec![sample.clone()], vec![features])?;
-                geometry[2] = point_rows(delta.fine_vertices(&samples)?)?.pop();
-            }
-        }
+        let r = self.capture.frames()[f];
+        let motion = &self.capture.motions()[r.motion].motion.frames;
+        let dofs = motion.get(r.row).ok_or_else(|| {
+            EvalError::Invalid(format!(
+                "frame {f}: motion row {} of {}",
+                r.row,
+                motion.len()
+            ))
+        })?;
+        let skinned = character.pose(dofs, Skinning::Dqs)?;
+        // The window of row `r.row` (first-frame padding), as training builds it.
+        let run = |rt: &Option<RefCell<GeometryRuntime>>| -> Result<_, EvalError> {
+            rt.as_ref()
+                .map(|rt| Ok(rt.borrow_mut().frame(motion, r.row)?.to_vec()))
+                .transpose()
+        };
+        let geometry: [Option<Vec<Vec3>>; 3] = [
+            Some(skinned),
+            run(&self.trained.eg)?,
+            run(&self.trained.delta)?,
+        ];
         if let Some(gt) = self.ground_truth {
-            let r = self.capture.frames()[f];
             let name = &self.capture.motions()[r.motion].name;
             if let Some(truth) = gt.positions(name, r.frame_id) {
                 for (m, verts) in geometry.iter().enumerate() {

@@ -5,7 +5,6 @@
 //! through [`ddc_core::atomic`]).
 #![warn(missing_docs)]
 
-pub mod atomic;
 pub mod bvh;
 pub mod capture;
 pub mod gltf_import;

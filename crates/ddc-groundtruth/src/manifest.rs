@@ -186,6 +186,6 @@ pub fn write_manifest(path: &Path, manifest: &GroundTruthManifest) -> Result<()>
         message,
     };
     let text = toml::to_string(manifest).map_err(|e| write(e.to_string()))?;
-    ddc_formats::atomic::write_atomic(path, |w| w.write_all(text.as_bytes()))
+    ddc_core::atomic::write_atomic(path, |w| w.write_all(text.as_bytes()))
         .map_err(|e| write(e.to_string()))
 }

@@ -114,7 +114,7 @@ pub fn read_mesh(path: &Path) -> Result<GroundTruthFile> {
 /// (temporary file, then rename): the bytes of [`encode`].
 pub fn write_mesh(path: &Path, frames: &[Vec<Vec3>], first: u32) -> Result<()> {
     let bytes = encode(frames, first);
-    ddc_formats::atomic::write_atomic(path, |w| w.write_all(&bytes)).map_err(|e| {
+    ddc_core::atomic::write_atomic(path, |w| w.write_all(&bytes)).map_err(|e| {
         GroundTruthError::Write {
             path: path.to_path_buf(),
             message: e.to_string(),

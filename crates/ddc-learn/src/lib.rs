@@ -1,7 +1,7 @@
 //! Everything that needs autodiff, on burn tensors:
 //!
-//! - [`model`]: the character of Eq. 1–3 on tensors, differentiable in the graph's rotations
-//!   and translations and the vertex displacements;
+//! - [`model`]: the character of Eq. 1–3 (`eq:character`, `eq:vnr`, `eq:vi`) on tensors,
+//!   differentiable in the graph's rotations and translations and the vertex displacements;
 //! - [`shading`]: differentiable shading (Eq. 10–12, `eq:renderingfunction`);
 //! - [`losses`]: the loss terms (silhouette, ARAP, lighting, chroma, photometric, Laplacian);
 //! - [`sagc`]: the SAGC layer as a burn module with its fused custom op;

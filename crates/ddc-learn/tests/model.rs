@@ -1,5 +1,5 @@
-//! The tensor character (Eq. 1–3) against `ddc_character` on plain f32, and its gradients
-//! against central differences.
+//! The tensor character (Eq. 1–3: `eq:character`, `eq:vnr`, `eq:vi`) against `ddc_character`
+//! on plain f32, and its gradients against central differences.
 //!
 //! Tolerances: positions max abs 1e-5 m (f32, a few dozen terms per vertex); gradients of
 //! the linear functional L = Σ c ⊙ v with random c: central differences in f32 with step

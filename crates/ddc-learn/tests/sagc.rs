@@ -1,6 +1,7 @@
-//! The burn SAGC layer (Eq. 4–5): the fused custom op ≡ the composed tensors, forward and all
-//! three gradients; pooled buffers; edge cases (N = 0, N = 1); bad inputs. The kernels
-//! themselves (naive loops, central differences, instruction sets) are tested in ddc-sagc.
+//! The burn SAGC layer (Eq. 5–6, unlabelled): the fused custom op ≡ the composed tensors,
+//! forward and all three gradients; pooled buffers; edge cases (N = 0, N = 1); bad inputs. The
+//! kernels themselves (naive loops, central differences, instruction sets) are tested in
+//! ddc-sagc.
 
 use std::sync::Arc;
 

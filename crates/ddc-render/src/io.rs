@@ -144,9 +144,3 @@ fn write_png(
         .map_err(|e| image_error(path, e))?;
     ddc_core::atomic::write_atomic_bytes(path, &encoded)
 }
-
-/// Writes `bytes` to `path` atomically: [`ddc_core::atomic::write_atomic_bytes`], kept under
-/// this name for existing callers (new code calls [`ddc_core::atomic`] directly).
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), InputError> {
-    ddc_core::atomic::write_atomic_bytes(path, bytes)
-}

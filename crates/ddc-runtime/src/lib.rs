@@ -5,7 +5,7 @@
 //! DOFs ─► motion window ─► M_eg [K, 6(F+1)], M_delta [N, 3(F+1)]   (ddc-motion, into buffers;
 //!                          each frame skinned once and re-used by the next F windows)
 //!       ─► EGNet, DeltaNet on plain f32 / bf16 / AMX tiles ─► A, T [K, 3], D [N, 3]   (ddc-sagc)
-//!       ─► Eq. 2 + Eq. 3 with DQS (ddc-character `pose_into`) ─► posed vertices [N]
+//!       ─► Eq. 2–3 (`eq:vnr`, `eq:vi`) with DQS (ddc-character `pose_into`) ─► posed vertices [N]
 //! ```
 //!
 //! with every buffer allocated once: [`GeometryRuntime::push`] allocates nothing. Offline,

@@ -1,13 +1,13 @@
 //! The runtime's posed vertices equal the burn modules' inference-mode forward followed by the
-//! burn model's Eq. 2–3 posing with the same DQS, on the same frames, within 1e-5 m: for one
-//! frame at a time (`push`, `frame`) and for a batch of 16 (`frames`).
+//! burn model's Eq. 2–3 (`eq:vnr`, `eq:vi`) posing with the same DQS, on the same frames, within
+//! 1e-5 m: for one frame at a time (`push`, `frame`) and for a batch of 16 (`frames`).
 //!
 //! The networks first run a few training-mode forwards on an autodiff device, so that batch
 //! norm's running statistics are no longer their initial values (with the initial zeros and
 //! ones, inference and training mode could not be told apart); DeltaNet gets batch norm here
 //! too, so that the dense block's is covered. The reference side is the burn modules after
 //! `Module::valid` (plain device, batch norm on running statistics) and
-//! `ddc_learn::model::TensorCharacter` (Eq. 2–3 on tensors) with
+//! `ddc_learn::model::TensorCharacter` (Eq. 2–3, `eq:vnr`, `eq:vi`, on tensors) with
 //! `PoseTransforms::from_dofs(…, Skinning::Dqs)`, the posing training uses.
 
 use burn::module::{Module, Param};

@@ -1,12 +1,13 @@
-//! The neighbourhood structure a SAGC layer convolves over (Eq. 4–5 of the paper): a CSR list
-//! of the R-ring neighbourhoods N_R(k) with their normalised weights a_kl, plus the transposed
-//! list the backward pass scatters through, precomputed once so that no atomics are needed.
+//! The neighbourhood structure a SAGC layer convolves over (Eq. 5–6 of the paper, unlabelled): a
+//! CSR list of the R-ring neighbourhoods N_R(k) with their normalised weights a_kl, plus the
+//! transposed list the backward pass scatters through, precomputed once so that no atomics are
+//! needed.
 
 use std::fmt;
 
 use crate::SagcError;
 
-/// CSR R-ring neighbourhoods with the normalised SAGC weights a_kl of Eq. 5.
+/// CSR R-ring neighbourhoods with the normalised SAGC weights a_kl of Eq. 6 (unlabelled).
 ///
 /// Row `k` lists `neighbors[offsets[k]..offsets[k + 1]]` (the nodes l ∈ N_R(k), including k
 /// itself) with the matching `weights` a_kl. `offsets` has N + 1 entries, starting at 0 and
@@ -37,7 +38,8 @@ impl SagcGraph {
         Ok(g)
     }
 
-    /// Builds the weights of Eq. 5 from inverse ring values: a_kl = r_kl / Σ_l r_kl per row.
+    /// Builds the weights of Eq. 6 (unlabelled) from inverse ring values: a_kl = r_kl / Σ_l r_kl
+    /// per row.
     ///
     /// `inverse_ring[j]` is r_kl for the entry `neighbors[j]` (the paper: R for l = k, R − 1
     /// for direct neighbours, and so on). A row whose values sum to zero is an error, because
@@ -136,7 +138,7 @@ impl SagcGraph {
 
 /// What a SAGC layer sums over: the sparse R-ring neighbourhoods, or the dense block.
 pub(crate) enum Mixing {
-    /// Eq. 4 over N_R(k), with the transposed CSR for the backward pass.
+    /// Eq. 5 (unlabelled) over N_R(k), with the transposed CSR for the backward pass.
     Sparse {
         graph: SagcGraph,
         /// Transposed rows: for source l, the targets k with l ∈ N_R(k).
@@ -172,7 +174,7 @@ impl fmt::Debug for SagcTopology {
 }
 
 impl SagcTopology {
-    /// The sparse operator of Eq. 4 over the given neighbourhoods.
+    /// The sparse operator of Eq. 5 (unlabelled) over the given neighbourhoods.
     pub fn sparse(graph: SagcGraph) -> Result<Self, SagcError> {
         graph.validate()?;
         let n = graph.num_nodes();

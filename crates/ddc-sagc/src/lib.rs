@@ -1,5 +1,5 @@
-//! Structure Aware Graph Convolution (SAGC, Sec. 3.3.2, Eq. 4–5 of the paper) on plain slices,
-//! without a tensor framework:
+//! Structure Aware Graph Convolution (SAGC, Sec. 3.3.2, Eq. 5–6 of the paper, both unlabelled)
+//! on plain slices, without a tensor framework:
 //!
 //! f'_k = b_k + Σ_{l ∈ N_R(k)} a_kl K_l f_l,   a_kl = r_kl / Σ_{l ∈ N_R(k)} r_kl,
 //!
@@ -11,7 +11,7 @@
 //!
 //! | module | contents |
 //! | --- | --- |
-//! | [`graph`] | [`SagcGraph`] (CSR R-ring neighbourhoods with the a_kl of Eq. 5), [`SagcTopology`] (sparse rings with the transposed CSR, or the dense block) |
+//! | [`graph`] | [`SagcGraph`] (CSR R-ring neighbourhoods with the a_kl of Eq. 6, unlabelled), [`SagcTopology`] (sparse rings with the transposed CSR, or the dense block) |
 //! | [`mesh`] | [`mesh::ring_graph`] (the R-ring graph of an adjacency), [`mesh::grid_adjacency`] (tests, benchmarks) |
 //! | [`isa`] | [`Isa`]: the one instruction-set dispatch (portable, AVX2, AVX-512, AMX) |
 //! | [`kernel`] | the training kernels: forward and backward, batch-major `x: [B, N, H]` |

@@ -1,8 +1,8 @@
 //! Mesh helpers: [`ring_graph`], the R-ring neighbourhoods of an adjacency with the weights of
-//! Eq. 5 (how every network's graph is built from the character's mesh or embedded graph, in
-//! training and in the runtime alike), and [`grid_adjacency`], a triangulated grid for tests and
-//! benchmarks (a 3-ring of its valence-6 interior has 37 entries per row, the sparsity of a body
-//! template).
+//! Eq. 6, unlabelled (how every network's graph is built from the character's mesh or embedded
+//! graph, in training and in the runtime alike), and [`grid_adjacency`], a triangulated grid for
+//! tests and benchmarks (a 3-ring of its valence-6 interior has 37 entries per row, the sparsity
+//! of a body template).
 
 use std::collections::VecDeque;
 
@@ -37,7 +37,8 @@ pub fn grid_adjacency(nx: usize, ny: usize) -> Vec<Vec<u32>> {
     adj
 }
 
-/// R-ring neighbourhoods of an adjacency by breadth-first search, with the weights of Eq. 5.
+/// R-ring neighbourhoods of an adjacency by breadth-first search, with the weights a_kl of
+/// Eq. 6 (unlabelled).
 ///
 /// The inverse ring value used here is r_kl = R + 1 − ring(k, l) (R + 1 on the node itself, 1
 /// on the outermost ring), so that all R rings contribute; rows are sorted by node id.

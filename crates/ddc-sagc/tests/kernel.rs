@@ -1,5 +1,5 @@
-//! The training kernels (Eq. 4–5) against the naive loops, central differences, and each other
-//! across instruction sets; edge cases (N = 0, the dense block at scale); bad inputs.
+//! The training kernels (Eq. 5–6, unlabelled) against the naive loops, central differences, and
+//! each other across instruction sets; edge cases (N = 0, the dense block at scale); bad inputs.
 
 mod common;
 
@@ -14,7 +14,7 @@ fn small_topology() -> SagcTopology {
     SagcTopology::sparse(g).expect("topology")
 }
 
-/// Eq. 4 by definition, straight loops: y[b,k] = bias_k + Σ a_kl K_l x[b,l].
+/// Eq. 5 (unlabelled) by definition, straight loops: y[b,k] = bias_k + Σ a_kl K_l x[b,l].
 fn naive(topo: &SagcTopology, d: &SagcDims, x: &[f32], w: &[f32], bias: &[f32]) -> Vec<f32> {
     let (n, fi, fo) = (d.nodes, d.fin, d.fout);
     let mut y = vec![0f32; d.batch * n * fo];

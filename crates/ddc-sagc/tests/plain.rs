@@ -59,7 +59,7 @@ fn inputs(n: usize, batch: usize, h: usize, seed: u64) -> Vec<f32> {
         .collect()
 }
 
-/// Eq. 4 in f64: `x: [N, H]` → `[N, H']` over `graph` (or the dense block).
+/// Eq. 5 (unlabelled) in f64: `x: [N, H]` → `[N, H']` over `graph` (or the dense block).
 fn sagc(layer: &LayerWeights, graph: Option<&SagcGraph>, n: usize, x: &[f64]) -> Vec<f64> {
     let (fi, fo) = (layer.fin, layer.fout);
     let h: Vec<f64> = (0..n)

@@ -46,9 +46,10 @@ pub(crate) fn mkdir(p: &Path) -> Result<()> {
     std::fs::create_dir_all(p).map_err(|e| StudioError::io(p, e))
 }
 
-/// Writes `bytes` to `path` atomically (temporary file, `fsync`, rename).
+/// Writes `bytes` to `path` atomically (temporary file, rename; no `fsync`: a capture can be
+/// synthesised again, see [`ddc_core::atomic::write_atomic_bytes_unsynced`]).
 pub(crate) fn write_bytes(path: &Path, bytes: &[u8]) -> Result<()> {
-    Ok(ddc_core::atomic::write_atomic_bytes(path, bytes)?)
+    Ok(ddc_core::atomic::write_atomic_bytes_unsynced(path, bytes)?)
 }
 
 /// Encodes 8-bit pixels `raw` (`w × h`, `color` layout) as PNG; the encoder is deterministic.

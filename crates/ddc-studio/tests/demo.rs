@@ -1,10 +1,9 @@
-//! The demo preset end to end (minutes in debug, ~20 s in release): `cargo test --release -p
-//! ddc-studio --test demo -- --ignored --nocapture`.
+//! The demo preset end to end (minutes in debug, ~20 s in release; part of `cargo test
+//! --release`): `cargo test --release -p ddc-studio --test demo -- --nocapture` prints the sizes.
 
 use ddc_studio::*;
 
 #[test]
-#[ignore]
 fn demo_synth_time_sizes_and_deviation() {
     let dir = tempfile::tempdir().unwrap();
     let cpu0 = cpu_seconds();

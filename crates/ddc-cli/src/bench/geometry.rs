@@ -74,7 +74,7 @@ pub struct StageMs {
     pub egnet: f64,
     /// DeltaNet.
     pub deltanet: f64,
-    /// Eq. 2 + 3.
+    /// Eq. 2 + 3 (`eq:vnr`, `eq:vi`).
     pub pose: f64,
 }
 

@@ -1,4 +1,10 @@
-//! `ddc pose CHARACTER --motion FILE --frame N [--skinning dqs|lbs] --out FILE.ply|.obj`
+//! `ddc pose CHARACTER --motion FILE --frame N [--skinning dqs|lbs] --out FILE.ply|.obj`: the
+//! skinned template (no learned deformation).
+//!
+//! `ddc pose --run RUN [--data DIR] --motion FILE --frame N --out FILE.ply|.obj`: the trained
+//! character — EGNet and, when the run has a `delta` checkpoint, DeltaNet from the run's newest
+//! checkpoints, evaluated by the runtime on the motion window of frame N (first-frame
+//! padding), then Eq. 2–3 with DQS.
 
 use super::motion_arg::{extension, frame_dofs, read_motion};
 use anyhow::{bail, Result};
@@ -6,19 +12,31 @@ use ddc_character::graph::GraphParams;
 use ddc_character::load::LoadOptions;
 use ddc_character::skinning::Skinning;
 use ddc_character::Character;
+use ddc_core::{Mesh, Motion};
 use ddc_formats::{obj, ply};
-use std::path::PathBuf;
+use ddc_runtime::{GeometryRuntime, NetSource, RuntimeOptions};
+use ddc_train::pipeline::{open_training_capture, trained_weights};
+use ddc_train::run::RunDir;
+use std::path::{Path, PathBuf};
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// A `.character` (Skeletool) or `.glb`/`.gltf` file.
-    character: PathBuf,
+    /// A `.character` (Skeletool) or `.glb`/`.gltf` file (skinning only; or give `--run`).
+    #[arg(required_unless_present = "run", conflicts_with = "run")]
+    character: Option<PathBuf>,
+    /// A run folder written by `ddc train`: pose the trained character instead.
+    #[arg(long)]
+    run: Option<PathBuf>,
+    /// The run's capture folder (default: the one the run was trained on).
+    #[arg(long, requires = "run")]
+    data: Option<PathBuf>,
     /// `FILE.motion`, `FILE.bvh`, or `FILE.glb[#CLIP]` (a clip by name or index).
     #[arg(long)]
     motion: String,
     /// Frame index (0-based, in file order).
     #[arg(long, default_value_t = 0)]
     frame: usize,
+    /// Skinning of the template (without `--run`; a trained character uses DQS, as trained).
     #[arg(long, value_enum, default_value_t = SkinningArg::Dqs)]
     skinning: SkinningArg,
     /// Metres per BVH unit (0.01 for centimetres).
@@ -40,26 +58,12 @@ pub fn run(args: &Args) -> Result<()> {
     if out_ext != "ply" && out_ext != "obj" {
         bail!("{}: --out must end in .ply or .obj", args.out.display());
     }
-    // Posing needs no embedded graph: build the smallest one to keep loading fast.
-    let options = LoadOptions {
-        graph_obj: None,
-        graph_params: Some(GraphParams {
-            target_nodes: 1,
-            ..GraphParams::default()
-        }),
-    };
-    let character = Character::load_with(&args.character, &options)?;
     let motion = read_motion(&args.motion, args.bvh_scale)?;
-    let dofs = frame_dofs(&character, &motion, args.frame)?;
-    let method = match args.skinning {
-        SkinningArg::Dqs => Skinning::Dqs,
-        SkinningArg::Lbs => Skinning::Lbs,
+    let mesh = match (&args.run, &args.character) {
+        (Some(run), _) => trained_pose(run, args.data.as_deref(), &motion, args.frame)?,
+        (None, Some(path)) => skinned_pose(path, &motion, args.frame, args.skinning)?,
+        (None, None) => bail!("give a CHARACTER or --run"),
     };
-    let mut mesh = character.mesh.clone();
-    mesh.positions = character.pose(&dofs, method)?;
-    if !mesh.normals.is_empty() {
-        mesh.normals = mesh.vertex_normals(&mesh.positions);
-    }
     if out_ext == "ply" {
         ply::write_ply(&args.out, &mesh, ply::PlyEncoding::BinaryLittleEndian)?;
     } else {
@@ -73,4 +77,72 @@ pub fn run(args: &Args) -> Result<()> {
         motion.frame_count()
     );
     Ok(())
+}
+
+fn skinned_pose(path: &Path, motion: &Motion, frame: usize, skinning: SkinningArg) -> Result<Mesh> {
+    // Posing needs no embedded graph: build the smallest one to keep loading fast.
+    let options = LoadOptions {
+        graph_obj: None,
+        graph_params: Some(GraphParams {
+            target_nodes: 1,
+            ..GraphParams::default()
+        }),
+    };
+    let character = Character::load_with(path, &options)?;
+    let dofs = frame_dofs(&character, motion, frame)?;
+    let method = match skinning {
+        SkinningArg::Dqs => Skinning::Dqs,
+        SkinningArg::Lbs => Skinning::Lbs,
+    };
+    let mut mesh = character.mesh.clone();
+    mesh.positions = character.pose(&dofs, method)?;
+    if !mesh.normals.is_empty() {
+        mesh.normals = mesh.vertex_normals(&mesh.positions);
+    }
+    Ok(mesh)
+}
+
+/// The trained character of `run` at `frame` of `motion`, through the runtime.
+fn trained_pose(run: &Path, data: Option<&Path>, motion: &Motion, frame: usize) -> Result<Mesh> {
+    let run = RunDir::open(run)?;
+    let data = match data {
+        Some(d) => d.to_path_buf(),
+        None if !run.config().data.capture.is_empty() => PathBuf::from(&run.config().data.capture),
+        None => bail!(
+            "{}: the run does not name its capture: give --data",
+            run.root().display()
+        ),
+    };
+    let capture = open_training_capture(&data, &run)?;
+    let Some(weights) = trained_weights(&capture, &run)? else {
+        bail!(
+            "{}: no eg checkpoint (train stage eg first)",
+            run.root().display()
+        );
+    };
+    let options = RuntimeOptions::default();
+    let first = frame.saturating_sub(options.frames_before);
+    let window = (first..=frame)
+        .map(|f| frame_dofs(&weights.character, motion, f))
+        .collect::<Result<Vec<_>>>()?;
+    let mut runtime = GeometryRuntime::new(
+        weights.character.clone(),
+        NetSource::Weights(&weights.egnet),
+        weights.deltanet.as_ref().map(NetSource::Weights),
+        options,
+    )?;
+    let mut mesh = weights.character.mesh.clone();
+    mesh.positions = runtime.frame(&window, window.len() - 1)?.to_vec();
+    if !mesh.normals.is_empty() {
+        mesh.normals = mesh.vertex_normals(&mesh.positions);
+    }
+    eprintln!(
+        "trained character: EGNet{}",
+        if weights.deltanet.is_some() {
+            " + DeltaNet"
+        } else {
+            " (no delta checkpoint)"
+        }
+    );
+    Ok(mesh)
 }

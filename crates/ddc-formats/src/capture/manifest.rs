@@ -162,6 +162,6 @@ pub fn write_manifest(path: &Path, manifest: &CaptureManifest) -> Result<()> {
     let text = manifest
         .to_toml_string()
         .map_err(|e| CaptureLayoutError::manifest(path, e.to_string()))?;
-    crate::atomic::write_atomic(path, |w| w.write_all(text.as_bytes()))?;
+    ddc_core::atomic::write_atomic(path, |w| w.write_all(text.as_bytes()))?;
     Ok(())
 }

@@ -1,4 +1,5 @@
-//! Dense rendering losses: lighting (Eq. 13), chroma (Eq. 16), photometric (Eq. 18).
+//! Dense rendering losses: lighting (Eq. 13, `eq:losslight`), chroma (Eq. 16, unlabelled),
+//! photometric (Eq. 18, `eq:lossTexture`).
 //!
 //! All take colour rows `[M, 3]`: either the full image stack of
 //! [`crate::shading::Shaded::to_images`] (`M = V · H · W`, the paper's sums over all pixels
@@ -30,23 +31,25 @@ fn uv_matrix_t(device: &Device) -> Tensor<2> {
     Tensor::from_data(TensorData::new(t, [3, 2]), device)
 }
 
-/// Lighting loss (Eq. 13, `eq:losslight`): `Σ_u ‖Φ_u − I_u‖²` over rows `[M, 3]`; a scalar `[1]`.
+/// Lighting loss (Eq. 13, `eq:losslight`): `Σ_u ‖Φ_u − I_u‖²` over rows `[M, 3]`; a scalar
+/// `[1]`.
 pub fn lighting_loss(rendered: Tensor<2>, target: Tensor<2>) -> Result<Tensor<1>, LossError> {
     check_rows("lighting target", &rendered, &target)?;
     Ok((rendered - target).square().sum())
 }
 
-/// Chroma loss (Eq. 16, Sec. 3.5.2): `Σ_u ‖g(Φ_u) − g(I_u)‖²` with `g` = [`rgb_to_uv`], which makes the
-/// loss insensitive to shading that only changes brightness (self-shadows the renderer does not
-/// model). Rows `[M, 3]`; a scalar `[1]`.
+/// Chroma loss (Eq. 16, unlabelled, Sec. 3.5.2): `Σ_u ‖g(Φ_u) − g(I_u)‖²` with
+/// `g` = [`rgb_to_uv`], which makes the loss insensitive to shading that only changes brightness
+/// (self-shadows the renderer does not model). Rows `[M, 3]`; a scalar `[1]`.
 pub fn chroma_loss(rendered: Tensor<2>, target: Tensor<2>) -> Result<Tensor<1>, LossError> {
     check_rows("chroma target", &rendered, &target)?;
     // g is linear, so g(Φ) − g(I) = g(Φ − I): one matmul instead of two.
     Ok(rgb_to_uv(rendered - target).square().sum())
 }
 
-/// Photometric loss (Eq. 18, `eq:lossTexture`): `Σ_u |F̂_u (Φ_u − I_u)|`, the L1 norm over channels, with the
-/// eroded foreground mask `mask: [M, 1]` in {0, 1} (see [`erode_mask`]). A scalar `[1]`.
+/// Photometric loss (Eq. 18, `eq:lossTexture`): `Σ_u |F̂_u (Φ_u − I_u)|`, the L1 norm over
+/// channels, with the eroded foreground mask `mask: [M, 1]` in {0, 1} (see [`erode_mask`]). A
+/// scalar `[1]`.
 pub fn photometric_loss(
     rendered: Tensor<2>,
     target: Tensor<2>,

@@ -2,7 +2,7 @@
 //!
 //! * [`silhouette_loss`]: both directions of the silhouette loss (Eq. 8, `eq:lossSil`);
 //! * [`Arap`]: as-rigid-as-possible on the embedded graph (Eq. 9, `eq:lossARAP`);
-//! * [`lighting_loss`] (Eq. 13, `eq:losslight`), [`chroma_loss`] (Eq. 16),
+//! * [`lighting_loss`] (Eq. 13, `eq:losslight`), [`chroma_loss`] (Eq. 16, unlabelled),
 //!   [`photometric_loss`] (Eq. 18, `eq:lossTexture`) on rendered colours;
 //! * [`Laplacian`] (Eq. 17, `eq:lossLaplace`).
 //!

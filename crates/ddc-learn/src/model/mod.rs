@@ -1,17 +1,20 @@
-//! The character of Eq. 1–3 on burn tensors, differentiable with respect to the embedded
-//! graph's Euler angles A, its translations T and the vertex displacements D.
+//! The character of Eq. 1–3 (`eq:character`, `eq:vnr`, `eq:vi`) on burn tensors,
+//! differentiable with respect to the embedded graph's Euler angles A, its translations T and
+//! the vertex displacements D.
 //!
-//! * Eq. 2 (canonical pose): `y_i = d_i + Σ_k w_ik (R(a_k)(v̂_i − g_k) + g_k + t_k)`;
-//! * Eq. 3 (posing): `v_i = R_sk,i y_i + t_sk,i + z`, with the per-vertex skinning transforms
-//!   blended in plain f32 by `ddc_character` (the pose is input data, not learned; see
-//!   [`PoseTransforms`]).
+//! * Eq. 2 (`eq:vnr`, canonical pose):
+//!   `y_i = d_i + Σ_k w_ik (R(a_k)(v̂_i − g_k) + g_k + t_k)`;
+//! * Eq. 3 (`eq:vi`, posing): `v_i = R_sk,i y_i + t_sk,i + z`, with the per-vertex skinning
+//!   transforms blended in plain f32 by `ddc_character` (the pose is input data, not learned;
+//!   see [`PoseTransforms`]).
 //!
 //! The sparse weights w_ik (CSR in [`ddc_character::VertexWeights`]) are laid out padded:
 //! every vertex gets `M` slots, `M` the largest number of nodes any vertex has; unused slots
 //! point at node 0 with weight 0. With the embedded graph's few nodes per vertex (typically
-//! 4–8, nearly uniform) the padding costs little, and the whole of Eq. 2 becomes one `select`
-//! of node rows, a broadcast product and a `sum_dim` — no scatter in the forward pass. The
-//! constant parts (`v̂_i − g_k` per slot, `Σ_k w_ik g_k` per vertex) are folded once here.
+//! 4–8, nearly uniform) the padding costs little, and the whole of Eq. 2 (`eq:vnr`) becomes
+//! one `select` of node rows, a broadcast product and a `sum_dim` — no scatter in the forward
+//! pass. The constant parts (`v̂_i − g_k` per slot, `Σ_k w_ik g_k` per vertex) are folded once
+//! here.
 //!
 //! [`TensorCharacter::forward`] equals `ddc_character::Character::pose_deformed` (tested
 //! to 1e-5) and its gradients match central differences (tests/model.rs).
@@ -59,7 +62,7 @@ pub(crate) fn check_dims<const D: usize>(
     }
 }
 
-/// The deformation constants of one character on a device (Eq. 2), see the module docs.
+/// The deformation constants of one character on a device (Eq. 2, `eq:vnr`), see the module docs.
 #[derive(Debug, Clone)]
 pub struct TensorCharacter {
     n: usize,
@@ -137,9 +140,9 @@ impl TensorCharacter {
         self.m
     }
 
-    /// Eq. 2: the deformed canonical vertices y `[B, N, 3]` from Euler angles `a: [B, K, 3]`
-    /// (R = Rz·Ry·Rx, [`euler_matrices`]), node translations `t: [B, K, 3]` and optional
-    /// displacements `d: [B, N, 3]` (`None` = 0).
+    /// Eq. 2 (`eq:vnr`): the deformed canonical vertices y `[B, N, 3]` from Euler angles
+    /// `a: [B, K, 3]` (R = Rz·Ry·Rx, [`euler_matrices`]), node translations `t: [B, K, 3]` and
+    /// optional displacements `d: [B, N, 3]` (`None` = 0).
     pub fn deform(
         &self,
         a: Tensor<3>,
@@ -171,8 +174,8 @@ impl TensorCharacter {
         })
     }
 
-    /// Eq. 3: poses canonical vertices `y: [B, N, 3]` with per-vertex skinning transforms
-    /// (rotation `[B, N, 3, 3]`, translation `[B, N, 3]` including z): `[B, N, 3]`.
+    /// Eq. 3 (`eq:vi`): poses canonical vertices `y: [B, N, 3]` with per-vertex skinning
+    /// transforms (rotation `[B, N, 3, 3]`, translation `[B, N, 3]` including z): `[B, N, 3]`.
     pub fn pose(&self, y: Tensor<3>, pose: &PoseTransforms) -> Result<Tensor<3>, ModelError> {
         let [b, n, _] = y.dims();
         check_dims("canonical vertices y", [b, self.n, 3], y.dims())?;
@@ -184,7 +187,8 @@ impl TensorCharacter {
         Ok(rotated + pose.translation.clone())
     }
 
-    /// Eq. 1: the deformed and posed vertices v `[B, N, 3]` (Eq. 2, then Eq. 3).
+    /// Eq. 1 (`eq:character`): the deformed and posed vertices v `[B, N, 3]` (Eq. 2, `eq:vnr`,
+    /// then Eq. 3, `eq:vi`).
     pub fn forward(
         &self,
         a: Tensor<3>,

@@ -1,4 +1,4 @@
-//! The per-vertex skinning transforms of Eq. 3 as constant tensors.
+//! The per-vertex skinning transforms of Eq. 3 (`eq:vi`) as constant tensors.
 
 use super::ModelError;
 use burn::tensor::{Device, Tensor, TensorData};

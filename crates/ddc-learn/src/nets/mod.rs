@@ -201,7 +201,8 @@ pub struct Sagcn {
 }
 
 impl Sagcn {
-    /// A freshly initialised network over the R-ring graph `graph` (Eq. 5 weights given).
+    /// A freshly initialised network over the R-ring graph `graph` (its weights a_kl of
+    /// Eq. 6, unlabelled, given).
     pub fn new(config: &SagcnConfig, graph: SagcGraph, device: &Device) -> Result<Self, NetError> {
         config.validate()?;
         let n = graph.num_nodes();

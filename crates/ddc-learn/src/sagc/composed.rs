@@ -1,5 +1,6 @@
-//! SAGC (Eq. 4) composed from burn tensor operations: runs on every backend, differentiates
-//! through burn's own autodiff, and is the reference the fast kernel is tested against.
+//! SAGC (Eq. 5, unlabelled) composed from burn tensor operations: runs on every backend,
+//! differentiates through burn's own autodiff, and is the reference the fast kernel is tested
+//! against.
 //!
 //! The layout follows the fastest composed variant measured for burn 0.22: the per-node
 //! product K_l f_l as one batched matmul over nodes, neighbour rows gathered with `select`
@@ -10,7 +11,7 @@ use burn::tensor::{Int, Tensor, TensorData};
 
 use ddc_sagc::SagcTopology;
 
-/// Eq. 4 on tensors. `x: [B, N, H]`, `w: [N, H, H']`, `bias: [N, H']` → `[B, N, H']`.
+/// Eq. 5 (unlabelled) on tensors. `x: [B, N, H]`, `w: [N, H, H']`, `bias: [N, H']` → `[B, N, H']`.
 ///
 /// Shapes are the caller's responsibility ([`super::Sagc::forward`] checks them).
 pub fn sagc_composed(

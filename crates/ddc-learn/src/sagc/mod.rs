@@ -1,4 +1,5 @@
-//! Structure Aware Graph Convolution (SAGC), Sec. 3.3.2, Eq. 4–5 of the paper:
+//! Structure Aware Graph Convolution (SAGC), Sec. 3.3.2, Eq. 5–6 of the paper
+//! (both unlabelled):
 //!
 //! f'_k = b_k + Σ_{l ∈ N_R(k)} a_kl K_l f_l,   a_kl = r_kl / Σ_{l ∈ N_R(k)} r_kl,
 //!
@@ -58,8 +59,8 @@ impl SagcConfig {
     }
 }
 
-/// One SAGC layer (Eq. 4). Parameters: `kernels: [N, H, H']` (row l is K_lᵀ) and
-/// `bias: [N, H']`.
+/// One SAGC layer (Eq. 5, unlabelled). Parameters: `kernels: [N, H, H']` (row l is K_lᵀ)
+/// and `bias: [N, H']`.
 ///
 /// Initialisation: each K_l is Glorot-uniform with fan-in H and fan-out H' (bound
 /// gain·√(6/(H+H'))), independently per node; for the dense block the bound is further divided
@@ -118,7 +119,7 @@ impl Sagc {
             && kernel_applies(x, &self.kernels.val(), &self.bias.val())
     }
 
-    /// Applies Eq. 4: `x: [B, N, H]` → `[B, N, H']`.
+    /// Applies Eq. 5 (unlabelled): `x: [B, N, H]` → `[B, N, H']`.
     pub fn forward(&self, x: Tensor<3>) -> Result<Tensor<3>, SagcError> {
         let [_, n, fi] = x.dims();
         let [kn, kfi, _] = self.kernels.dims();

@@ -29,7 +29,7 @@ use burn::tensor::{Bytes, DType, Shape, TensorData};
 use ddc_sagc::kernel::{self, SagcDims, SagcGradsMut};
 use ddc_sagc::SagcTopology;
 
-/// Backend extension carrying the fused SAGC forward (Eq. 4).
+/// Backend extension carrying the fused SAGC forward (Eq. 5, unlabelled).
 #[backend_extension(Flex, Autodiff)]
 pub trait SagcBackend: Backend {
     /// `x: [B, N, H]`, `kernels: [N, H, H']`, `bias: [N, H']` → `[B, N, H']`.

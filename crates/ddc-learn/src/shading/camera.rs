@@ -93,7 +93,8 @@ impl ViewCameras {
     }
 
     /// Projects `verts: [B, N, 3]` (world metres) into every view: `[V, N, 3]` holding
-    /// `(u, v, z)`, pixel coordinates and camera depth in metres (π_c of Eq. 8).
+    /// `(u, v, z)`, pixel coordinates and camera depth in metres (π_c of Eq. 8,
+    /// `eq:lossSil`).
     ///
     /// Points at or behind the camera plane (`z ≤ 0`) give unbounded coordinates; the callers
     /// only project vertices the rasterizer saw in front of the camera.

@@ -26,10 +26,10 @@ fn corners(table: Tensor<2>, rows: burn::tensor::Tensor<1, burn::tensor::Int>) -
 /// `λ_0 = E(b, c, p) / E(a, b, c)` and cyclically, with `E(q, r, s) = (r − q) × (s − q)`.
 /// Perspective correction divides by the corner depths and renormalises,
 /// `b_i = (λ_i / z_i) / Σ_j λ_j / z_j`, the barycentric of the 3-D surface point seen through
-/// the pixel (the `t_{c,u}` of Eq. 11). The area `E(a, b, c)` cancels in that ratio, so only
-/// the three sub-triangle edge functions are computed. Everything after the (constant)
-/// triangle choice is differentiable in the vertex positions. `projected` must have the
-/// `V` views and `N` vertices `pixels` was built for ([`super::shade`] checks this).
+/// the pixel (the `t_{c,u}` of Eq. 11, unlabelled). The area `E(a, b, c)` cancels in that
+/// ratio, so only the three sub-triangle edge functions are computed. Everything after the
+/// (constant) triangle choice is differentiable in the vertex positions. `projected` must have
+/// the `V` views and `N` vertices `pixels` was built for ([`super::shade`] checks this).
 pub fn barycentrics(projected: Tensor<3>, pixels: &PixelSet) -> Tensor<2> {
     let [v, n, _] = projected.dims();
     let c = corners(projected.reshape([v * n, 3]), pixels.corner_proj());
@@ -85,7 +85,7 @@ pub fn vertex_normals(verts: Tensor<3>, faces: &[[u32; 3]], device: &Device) -> 
 }
 
 /// Unit normals at the covered pixels, `normalize(Σ_i b_i n_i)`: `[P, 3]` from vertex normals
-/// `[B, N, 3]` and `bary: [P, 3]` (the `n_{c,u}` of Eq. 12, in world coordinates).
+/// `[B, N, 3]` and `bary: [P, 3]` (the `n_{c,u}` of Eq. 12, unlabelled, in world coordinates).
 pub fn interpolate_normals(normals: Tensor<3>, bary: Tensor<2>, pixels: &PixelSet) -> Tensor<2> {
     let [b, n, _] = normals.dims();
     let [p, _] = bary.dims();

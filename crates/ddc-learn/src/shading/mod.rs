@@ -1,5 +1,6 @@
-//! Differentiable shading on burn tensors (paper Sec. 3.4, Eq. 10–12: `eq:renderingfunction`, the albedo and the SH
-//! irradiance; equation numbers count the numbered equations of the paper's source).
+//! Differentiable shading on burn tensors (paper Sec. 3.4, Eq. 10–12: `eq:renderingfunction`,
+//! then the albedo and the SH irradiance, both unlabelled; equation numbers count the numbered
+//! equations of the paper's source).
 //!
 //! Visibility is a constant of each gradient step (the paper fixes it per step): a framework-free
 //! rasterizer decides which triangle covers which pixel, [`PixelSet`] records that as constant
@@ -10,9 +11,10 @@
 //! 2. [`barycentrics`]: the three projected corners of each covered pixel, screen-space edge
 //!    functions and perspective correction;
 //! 3. [`interpolate_uv`], [`vertex_normals`], [`interpolate_normals`];
-//! 4. [`sample_bilinear`] of the texture (the albedo `a` of Eq. 11);
-//! 5. [`sh_irradiance`] with 9 real SH coefficients per channel and camera (Eq. 12);
-//! 6. [`shade`]: the pixel colour `Φ = a · i` (Eq. 10), and [`Shaded::to_images`].
+//! 4. [`sample_bilinear`] of the texture (the albedo `a` of Eq. 11, unlabelled);
+//! 5. [`sh_irradiance`] with 9 real SH coefficients per channel and camera (Eq. 12, unlabelled);
+//! 6. [`shade`]: the pixel colour `Φ = a · i` (Eq. 10, `eq:renderingfunction`), and
+//!    [`Shaded::to_images`].
 //!
 //! Conventions: OpenCV pinhole cameras (x right, y down, z forward), pixel centres at
 //! integer + 0.5 (see [`ddc_core::Camera`]); uv (0,0) is the bottom-left corner of a texture
@@ -109,7 +111,8 @@ pub struct ShadeInputs<'a> {
     pub pixels: &'a PixelSet,
     /// Albedo texture(s); a view `v` reads texture `pixels.texture_of_view[v]`.
     pub texture: &'a Texture,
-    /// SH lighting per view, `[V, 27]`: coefficient `j` of channel `c` at `3 j + c` (Eq. 12).
+    /// SH lighting per view, `[V, 27]`: coefficient `j` of channel `c` at `3 j + c` (Eq. 12,
+    /// unlabelled).
     pub lighting: Tensor<2>,
 }
 
@@ -124,21 +127,22 @@ pub struct Shaded {
     pub normal: Tensor<2>,
     /// Albedo `a_{c,u}` sampled from the texture: `[P, 3]`.
     pub albedo: Tensor<2>,
-    /// Irradiance `i_{c,u}` (Eq. 12): `[P, 3]`.
+    /// Irradiance `i_{c,u}` (Eq. 12, unlabelled): `[P, 3]`.
     pub irradiance: Tensor<2>,
-    /// Colour `Φ_{c,u} = a · i` (Eq. 10): `[P, 3]`.
+    /// Colour `Φ_{c,u} = a · i` (Eq. 10, `eq:renderingfunction`): `[P, 3]`.
     pub color: Tensor<2>,
 }
 
 impl Shaded {
     /// Scatters the colours into full images, background 0 (the visibility indicator `v` of
-    /// Eq. 11): `[V · H · W, 3]`, row `(v · H + y) · W + x`.
+    /// Eq. 11, unlabelled): `[V · H · W, 3]`, row `(v · H + y) · W + x`.
     pub fn to_images(&self, pixels: &PixelSet) -> Tensor<2> {
         pixels.scatter(self.color.clone())
     }
 }
 
-/// The differentiable renderer Φ (Eq. 10–12) at the covered pixels of every view.
+/// The differentiable renderer Φ (Eq. 10–12: `eq:renderingfunction` and two unlabelled) at the
+/// covered pixels of every view.
 ///
 /// Gradients flow to `verts` (through the projected corners, the barycentrics and the normals),
 /// to the texture and to `lighting`.

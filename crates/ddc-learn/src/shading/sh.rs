@@ -1,18 +1,9 @@
-//! Second-order real spherical harmonics lighting (Eq. 12).
+//! Second-order real spherical harmonics lighting (Eq. 12, unlabelled).
 
 use super::{const_f32, PixelSet};
 use burn::tensor::{Device, Tensor};
 
-/// `Y_0^0 = 1 / (2 √π)`.
-pub const SH_C0: f32 = 0.282_094_8;
-/// Band 1: `Y_1^{-1} = C1 y`, `Y_1^0 = C1 z`, `Y_1^1 = C1 x`, `C1 = √(3 / 4π)`.
-pub const SH_C1: f32 = 0.488_602_5;
-/// Band 2 products: `Y_2^{-2} = C2 x y`, `Y_2^{-1} = C2 y z`, `Y_2^1 = C2 x z`, `C2 = √(15 / 4π)`.
-pub const SH_C2: f32 = 1.092_548_4;
-/// `Y_2^0 = C3 (3 z² − 1)`, `C3 = √(5 / 16π)`.
-pub const SH_C3: f32 = 0.315_391_57;
-/// `Y_2^2 = C4 (x² − y²)`, `C4 = √(15 / 16π)`.
-pub const SH_C4: f32 = 0.546_274_2;
+pub use ddc_render::sh::{SH_C0, SH_C1, SH_C2, SH_C3, SH_C4};
 
 /// Quadratic features of unit normals `n: [P, 3]`: `[P, 13]` =
 /// `(1, x, y, z, n_a n_b for a, b in x, y, z)` (the outer product row-major). Every SH basis
@@ -25,20 +16,10 @@ fn features(n: Tensor<2>) -> Tensor<2> {
 
 /// The constant `[13, 9]` matrix taking [`features`] to the SH basis.
 fn basis_matrix(device: &Device) -> Tensor<2> {
-    let mut m = vec![0.0f32; 13 * 9];
-    let mut set = |f: usize, j: usize, v: f32| m[f * 9 + j] += v;
-    let nn = |a: usize, b: usize| 4 + 3 * a + b; // feature index of n_a n_b
-    set(0, 0, SH_C0);
-    set(2, 1, SH_C1);
-    set(3, 2, SH_C1);
-    set(1, 3, SH_C1);
-    set(nn(0, 1), 4, SH_C2);
-    set(nn(1, 2), 5, SH_C2);
-    set(nn(2, 2), 6, 3.0 * SH_C3);
-    set(0, 6, -SH_C3);
-    set(nn(0, 2), 7, SH_C2);
-    set(nn(0, 0), 8, SH_C4);
-    set(nn(1, 1), 8, -SH_C4);
+    // The one table of SH constants: ddc-render's.
+    let m = ddc_render::sh::SH_QUADRATIC_TO_BASIS
+        .as_flattened()
+        .to_vec();
     const_f32(m, [13, 9], device)
 }
 
@@ -51,7 +32,7 @@ pub fn sh_basis(n: Tensor<2>) -> Tensor<2> {
     features(n).matmul(basis_matrix(&device))
 }
 
-/// Irradiance `i_{c,u} = Σ_j l_{c,j} SH_j(n_{c,u})` (Eq. 12) at the covered pixels: `[P, 3]`.
+/// Irradiance `i_{c,u} = Σ_j l_{c,j} SH_j(n_{c,u})` (Eq. 12, unlabelled) at the covered pixels: `[P, 3]`.
 ///
 /// `normal: [P, 3]` unit normals, `lighting: [V, 27]` with coefficient `j` of colour channel
 /// `c` at column `3 j + c` (the paper's `l_c ∈ R^{9×3}`, row-major); each pixel uses the
@@ -80,12 +61,12 @@ pub fn sh_irradiance(normal: Tensor<2>, lighting: Tensor<2>, pixels: &PixelSet) 
     Tensor::cat(parts, 0)
 }
 
-/// The identity lighting `I_sh` (Eq. 18): irradiance 1 in every channel for every normal,
+/// The identity lighting `I_sh` (Eq. 18, `eq:lossTexture`): irradiance 1 in every channel for every normal,
 /// `[V, 27]` (only `l_0 = 1 / C0` is nonzero).
 pub fn identity_lighting(views: usize, device: &Device) -> Tensor<2> {
     let mut v = vec![0.0f32; views * 27];
     for row in v.chunks_mut(27) {
-        row[..3].fill(1.0 / SH_C0);
+        row[..3].fill(ddc_render::sh::SH_IDENTITY_L0);
     }
     const_f32(v, [views, 27], device)
 }

@@ -30,7 +30,7 @@ pub struct RuntimeOptions {
     pub features: FeatureConfig,
     /// Normalisation of the window (must match training).
     pub normalise: NormaliseConfig,
-    /// Skinning of the final pose (Eq. 3).
+    /// Skinning of the final pose (Eq. 3, `eq:vi`).
     #[serde(skip)]
     pub skinning: Skinning,
 }
@@ -58,11 +58,12 @@ pub struct StageTimes {
     pub egnet: Duration,
     /// DeltaNet (in [`GeometryRuntime::frames`] it runs beside EGNet: the two overlap).
     pub deltanet: Duration,
-    /// Eq. 2 + Eq. 3.
+    /// Eq. 2 + Eq. 3 (`eq:vnr`, `eq:vi`).
     pub pose: Duration,
 }
 
-/// Motion window → network inputs → EGNet + DeltaNet → Eq. 2 + 3 → posed vertices `[N]`.
+/// Motion window → network inputs → EGNet + DeltaNet → Eq. 2 + 3 (`eq:vnr`, `eq:vi`) → posed
+/// vertices `[N]`.
 ///
 /// Streaming use: [`Self::push`] one DOF vector per frame (the first pushed pose pads the
 /// window). Offline: [`Self::frame`] with a whole motion. Neither allocates when called from
@@ -264,7 +265,8 @@ impl GeometryRuntime {
                 &[]
             },
         };
-        // θ, α, z of Eq. 1 are the unnormalised current frame (the root translation is DOFs).
+        // θ, α, z of Eq. 1 (`eq:character`) are the unnormalised current frame (the root
+        // translation is DOFs).
         self.character.pose_into(
             self.ws.raw.current(),
             Vec3::ZERO,

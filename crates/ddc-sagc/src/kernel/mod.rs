@@ -1,5 +1,5 @@
-//! The training kernels: SAGC (Eq. 4 of the paper) forward and backward on `f32` slices, the
-//! fused op behind ddc-learn's burn layer.
+//! The training kernels: SAGC (Eq. 5 of the paper, unlabelled) forward and backward on `f32`
+//! slices, the fused op behind ddc-learn's burn layer.
 //!
 //! Layouts (row-major): inputs `x: [B, N, H]`, kernels `w: [N, H, H']` (row l holds K_lᵀ, the
 //! burn `Linear` convention `d_input × d_output`, so that K_l f_l is an axpy over contiguous
@@ -76,8 +76,8 @@ fn check_topology(topo: &SagcTopology, d: &SagcDims) -> Result<(), SagcError> {
     Ok(())
 }
 
-/// Forward pass of Eq. 4 into caller-owned buffers (no allocation): `h` is scratch of
-/// `[B, N, H']`, `y` receives `[B, N, H']`.
+/// Forward pass of Eq. 5 (unlabelled) into caller-owned buffers (no allocation): `h` is
+/// scratch of `[B, N, H']`, `y` receives `[B, N, H']`.
 pub fn forward_into(
     topo: &SagcTopology,
     d: &SagcDims,
@@ -145,7 +145,7 @@ pub fn with_scratch<R>(len: usize, f: impl FnOnce(&mut [f32]) -> R) -> R {
     r
 }
 
-/// Forward pass of Eq. 4, allocating its output `[B, N, H']`.
+/// Forward pass of Eq. 5 (unlabelled), allocating its output `[B, N, H']`.
 pub fn forward(
     topo: &SagcTopology,
     d: &SagcDims,
@@ -173,7 +173,8 @@ pub fn forward_with(
     Ok(y)
 }
 
-/// Backward pass of Eq. 4: given dL/dy `[B, N, H']`, returns dL/dx, dL/dw and dL/dbias.
+/// Backward pass of Eq. 5 (unlabelled): given dL/dy `[B, N, H']`, returns dL/dx, dL/dw and
+/// dL/dbias.
 pub fn backward(
     topo: &SagcTopology,
     d: &SagcDims,
@@ -226,8 +227,8 @@ pub struct SagcGradsMut<'a> {
     pub bias: &'a mut [f32],
 }
 
-/// Backward pass of Eq. 4 into caller-owned buffers (overwritten, so they may be reused
-/// without clearing); allocates nothing on the node-major path (H' = 16, sparse rings).
+/// Backward pass of Eq. 5 (unlabelled) into caller-owned buffers (overwritten, so they may be
+/// reused without clearing); allocates nothing on the node-major path (H' = 16, sparse rings).
 pub fn backward_into(
     topo: &SagcTopology,
     d: &SagcDims,

@@ -6,10 +6,8 @@
 //! `blocks_before`, `blocks_after`, `dense_block`, `dense_skip`, `batch_norm`, `elu_alpha`).
 
 use std::collections::HashMap;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
-use std::sync::atomic::{AtomicU64, Ordering};
 
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 
@@ -418,26 +416,9 @@ impl Reader<'_> {
     }
 }
 
-/// The one place this crate writes a file: `bytes` into a temporary file beside `path` (named by
-/// process and a process-wide counter, so concurrent writers never share one), synced
-/// and renamed over `path`; on failure the temporary file is removed and `path` is untouched.
-/// Kept to this one function so that it can be pointed at the workspace's shared atomic writer.
+/// The one place this crate writes a file: through the workspace's one atomic writer
+/// ([`ddc_core::atomic::write_atomic_bytes`]: temporary file, `fsync`, rename).
 fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    static COUNTER: AtomicU64 = AtomicU64::new(0);
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "weights".into());
-    let unique = COUNTER.fetch_add(1, Ordering::Relaxed);
-    let tmp = path.with_file_name(format!(".{name}.{}.{unique}.tmp", std::process::id()));
-    let result = (|| {
-        let mut file = std::fs::File::create(&tmp)?;
-        file.write_all(bytes)?;
-        file.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+    ddc_core::atomic::write_atomic_bytes(path, bytes)
+        .map_err(|e| std::io::Error::other(e.to_string()))
 }

@@ -20,7 +20,7 @@ mod file;
 
 pub use file::WeightsError;
 
-/// One SAGC layer (Eq. 4): `fin` = H → `fout` = H' features over N nodes.
+/// One SAGC layer (Eq. 5, unlabelled): `fin` = H → `fout` = H' features over N nodes.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LayerWeights {
     /// Input features per node H.

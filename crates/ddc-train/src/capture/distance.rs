@@ -119,6 +119,7 @@ fn write(file: &Path, d: &GrayImage, source: (u64, u64)) -> Result<()> {
     for v in &d.data {
         bytes.extend_from_slice(&v.to_le_bytes());
     }
-    ddc_render::io::write_atomic(file, &bytes)?;
+    // A cache entry can be computed again: no fsync (see ddc_core::atomic).
+    ddc_core::atomic::write_atomic_bytes_unsynced(file, &bytes)?;
     Ok(())
 }

@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-/// xoshiro256** seeded through SplitMix64.
+/// xoshiro256** seeded through the project's one SplitMix64 ([`ddc_core::rng::SplitMix64`]).
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Rng {
     /// The generator state (never all zero).
@@ -13,16 +13,9 @@ pub struct Rng {
 impl Rng {
     /// The generator for `seed`.
     pub fn new(seed: u64) -> Rng {
-        let mut s = seed;
-        let mut next = || {
-            s = s.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut z = s;
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            z ^ (z >> 31)
-        };
+        let mut seeder = ddc_core::rng::SplitMix64::new(seed);
         Rng {
-            state: [next(), next(), next(), next()],
+            state: std::array::from_fn(|_| seeder.next_u64()),
         }
     }
 

@@ -5,11 +5,13 @@
 //! `ddc-eval`). Training never reads the capture's ground truth: every file goes through the
 //! capture's path guard, and this crate does not depend on the ground-truth format.
 
+mod shipped;
 pub mod stage_loop;
 mod train_delta;
 mod train_eg;
 mod train_light;
 
+pub use shipped::{trained_weights, TrainedWeights};
 pub use stage_loop::{latest_checkpoint, StageProgress, StageSummary};
 pub use train_delta::{delta_config, delta_samples, load_stage_delta, train_delta};
 pub use train_eg::{eg_config, load_stage_eg, open_training_capture, train_eg};

@@ -1,6 +1,6 @@
 //! Stage `light` on a capture: 27 SH coefficients per training camera fitted so that the
 //! static texture on the finished stage-`eg` geometry V_co matches the images (paper
-//! Sec. 3.4, Eq. 13).
+//! Sec. 3.4, Eq. 13, `eq:losslight`).
 
 use super::stage_loop::{
     finished_checkpoint, latest_checkpoint, name_salt, restore_latest, run_loop, Draw, LoopSpec,

@@ -160,5 +160,5 @@ impl RunDir {
 
 /// Writes `bytes` to a temporary file beside `path`, then renames it over `path`.
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    ddc_render::io::write_atomic(path, bytes).map_err(|e| TrainError::io(path, e))
+    ddc_core::atomic::write_atomic_bytes(path, bytes).map_err(|e| TrainError::io(path, e))
 }

@@ -172,7 +172,7 @@ fn save(path: &Path, img: &RgbImage) -> std::result::Result<(), String> {
         image::ImageFormat::Png,
     )
     .map_err(|e| e.to_string())?;
-    ddc_render::io::write_atomic(path, &bytes).map_err(|e| e.to_string())
+    ddc_core::atomic::write_atomic_bytes(path, &bytes).map_err(|e| e.to_string())
 }
 
 fn frame(img: &mut RgbImage, x0: f64, x1: f64, y0: f64, y1: f64) {

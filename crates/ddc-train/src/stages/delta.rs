@@ -1,7 +1,8 @@
 //! Stage `delta` (paper Sec. 3.5): DeltaNet regresses per-vertex displacements D from the
-//! posed template M_delta; the fine character V_fi (Eq. 14, EGNet's A, T plus D) is
-//! supervised by the chroma loss (Eq. 15, rendered with the static texture and the stage
-//! `light` lighting), the silhouette loss and the Laplacian against V_co (Eq. 16):
+//! posed template M_delta; the fine character V_fi (Eq. 14, `eq:fineCharacter`: EGNet's A, T
+//! plus D) is supervised by the chroma loss (Eq. 16, unlabelled, rendered with the static
+//! texture and the stage `light` lighting), the silhouette loss and the Laplacian against V_co
+//! (Eq. 17, `eq:lossLaplace`):
 //!
 //! ```text
 //! M_delta [B, N, 3(F+1)] ─ DeltaNet ─ D [B, N, 3] ─ Eq. 2–3 with A, T of EGNet ─ V_fi
@@ -34,6 +35,9 @@ use ddc_learn::nets::{Sagcn, SagcnConfig};
 use ddc_learn::shading::Texture;
 
 const NET_FILE: &str = "deltanet.bpk";
+/// The checkpoint file with DeltaNet's plain weights (`ddc_sagc::SagcnWeights`), what the
+/// runtime, the evaluation and `ddc pose --run` read.
+pub const DELTANET_WEIGHTS_FILE: &str = "deltanet.safetensors";
 const OPTIM_FILE: &str = "deltanet-adam.bpk";
 const STEPS_FILE: &str = "deltanet-steps.txt";
 
@@ -239,8 +243,8 @@ impl StageDelta {
         Ok(self.net.forward(x)?)
     }
 
-    /// V_fi `[B, N, 3]` of the samples (Eq. 14: their A, T, DeltaNet's D, their poses; no
-    /// update).
+    /// V_fi `[B, N, 3]` of the samples (Eq. 14, `eq:fineCharacter`: their A, T, DeltaNet's D,
+    /// their poses; no update).
     pub fn fine_vertices(&self, samples: &[DeltaSample]) -> Result<Tensor<3>, StageError> {
         let d = self.predict(samples)?;
         let (a, t) = (
@@ -366,9 +370,16 @@ impl StageDelta {
         )?)
     }
 
-    /// Writes DeltaNet, the Adam state and the step count into folder `dir` (created).
+    /// Writes DeltaNet (burn record and plain weights), the Adam state and the step count into folder `dir` (created).
     pub fn save(&self, dir: &Path) -> Result<(), StageError> {
         io::create_dir(dir)?;
+        // Plain weights first: exporting syncs batch norm's running statistics, which the
+        // burn record then stores too.
+        let plain = dir.join(DELTANET_WEIGHTS_FILE);
+        self.net
+            .plain_weights()?
+            .save(&plain)
+            .map_err(|e| io::error(&plain, &e))?;
         self.net.save(&dir.join(NET_FILE))?;
         io::save_optim_and_steps(
             &self.optim,

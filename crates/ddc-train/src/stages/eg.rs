@@ -1,5 +1,5 @@
 //! Stage `eg` (paper Sec. 3.3.4): EGNet regresses the embedded deformation (A, T) from the
-//! posed graph M_eg; the posed, coarsely deformed character V_co (Eq. 7, D = 0) is supervised
+//! posed graph M_eg; the coarse character V_co (Eq. 4, `eq:coarseCharacter`, D = 0) is supervised
 //! by the multi-view silhouette loss and A, T by ARAP:
 //!
 //! ```text
@@ -32,6 +32,9 @@ use ddc_learn::nets::{split_egnet_output, Sagcn, SagcnConfig};
 
 /// File names inside a stage-`eg` checkpoint folder.
 const NET_FILE: &str = "egnet.bpk";
+/// The checkpoint file with EGNet's plain weights (`ddc_sagc::SagcnWeights`), what the
+/// runtime, the evaluation and `ddc pose --run` read.
+pub const EGNET_WEIGHTS_FILE: &str = "egnet.safetensors";
 const OPTIM_FILE: &str = "egnet-adam.bpk";
 
 /// Every number of stage `eg` (serde; defaults are the paper's, Sec. 3.7).
@@ -236,7 +239,8 @@ impl StageEg {
         Ok(split_egnet_output(self.net.forward(x)?))
     }
 
-    /// V_co `[B, N, 3]` of the samples (Eq. 7: EGNet's A, T, D = 0, the samples' poses).
+    /// V_co `[B, N, 3]` of the samples (Eq. 4, `eq:coarseCharacter`: EGNet's A, T, D = 0, the
+    /// samples' poses).
     pub fn coarse_vertices(&self, samples: &[EgSample]) -> Result<Tensor<3>, StageError> {
         let (a, t) = self.predict(samples)?;
         let pose = self.pose(samples)?;
@@ -283,9 +287,16 @@ impl StageEg {
         Ok(losses)
     }
 
-    /// Writes EGNet, the Adam state and the step count into folder `dir` (created).
+    /// Writes EGNet (burn record and plain weights), the Adam state and the step count into folder `dir` (created).
     pub fn save(&self, dir: &Path) -> Result<(), StageError> {
         io::create_dir(dir)?;
+        // Plain weights first: exporting syncs batch norm's running statistics, which the
+        // burn record then stores too.
+        let plain = dir.join(EGNET_WEIGHTS_FILE);
+        self.net
+            .plain_weights()?
+            .save(&plain)
+            .map_err(|e| io::error(&plain, &e))?;
         self.net.save(&dir.join(NET_FILE))?;
         io::save_optim_and_steps(
             &self.optim,

@@ -1,4 +1,4 @@
-//! Stage `light` (paper Sec. 3.4, Eq. 13 `eq:losslight`): 27 SH coefficients per camera
+//! Stage `light` (paper Sec. 3.4, Eq. 13, `eq:losslight`): 27 SH coefficients per camera
 //! (9 per colour channel) fitted so that the static texture T_st on the stage-`eg` geometry
 //! V_co, shaded by the differentiable renderer, matches the captured images:
 //!
@@ -232,9 +232,10 @@ impl StageLight {
     }
 }
 
-/// The differentiable renderer Φ (Eq. 10) of `verts: [B, N, 3]` (topology and uvs of `mesh`)
-/// with `texture` and the rows `lighting: [C, 27]` of the views' cameras, and the captured
-/// colours: `(rendered [P, 3], captured [P, 3], P)` at the covered pixels of every view.
+/// The differentiable renderer Φ (Eq. 10, `eq:renderingfunction`) of `verts: [B, N, 3]`
+/// (topology and uvs of `mesh`) with `texture` and the rows `lighting: [C, 27]` of the views'
+/// cameras, and the captured colours: `(rendered [P, 3], captured [P, 3], P)` at the covered
+/// pixels of every view.
 /// Visibility comes from rasterizing the detached `verts` (fixed for the step).
 pub(crate) fn shade_views(
     mesh: &Mesh,

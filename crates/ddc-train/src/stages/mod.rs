@@ -3,7 +3,7 @@
 //! | stage | module | trains | losses (weights, Sec. 3.7) |
 //! | --- | --- | --- | --- |
 //! | `eg` | [`eg`] | EGNet → A, T | silhouette (100) + ARAP (1500) |
-//! | `light` | [`light`] | 27 SH coefficients per camera | lighting (Eq. 13) |
+//! | `light` | [`light`] | 27 SH coefficients per camera | lighting (Eq. 13, `eq:losslight`) |
 //! | `delta` | [`delta`] | DeltaNet → D | chroma (0.03775) + silhouette (500) + Laplacian (1e5) |
 //!
 //! A stage owns its network(s) and optimiser and exposes `new`, `step(batch) → losses`,
@@ -17,8 +17,10 @@ mod io;
 pub mod light;
 mod silhouette_fit;
 
-pub use delta::{DeltaBatch, DeltaConfig, DeltaLosses, DeltaSample, DeltaView, StageDelta};
-pub use eg::{EgBatch, EgConfig, EgLosses, EgSample, EgView, StageEg};
+pub use delta::{
+    DeltaBatch, DeltaConfig, DeltaLosses, DeltaSample, DeltaView, StageDelta, DELTANET_WEIGHTS_FILE,
+};
+pub use eg::{EgBatch, EgConfig, EgLosses, EgSample, EgView, StageEg, EGNET_WEIGHTS_FILE};
 pub use features::{posed_graph_features, posed_mesh_features, silhouette_image};
 pub use light::{CameraLighting, LightBatch, LightConfig, LightLosses, LightView, StageLight};
 

@@ -1,6 +1,6 @@
-//! What a stage needs to build the silhouette loss's constants each step (Eq. 8), made once
-//! per stage: the mesh's faces, its edges and the rim finder depend only on the topology, so
-//! they are not rebuilt per step.
+//! What a stage needs to build the silhouette loss's constants each step (Eq. 8, `eq:lossSil`),
+//! made once per stage: the mesh's faces, its edges and the rim finder depend only on the
+//! topology, so they are not rebuilt per step.
 
 use burn::tensor::{Device, Tensor};
 use ddc_core::glam::Vec3;

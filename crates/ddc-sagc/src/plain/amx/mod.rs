@@ -6,8 +6,8 @@
 //! not by memory. One `tdpbf16ps` does a 16×32 by 32×16 product (8,192 multiply-adds) in
 //! ~16 cycles, ~30× the vector rate, so even sparse tiles win.
 //!
-//! * neighbour sum (Eq. 4): the output nodes are cut into blocks of 16 consecutive nodes (one
-//!   tile row each). Each block's neighbourhood union is covered by *windows* of 32
+//! * neighbour sum (Eq. 5, unlabelled): the output nodes are cut into blocks of 16 consecutive
+//!   nodes (one tile row each). Each block's neighbourhood union is covered by *windows* of 32
 //!   consecutive source nodes; a window's weights form a 16×32 coefficient tile (a_kl / s_k,
 //!   with s_k the row's largest |a_kl| applied in f32 afterwards, so that ratios of small
 //!   integers such as the inverse ring values stay exact in bf16). The source activations are
