@@ -427,7 +427,8 @@ fn metrics_lines_and_progress_name_the_stage_and_its_terms() {
             r.losses.iter().map(|(k, v)| (k.as_str(), *v)).collect();
         assert_eq!(terms, [("mse", Some(loss))], "record {i}");
         assert_eq!((p.stage, p.step, p.total), ("line", step, 5), "report {i}");
-        assert_eq!(p.loss as f64, loss, "report {i}");
+        // metrics.jsonl holds the f32 loss widened to f64 (read back to within an ulp).
+        assert_eq!(p.loss, loss as f32, "report {i}");
         assert_eq!(p.terms, [("mse", p.loss)], "report {i}");
         assert!(p.iters_per_sec > 0.0, "report {i}");
     }

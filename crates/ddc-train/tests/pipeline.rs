@@ -1,9 +1,8 @@
-//! The geometry pipeline on a tiny studio capture: stages eg → light → delta into one run
-//! folder, a crash after a checkpoint resumed with bit-identical losses (one thread), and the
-//! evaluation table with eg+delta rows, texture metrics and vertex errors against the
-//! studio's ground truth.
+//! The training pipeline on a tiny studio capture: stages eg → light → delta into one run
+//! folder in order, each logging its loss terms and plotting them, and a crash after a
+//! checkpoint resumed with bit-identical losses (one thread). (The evaluation of such a run is
+//! ddc-eval's test.)
 
-use ddc_eval::{evaluate, Method};
 use ddc_train::pipeline::{train_delta, train_eg, train_light, trainer, StageProgress};
 use ddc_train::run::{list_checkpoints, Preset, RunDir, StepRecord, TrainConfig};
 
@@ -48,7 +47,7 @@ fn crash_after_step_3(run: &RunDir, stage: &str) {
 }
 
 #[test]
-fn stages_resume_bit_identically_and_evaluate_against_ground_truth() {
+fn stages_train_in_order_and_resume_bit_identically() {
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("capture");
     ddc_studio::synth(ddc_studio::Preset::Tiny, 2, &data, false, &|_| {}).unwrap();
@@ -103,42 +102,4 @@ fn stages_resume_bit_identically_and_evaluate_against_ground_truth() {
     let table = std::fs::read_to_string(light.last().unwrap().1.join("lighting.json")).unwrap();
     let rows: Vec<Vec<f32>> = serde_json::from_str(&table).unwrap();
     assert_eq!(rows.len(), 8, "one row per training camera");
-
-    let rows = evaluate(&data, &run, 4).unwrap();
-    for method in Method::ALL {
-        let of: Vec<_> = rows.iter().filter(|r| r.method == method).collect();
-        assert_eq!(of.len(), 4, "{method:?}: one row per split");
-        for r in of {
-            let err = r.vertex_err_mm;
-            match method {
-                Method::Static => {
-                    assert!(r.amviou.is_none() && err.is_none(), "{r:?}");
-                    assert!(r.mse.is_some() && r.ssim.is_some(), "{r:?}");
-                }
-                _ => {
-                    let a = r.amviou.unwrap();
-                    assert!(a > 50.0 && a <= 100.0, "{r:?}");
-                    let e = err.unwrap();
-                    assert!(e.mean > 0.0 && e.mean < 200.0 && e.p95 >= e.mean, "{r:?}");
-                    assert_eq!(r.mse.is_some(), method != Method::Skinning, "{r:?}");
-                }
-            }
-            if let Some(m) = r.mse {
-                assert!(m.is_finite() && m > 0.0, "{r:?}");
-                let s = r.ssim.unwrap();
-                assert!(s > 0.0 && s <= 1.0, "{r:?}");
-            }
-        }
-    }
-    // The vertex error depends only on the motion split.
-    let err = |split: usize| {
-        let r = rows
-            .iter()
-            .filter(|r| r.method == Method::EgDelta)
-            .nth(split)
-            .unwrap();
-        r.vertex_err_mm.unwrap()
-    };
-    assert_eq!(err(0), err(1));
-    assert_eq!(err(2), err(3));
 }

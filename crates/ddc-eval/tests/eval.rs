@@ -1,0 +1,66 @@
+//! The evaluation of a run trained on a tiny studio capture (stages eg → light → delta): one
+//! row per method and split, texture metrics where a method has them, and vertex errors
+//! against the studio's ground truth that depend only on the motion split.
+
+use ddc_eval::{evaluate, Method};
+use ddc_train::pipeline::{trainer, StageProgress, STAGES};
+use ddc_train::run::{Preset, RunDir, TrainConfig};
+
+fn config() -> TrainConfig {
+    let mut c = TrainConfig::preset(Preset::Tiny);
+    c.seed = 5;
+    c.egnet.iterations = 4;
+    c.lighting.iterations = 6;
+    c.deltanet.iterations = 6;
+    c
+}
+
+#[test]
+fn evaluation_rows_against_ground_truth() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("capture");
+    ddc_studio::synth(ddc_studio::Preset::Tiny, 2, &data, false, &|_| {}).unwrap();
+    let run = RunDir::create(&dir.path().join("run"), &config()).unwrap();
+    for stage in STAGES {
+        let (train, _) = trainer(stage, run.config()).unwrap();
+        train(&data, &run, &mut |_: &StageProgress| {}).unwrap();
+    }
+
+    let rows = evaluate(&data, &run, 4).unwrap();
+    for method in Method::ALL {
+        let of: Vec<_> = rows.iter().filter(|r| r.method == method).collect();
+        assert_eq!(of.len(), 4, "{method:?}: one row per split");
+        for r in of {
+            let err = r.vertex_err_mm;
+            match method {
+                Method::Static => {
+                    assert!(r.amviou.is_none() && err.is_none(), "{r:?}");
+                    assert!(r.mse.is_some() && r.ssim.is_some(), "{r:?}");
+                }
+                _ => {
+                    let a = r.amviou.unwrap();
+                    assert!(a > 50.0 && a <= 100.0, "{r:?}");
+                    let e = err.unwrap();
+                    assert!(e.mean > 0.0 && e.mean < 200.0 && e.p95 >= e.mean, "{r:?}");
+                    assert_eq!(r.mse.is_some(), method != Method::Skinning, "{r:?}");
+                }
+            }
+            if let Some(m) = r.mse {
+                assert!(m.is_finite() && m > 0.0, "{r:?}");
+                let s = r.ssim.unwrap();
+                assert!(s > 0.0 && s <= 1.0, "{r:?}");
+            }
+        }
+    }
+    // The vertex error depends only on the motion split.
+    let err = |split: usize| {
+        let r = rows
+            .iter()
+            .filter(|r| r.method == Method::EgDelta)
+            .nth(split)
+            .unwrap();
+        r.vertex_err_mm.unwrap()
+    };
+    assert_eq!(err(0), err(1));
+    assert_eq!(err(2), err(3));
+}
