@@ -248,4 +248,50 @@ fn demo_tiny_runs_end_to_end() {
         assert!(eg > skin + 0.2, "{split}: eg {eg} vs skinning {skin}");
         assert!(delta > eg - 0.2, "{split}: eg+delta {delta} vs eg {eg}");
     }
+    // `ddc pose --run` poses the trained character (EGNet + DeltaNet, through the runtime)
+    // on a capture motion; the mesh differs from the skinned template of the same frame.
+    let motion = out.join("capture/motions/walk_slow.motion");
+    let motion = if motion.is_file() {
+        motion
+    } else {
+        std::fs::read_dir(out.join("capture/motions"))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .find(|p| p.extension().is_some_and(|x| x == "motion"))
+            .expect("a motion in the capture")
+    };
+    let (trained, skinned) = (
+        dir.path().join("trained.obj"),
+        dir.path().join("skinned.obj"),
+    );
+    let (ok, _, stderr) = ddc(&[
+        "pose",
+        "--run",
+        out.join("run").to_str().unwrap(),
+        "--motion",
+        motion.to_str().unwrap(),
+        "--frame",
+        "10",
+        "--out",
+        trained.to_str().unwrap(),
+    ]);
+    assert!(ok, "ddc pose --run failed: {stderr}");
+    assert!(stderr.contains("EGNet + DeltaNet"), "{stderr}");
+    let character = out.join("capture/character/actor.character");
+    let (ok, _, stderr) = ddc(&[
+        "pose",
+        character.to_str().unwrap(),
+        "--motion",
+        motion.to_str().unwrap(),
+        "--frame",
+        "10",
+        "--out",
+        skinned.to_str().unwrap(),
+    ]);
+    assert!(ok, "ddc pose (skinning) failed: {stderr}");
+    let a = std::fs::read_to_string(&trained).unwrap();
+    let b = std::fs::read_to_string(&skinned).unwrap();
+    let vertex_lines = |s: &str| s.lines().filter(|l| l.starts_with("v ")).count();
+    assert_eq!(vertex_lines(&a), vertex_lines(&b), "vertex counts differ");
+    assert_ne!(a, b, "the trained pose equals the skinned template");
 }
