@@ -141,12 +141,14 @@ impl Sums {
 }
 
 /// The trained parts of a run, as far as they exist: the shipped methods as the runtime
-/// evaluates them (plain weights, batch norm with its running statistics).
+/// evaluates them (plain weights, batch norm with its running statistics). One runtime
+/// serves both `eg` and `eg+delta`: EGNet runs once per frame, and the `eg` row is the same
+/// pass posed without DeltaNet's displacements.
 struct Trained {
-    /// EGNet alone (method `eg`).
-    eg: Option<RefCell<GeometryRuntime>>,
-    /// EGNet + DeltaNet (method `eg+delta`).
-    delta: Option<RefCell<GeometryRuntime>>,
+    /// EGNet, with DeltaNet where the run has a delta stage.
+    runtime: Option<RefCell<GeometryRuntime>>,
+    /// Whether the runtime holds DeltaNet (method `eg+delta`).
+    has_delta: bool,
     lighting: Option<Vec<[f32; 27]>>,
 }
 
@@ -160,26 +162,23 @@ pub fn evaluate(data: &Path, run: &RunDir, stride: usize) -> Result<Vec<EvalRow>
         Some(w) => w.character.clone(),
         None => train.load_character(&ddc_character::load::LoadOptions::default())?,
     };
-    let runtime = |deltanet: Option<&ddc_sagc::SagcnWeights>| -> Result<_, EvalError> {
-        let Some(w) = &weights else { return Ok(None) };
-        let rt = GeometryRuntime::new(
+    // DeltaNet is trained with the fitted lighting: without it there is no delta stage.
+    let deltanet = match (&lighting, weights.as_ref().and_then(|w| w.deltanet.as_ref())) {
+        (Some(_), Some(d)) => Some(d),
+        _ => None,
+    };
+    let runtime = match &weights {
+        Some(w) => Some(RefCell::new(GeometryRuntime::new(
             character.clone(),
             NetSource::Weights(&w.egnet),
             deltanet.map(NetSource::Weights),
             RuntimeOptions::default(),
-        )?;
-        Ok(Some(RefCell::new(rt)))
+        )?)),
+        None => None,
     };
     let trained = Trained {
-        eg: runtime(None)?,
-        // DeltaNet is trained with the fitted lighting: without it there is no delta stage.
-        delta: match (
-            &lighting,
-            weights.as_ref().and_then(|w| w.deltanet.as_ref()),
-        ) {
-            (Some(_), Some(d)) => runtime(Some(d))?,
-            _ => None,
-        },
+        runtime,
+        has_delta: deltanet.is_some(),
         lighting,
     };
     let character = &character;
@@ -299,16 +298,19 @@ impl SplitContext<'_> {
         })?;
         let skinned = character.pose(dofs, Skinning::Dqs)?;
         // The window of row `r.row` (first-frame padding), as training builds it.
-        let run = |rt: &Option<RefCell<GeometryRuntime>>| -> Result<_, EvalError> {
-            rt.as_ref()
-                .map(|rt| Ok(rt.borrow_mut().frame(motion, r.row)?.to_vec()))
-                .transpose()
-        };
-        let geometry: [Option<Vec<Vec3>>; 3] = [
-            Some(skinned),
-            run(&self.trained.eg)?,
-            run(&self.trained.delta)?,
-        ];
+        let mut geometry: [Option<Vec<Vec3>>; 3] = [Some(skinned), None, None];
+        if let Some(rt) = &self.trained.runtime {
+            let mut rt = rt.borrow_mut();
+            let fine = rt.frame(motion, r.row)?.to_vec();
+            if self.trained.has_delta {
+                let mut coarse = Vec::new();
+                rt.coarse_vertices_into(&mut coarse)?;
+                geometry[1] = Some(coarse);
+                geometry[2] = Some(fine);
+            } else {
+                geometry[1] = Some(fine);
+            }
+        }
         if let Some(gt) = self.ground_truth {
             let name = &self.capture.motions()[r.motion].name;
             if let Some(truth) = gt.positions(name, r.frame_id) {

@@ -8,6 +8,7 @@ use capture_common::{mask, tempdir, write_capture, H, MANIFEST, W};
 use ddc_formats::capture::CaptureLayoutError;
 use ddc_render::{dt, Image};
 use ddc_train::capture::resample::{resample_mask, resample_rgb, training_size};
+use ddc_formats::capture::CaptureLayoutError;
 use ddc_train::capture::{Capture, CaptureError, LoadOptions, Rng, Split, GROUND_TRUTH_DIR};
 use std::path::Path;
 
@@ -194,7 +195,7 @@ fn files_pointing_into_ground_truth_are_refused() {
     );
     assert!(matches!(
         Capture::open(dir.path(), &opts(None)),
-        Err(CaptureError::GroundTruth(_))
+        Err(CaptureError::Layout(CaptureLayoutError::GroundTruth(_)))
     ));
     // The calibration.
     std::fs::write(
@@ -207,7 +208,7 @@ fn files_pointing_into_ground_truth_are_refused() {
     .unwrap();
     assert!(matches!(
         Capture::open(dir.path(), &opts(None)),
-        Err(CaptureError::GroundTruth(_))
+        Err(CaptureError::Layout(CaptureLayoutError::GroundTruth(_)))
     ));
     // A character whose mesh lives in groundTruth: refused before the OBJ reader runs.
     std::fs::write(dir.path().join("capture.toml"), MANIFEST).unwrap();
@@ -218,7 +219,7 @@ fn files_pointing_into_ground_truth_are_refused() {
         "../groundTruth/actor.obj",
     );
     let r = cap.load_character(&ddc_character::LoadOptions::default());
-    assert!(matches!(r, Err(CaptureError::GroundTruth(_))), "{r:?}");
+    assert!(matches!(r, Err(CaptureError::Layout(CaptureLayoutError::GroundTruth(_)))), "{r:?}");
     // A graph OBJ there.
     let o = ddc_character::LoadOptions {
         graph_obj: Some(dir.path().join("groundTruth/actor.obj")),
@@ -226,7 +227,7 @@ fn files_pointing_into_ground_truth_are_refused() {
     };
     assert!(matches!(
         cap.load_character(&o),
-        Err(CaptureError::GroundTruth(_))
+        Err(CaptureError::Layout(CaptureLayoutError::GroundTruth(_)))
     ));
 }
 
@@ -240,7 +241,7 @@ fn symlinked_camera_folder_into_ground_truth_is_refused() {
     std::os::unix::fs::symlink(dir.path().join("groundTruth/images/cam0"), &cam0).unwrap();
     assert!(matches!(
         Capture::open(dir.path(), &opts(None)),
-        Err(CaptureError::GroundTruth(_))
+        Err(CaptureError::Layout(CaptureLayoutError::GroundTruth(_)))
     ));
 }
 
@@ -325,7 +326,7 @@ fn dynacap_layout_without_manifest_is_all_training() {
     };
     assert!(matches!(
         Capture::open(dir.path(), &o),
-        Err(CaptureError::Layout { .. })
+        Err(CaptureError::Layout(CaptureLayoutError::Layout { .. }))
     ));
     // Two calibrations are ambiguous.
     std::fs::copy(
@@ -335,7 +336,7 @@ fn dynacap_layout_without_manifest_is_all_training() {
     .unwrap();
     assert!(matches!(
         Capture::open(dir.path(), &opts(None)),
-        Err(CaptureError::Layout { .. })
+        Err(CaptureError::Layout(CaptureLayoutError::Layout { .. }))
     ));
 }
 
@@ -376,7 +377,9 @@ fn bad_inputs_are_typed_errors() {
         assert!(
             matches!(
                 r,
-                Err(CaptureError::Manifest { .. } | CaptureError::Layout { .. })
+                Err(CaptureError::Layout(
+                    CaptureLayoutError::Manifest { .. } | CaptureLayoutError::Layout { .. }
+                ))
             ),
             "{to}: {r:?}"
         );

@@ -285,6 +285,28 @@ impl GeometryRuntime {
         Ok(&self.vertices)
     }
 
+    /// The last frame evaluated by [`Self::frame`] or [`Self::push`] posed with EGNet's
+    /// deformation alone, without DeltaNet's displacements, into `out: [N]`: the coarse
+    /// geometry of the same network pass as [`Self::vertices`] (the evaluation's `eg` row
+    /// without running EGNet a second time).
+    pub fn coarse_vertices_into(&mut self, out: &mut Vec<Vec3>) -> Result<()> {
+        out.resize(self.vertices.len(), Vec3::ZERO);
+        let deformation = Deformation {
+            rotations: &self.rotations,
+            translations: &self.translations,
+            displacements: &[],
+        };
+        self.character.pose_into(
+            self.ws.raw.current(),
+            Vec3::ZERO,
+            Some(&deformation),
+            self.skinning,
+            &mut self.pose,
+            out,
+        )?;
+        Ok(())
+    }
+
     /// The vertices of the last evaluated frame `[N]`.
     pub fn vertices(&self) -> &[Vec3] {
         &self.vertices

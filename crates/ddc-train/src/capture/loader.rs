@@ -511,9 +511,9 @@ fn read_motions(
                 let ids = &motion.frame_ids;
                 let expect_first = e.first_frame as i64;
                 if ids.len() != e.frame_count || ids.first().is_some_and(|&f| f != expect_first) {
-                    return Err(CaptureError::Manifest {
-                        path: layout.root.join(MANIFEST_FILE),
-                        message: format!(
+                    return Err(CaptureError::manifest(
+                        layout.root.join(MANIFEST_FILE),
+                        format!(
                             "motion {}: manifest says {} frames from {}, {} has {} from {:?}",
                             e.name,
                             e.frame_count,
@@ -522,7 +522,7 @@ fn read_motions(
                             ids.len(),
                             ids.first()
                         ),
-                    });
+                    ));
                 }
                 e.name.clone()
             }

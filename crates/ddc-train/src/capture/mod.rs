@@ -8,7 +8,8 @@
 //! `foregroundSegmentation/<c>/…` folders, where every frame and camera is training data.
 //!
 //! Training never reads `groundTruth/`: every file access goes through [`PathGuard`], which
-//! refuses paths under it with [`CaptureError::GroundTruth`]; this crate does not depend on
+//! refuses paths under it with `CaptureLayoutError::GroundTruth` (wrapped in
+//! [`CaptureError::Layout`]); this crate does not depend on
 //! the ground-truth format at all. Test frames and cameras are loaded only when
 //! [`LoadOptions`] asks for [`Split::Test`] (evaluation code).
 //!
