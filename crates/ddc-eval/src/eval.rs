@@ -163,7 +163,10 @@ pub fn evaluate(data: &Path, run: &RunDir, stride: usize) -> Result<Vec<EvalRow>
         None => train.load_character(&ddc_character::load::LoadOptions::default())?,
     };
     // DeltaNet is trained with the fitted lighting: without it there is no delta stage.
-    let deltanet = match (&lighting, weights.as_ref().and_then(|w| w.deltanet.as_ref())) {
+    let deltanet = match (
+        &lighting,
+        weights.as_ref().and_then(|w| w.deltanet.as_ref()),
+    ) {
         (Some(_), Some(d)) => Some(d),
         _ => None,
     };

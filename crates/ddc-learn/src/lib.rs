@@ -6,7 +6,8 @@
 //! - [`losses`]: the loss terms (silhouette, ARAP, lighting, chroma, photometric, Laplacian);
 //! - [`sagc`]: the SAGC layer as a burn module with its fused custom op;
 //! - [`nets`]: the SAGCN networks EGNet and DeltaNet as burn modules;
-//! - [`baselines`]: the ablation baselines (fully connected, Chebyshev).
+//! - [`baselines`]: the ablation baselines (fully connected, Chebyshev);
+//! - [`rows`]: `select` / `select_add` along any dimension through burn-flex's fast 2-D paths.
 //!
 //! Training (capture loading, stages, runs) is `ddc-train`'s; evaluation is `ddc-eval`'s.
 
@@ -16,5 +17,6 @@ pub mod baselines;
 pub mod losses;
 pub mod model;
 pub mod nets;
+pub mod rows;
 pub mod sagc;
 pub mod shading;

@@ -13,6 +13,7 @@ use ddc_runtime::{
     deltanet_adjacency, egnet_adjacency, GeometryRuntime, NetSource, PlainSagcn, Precision,
     RuntimeError, RuntimeOptions, SagcnWeights,
 };
+use ddc_testkit::{assert_slices_close, assert_vec3s_close, Tol};
 use glam::Vec3;
 
 const SPEC: SynthSpec = SynthSpec {
@@ -23,18 +24,6 @@ const SPEC: SynthSpec = SynthSpec {
 
 fn data<const D: usize>(t: Tensor<D>) -> Vec<f32> {
     t.into_data().try_into_vec::<f32>().expect("f32")
-}
-
-/// |a − b| ≤ tol·(1 + |b|), naming the first offending index.
-fn assert_close(what: &str, a: &[f32], b: &[f32], tol: f32) {
-    assert_eq!(a.len(), b.len(), "{what}: lengths");
-    for (i, (x, y)) in a.iter().zip(b).enumerate() {
-        let d = (x - y).abs();
-        assert!(
-            d <= tol * (1.0 + y.abs()),
-            "{what}: index {i}: {x} vs {y}, difference {d}"
-        );
-    }
 }
 
 fn random_bias(p: &Param<Tensor<2>>, device: &Device) -> Param<Tensor<2>> {
@@ -97,7 +86,7 @@ fn plain_forward_matches_burn() {
         let w = net.plain_weights().expect("weights");
         let mut plain = PlainSagcn::from_adjacency(&w, adj, Precision::F32).expect("plain");
         let got = plain.run(&xv).expect("run").to_vec();
-        assert_close("plain vs burn", &got, &want, 2e-5);
+        assert_slices_close("plain vs burn", &got, &want, Tol::new(2e-5, 2e-5));
         assert!(plain.run(&xv[1..]).is_err(), "short input is an error");
     }
 }
@@ -152,7 +141,12 @@ fn runtime_matches_reference_pipeline() {
         };
         let want = pose_character(&c, f, Vec3::ZERO, Some(&def), Skinning::Dqs).expect("pose");
         let want: Vec<f32> = want.iter().flat_map(|v| v.to_array()).collect();
-        assert_close(&format!("frame {t} vertices"), &got, &want, 1e-4);
+        assert_slices_close(
+            &format!("frame {t} vertices"),
+            &got,
+            &want,
+            Tol::new(1e-4, 1e-4),
+        );
         // Offline evaluation of the same frame gives the same result.
         let off: Vec<f32> = rt
             .frame(&motion, t)
@@ -160,7 +154,12 @@ fn runtime_matches_reference_pipeline() {
             .iter()
             .flat_map(|v| v.to_array())
             .collect();
-        assert_close(&format!("frame {t} offline"), &off, &got, 1e-6);
+        assert_slices_close(
+            &format!("frame {t} offline"),
+            &off,
+            &got,
+            Tol::new(1e-6, 1e-6),
+        );
     }
     // EGNet-only: zero displacements.
     let mut only = GeometryRuntime::new(
@@ -213,7 +212,7 @@ fn weight_files_load_into_the_runtime() {
             .iter()
             .flat_map(|v| v.to_array())
             .collect();
-        assert_close("file vs in-memory", &b, &a, 0.0);
+        assert_slices_close("file vs in-memory", &b, &a, Tol::new(0.0, 0.0));
     }
     assert_eq!(from_file.weight_bytes(), from_mem.weight_bytes());
     // A missing file, or the other network's file, is an error naming it.
@@ -296,23 +295,40 @@ fn mismatched_networks_and_inputs_are_errors() {
     assert!(rt.frame(&[], 0).is_err(), "empty motion");
 }
 
-/// Largest |a − b| over two vertex lists, with its index; fails above `tol`.
-fn assert_vertices_close(what: &str, a: &[Vec3], b: &[Vec3], tol: f32) {
-    assert_eq!(a.len(), b.len(), "{what}: lengths");
-    let (mut worst, mut at) = (0f32, 0);
-    for (i, (p, q)) in a.iter().zip(b).enumerate() {
-        let d = p.distance(*q);
-        if d > worst {
-            (worst, at) = (d, i);
-        }
+/// `coarse_vertices_into` after a frame of EGNet + DeltaNet is that frame of an EGNet-only
+/// runtime (the evaluation's `eg` row from the `eg+delta` pass), and differs from the fine
+/// vertices by DeltaNet's displacements.
+#[test]
+fn coarse_vertices_equal_an_egnet_only_runtime() {
+    let c = synth::character(SPEC).expect("character");
+    let (eg, d) = weights(&c);
+    let motion = synth::walk(6);
+    let new = |delta: bool| {
+        GeometryRuntime::new(
+            c.clone(),
+            NetSource::Weights(&eg),
+            delta.then_some(NetSource::Weights(&d)),
+            RuntimeOptions::default(),
+        )
+        .expect("runtime")
+    };
+    let (mut both, mut coarse_only) = (new(true), new(false));
+    let mut coarse = Vec::new();
+    for t in 0..motion.len() {
+        let fine = both.frame(&motion, t).expect("frame").to_vec();
+        both.coarse_vertices_into(&mut coarse).expect("coarse");
+        let want = coarse_only.frame(&motion, t).expect("egnet only");
+        assert_vec3s_close(&format!("frame {t}: coarse"), &coarse, want, Tol::EXACT);
+        let moved = fine
+            .iter()
+            .zip(&coarse)
+            .map(|(a, b)| a.distance(*b))
+            .fold(0f32, f32::max);
+        assert!(
+            moved > 1e-4,
+            "frame {t}: DeltaNet moved no vertex ({moved})"
+        );
     }
-    println!("{what}: largest difference {worst:.3e} at vertex {at}");
-    assert!(
-        worst <= tol,
-        "{what}: vertex {at}: {} vs {}, difference {worst}",
-        a[at],
-        b[at]
-    );
 }
 
 /// A batch of frames through the batched networks gives each frame's single-frame vertices.
@@ -345,11 +361,11 @@ fn batched_frames_equal_single_frames() {
             assert_eq!(many.len(), count * n);
             for j in 0..count {
                 let one = single.frame(&motion, t0 + j).expect("frame");
-                assert_vertices_close(
+                assert_vec3s_close(
                     &format!("{precision:?} frame {} of batch at {t0}", t0 + j),
                     &many[j * n..(j + 1) * n],
                     one,
-                    1e-6,
+                    Tol::abs(1e-6),
                 );
             }
         }
@@ -387,6 +403,6 @@ fn push_after_reset_equals_a_fresh_runtime() {
     for f in &motion[..5] {
         let a = used.push(f).expect("a").to_vec();
         let b = fresh.push(f).expect("b").to_vec();
-        assert_vertices_close("after reset vs fresh", &a, &b, 0.0);
+        assert_vec3s_close("after reset vs fresh", &a, &b, Tol::abs(0.0));
     }
 }

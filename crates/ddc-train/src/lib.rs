@@ -7,7 +7,8 @@
 //! - [`run`]: the run folder, its config (presets tiny / demo / paper), checkpoint layout and
 //!   loss plots;
 //! - [`pipeline`]: the stages trained end to end through the one stage loop
-//!   ([`pipeline::stage_loop`]), resumable bit for bit.
+//!   ([`pipeline::stage_loop`]), resumable bit for bit;
+//! - [`profile`]: the time each phase of a stage's steps takes.
 //!
 //! This crate cannot read ground truth: it does not depend on `ddc-groundtruth` (nor on the
 //! studio that writes it), and the loader refuses every path under `groundTruth/`.
@@ -16,5 +17,6 @@
 
 pub mod capture;
 pub mod pipeline;
+pub mod profile;
 pub mod run;
 pub mod stages;

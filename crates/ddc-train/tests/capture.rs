@@ -8,7 +8,6 @@ use capture_common::{mask, tempdir, write_capture, H, MANIFEST, W};
 use ddc_formats::capture::CaptureLayoutError;
 use ddc_render::{dt, Image};
 use ddc_train::capture::resample::{resample_mask, resample_rgb, training_size};
-use ddc_formats::capture::CaptureLayoutError;
 use ddc_train::capture::{Capture, CaptureError, LoadOptions, Rng, Split, GROUND_TRUTH_DIR};
 use std::path::Path;
 
@@ -219,7 +218,13 @@ fn files_pointing_into_ground_truth_are_refused() {
         "../groundTruth/actor.obj",
     );
     let r = cap.load_character(&ddc_character::LoadOptions::default());
-    assert!(matches!(r, Err(CaptureError::Layout(CaptureLayoutError::GroundTruth(_)))), "{r:?}");
+    assert!(
+        matches!(
+            r,
+            Err(CaptureError::Layout(CaptureLayoutError::GroundTruth(_)))
+        ),
+        "{r:?}"
+    );
     // A graph OBJ there.
     let o = ddc_character::LoadOptions {
         graph_obj: Some(dir.path().join("groundTruth/actor.obj")),

@@ -136,5 +136,12 @@ pub fn train_stage(data: &Path, run: &RunDir, stage: &str) -> Result<StageSummar
         summary.last_loss.map_or("-".into(), |l| format!("{l:.4e}")),
         summary.checkpoint.display()
     );
+    if summary.steps_run > 0 && !summary.phases.is_empty() {
+        let per_step = 1e3 / summary.steps_run as f64;
+        let phases: Vec<String> = (summary.phases.iter())
+            .map(|(name, s)| format!("{name} {:.1}", s * per_step))
+            .collect();
+        eprintln!("{stage}: ms per step: {}", phases.join(", "));
+    }
     Ok(summary)
 }

@@ -2,7 +2,8 @@
 //! rigidity-weighted Laplacian on the displacements (Eq. 17, `eq:lossLaplace`).
 
 use super::{floats, ints, shape, LossError};
-use burn::tensor::{Device, IndexingUpdateOp, Int, Tensor};
+use crate::rows;
+use burn::tensor::{Device, Int, Tensor};
 use ddc_core::glam::Vec3;
 
 /// The Laplacian loss `Σ_i s_i ‖ |N_i| δ_i − Σ_{j ∈ N_i} δ_j ‖²` with `δ = v_fi − v_co`:
@@ -65,11 +66,11 @@ impl Laplacian {
         }
         let delta = fine - coarse;
         // Σ_j δ_j as a scatter-add of the neighbour rows onto their centre vertex.
-        let sum = Tensor::zeros([b, n, 3], &delta.device()).select_assign(
+        let sum = rows::select_add(
+            Tensor::zeros([b, n, 3], &delta.device()),
             1,
             self.src.clone(),
-            delta.clone().select(1, self.dst.clone()),
-            IndexingUpdateOp::Add,
+            rows::select(delta.clone(), 1, self.dst.clone()),
         );
         let r = delta * self.degree.clone() - sum;
         Ok((r.square().sum_dim(2) * self.rigidity.clone()).sum())
@@ -148,12 +149,12 @@ impl Arap {
             });
         }
         let p = self.diff.dims()[1];
-        let rot = euler_matrices(a.select(1, self.node_k.clone())); // [B, P, 3, 3]
+        let rot = euler_matrices(rows::select(a, 1, self.node_k.clone())); // [B, P, 3, 3]
         let g = self.diff.clone().reshape([1, p, 1, 3]);
         // Row vector (g_l − g_k)ᵀ times Rᵀ gives (R (g_l − g_k))ᵀ: sum over the last axis.
         let rg = (rot * g).sum_dim(3).reshape([b, p, 3]);
-        let tk = t.clone().select(1, self.node_k.clone());
-        let tl = t.select(1, self.node_l.clone());
+        let tk = rows::select(t.clone(), 1, self.node_k.clone());
+        let tl = rows::select(t, 1, self.node_l.clone());
         let d = rg - self.diff.clone() + tk - tl;
         Ok((d.abs().sum_dim(2) * self.weight.clone()).sum())
     }

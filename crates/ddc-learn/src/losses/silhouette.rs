@@ -24,6 +24,7 @@ use ddc_core::glam::{Vec2, Vec3};
 use ddc_core::Camera;
 use ddc_render::texture::sample_gray;
 use ddc_render::{dt, project_with_jacobian, GrayImage, Mask};
+use rayon::prelude::*;
 
 /// One view's image silhouette, fixed for the whole training run.
 ///
@@ -205,24 +206,19 @@ impl SilhouetteStep {
         }
         let mut cams = Vec::with_capacity(views.len());
         let mut dist = Vec::with_capacity(views.len() * w * h);
-        let mut out = Terms::default();
-        for (v, view) in views.iter().enumerate() {
+        for view in views {
             let img = view.image;
-            if img.distance.size() != first || img.signed.size() != first {
+            if img.distance.size() != first
+                || img.signed.size() != first
+                || img.distance.data.len() != w * h
+                || img.signed.data.len() != w * h
+            {
                 return Err(shape(
                     "distance image pixels",
                     w * h,
                     img.distance.data.len(),
                 ));
             }
-            if img.distance.data.len() != w * h || img.signed.data.len() != w * h {
-                return Err(shape(
-                    "distance image pixels",
-                    w * h,
-                    img.distance.data.len(),
-                ));
-            }
-            let cam = view.camera.rescaled(first.0, first.1);
             let base = view.frame as usize * n_verts;
             if base + n_verts > positions.len() {
                 return Err(LossError::Index {
@@ -231,25 +227,40 @@ impl SilhouetteStep {
                     len: positions.len() / n_verts.max(1),
                 });
             }
-            let contour_ok = img.distance.data.iter().all(|d| d.is_finite());
             dist.extend(
                 img.signed
                     .data
                     .iter()
                     .map(|&d| if d.is_finite() { d } else { 0.0 }),
             );
-            if contour_ok {
-                out.view(
-                    v,
-                    &cam,
-                    view,
-                    &positions[base..base + n_verts],
-                    &normals[base..base + n_verts],
-                    n_verts,
-                    opts,
-                )?;
-            }
-            cams.push(cam);
+            cams.push(view.camera.rescaled(first.0, first.1));
+        }
+        // The views' terms are independent: each view is matched on its own rayon task and
+        // the lists are concatenated in view order (the same constants as a serial loop).
+        let per_view: Vec<Terms> = views
+            .par_iter()
+            .zip(&cams)
+            .enumerate()
+            .map(|(v, (view, cam))| {
+                let mut terms = Terms::default();
+                let base = view.frame as usize * n_verts;
+                if view.image.distance.data.iter().all(|d| d.is_finite()) {
+                    terms.view(
+                        v,
+                        cam,
+                        view,
+                        &positions[base..base + n_verts],
+                        &normals[base..base + n_verts],
+                        n_verts,
+                        opts,
+                    )?;
+                }
+                Ok(terms)
+            })
+            .collect::<Result<_, LossError>>()?;
+        let mut out = Terms::default();
+        for t in per_view {
+            out.append(t);
         }
         let frames: Vec<u32> = views.iter().map(|v| v.frame).collect();
         let cameras = ViewCameras::new(&cams, &frames, device)?;
@@ -367,6 +378,20 @@ struct Terms {
 }
 
 impl Terms {
+    /// Appends `other`'s lists after this one's.
+    fn append(&mut self, mut other: Terms) {
+        self.m2d_rows.append(&mut other.m2d_rows);
+        self.m2d_layer.append(&mut other.m2d_layer);
+        self.m2d_vertex.append(&mut other.m2d_vertex);
+        self.rho.append(&mut other.rho);
+        self.offset.append(&mut other.offset);
+        self.d2m_rows.append(&mut other.d2m_rows);
+        self.d2m_rows_b.append(&mut other.d2m_rows_b);
+        self.d2m_t.append(&mut other.d2m_t);
+        self.d2m_vertex.append(&mut other.d2m_vertex);
+        self.d2m_target.append(&mut other.d2m_target);
+    }
+
     /// Adds view `v`'s terms; `pos`, `nrm` are the view's frame (`[N]`).
     #[allow(clippy::too_many_arguments)]
     fn view(

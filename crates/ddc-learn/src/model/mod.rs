@@ -24,6 +24,7 @@ mod pose;
 pub use pose::PoseTransforms;
 
 use crate::losses::euler_matrices;
+use crate::rows;
 use burn::tensor::{Device, Int, Tensor, TensorData};
 use ddc_character::{Character, CharacterError};
 
@@ -157,12 +158,12 @@ impl TensorCharacter {
         }
         let (n, m) = (self.n, self.m);
         // Rotate per node first (K ≪ N·M), then gather the matrices to the slots.
-        let rot = euler_matrices(a).select(1, self.slot_node.clone()); // [B, NM, 3, 3]
-                                                                       // Row r of R times the row vector (v̂ − g): Σ_c R[r, c] (v̂ − g)[c].
+        let rot = rows::select(euler_matrices(a), 1, self.slot_node.clone()); // [B, NM, 3, 3]
+                                                                              // Row r of R times the row vector (v̂ − g): Σ_c R[r, c] (v̂ − g)[c].
         let rotated = (rot * self.slot_offset.clone())
             .sum_dim(3)
             .reshape([b, n * m, 3]);
-        let moved = rotated + t.select(1, self.slot_node.clone());
+        let moved = rotated + rows::select(t, 1, self.slot_node.clone());
         let blended = (moved * self.slot_weight.clone())
             .reshape([b, n, m, 3])
             .sum_dim(2)

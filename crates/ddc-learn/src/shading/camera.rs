@@ -101,7 +101,7 @@ impl ViewCameras {
     pub fn project(&self, verts: Tensor<3>) -> Tensor<3> {
         let [_, n, _] = verts.dims();
         let v = self.view_count();
-        let per_view = verts.select(0, self.frame_idx.clone());
+        let per_view = crate::rows::select(verts, 0, self.frame_idx.clone());
         let h = per_view.matmul(self.kr_t.clone()) + self.kt.clone();
         let xy = h.clone().slice([0..v, 0..n, 0..2]);
         let z = h.slice([0..v, 0..n, 2..3]);

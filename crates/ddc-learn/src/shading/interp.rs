@@ -1,7 +1,7 @@
 //! Barycentrics recomputed on tensors, and what they interpolate (uv, normals).
 
 use super::{const_idx, PixelSet};
-use burn::tensor::{Device, IndexingUpdateOp, Tensor};
+use burn::tensor::{Device, Tensor};
 
 /// Guards the barycentric denominator: covered pixels belong to triangles of nonzero screen
 /// area, but a sliver can round to zero in f32.
@@ -69,17 +69,17 @@ pub fn vertex_normals(verts: Tensor<3>, faces: &[[u32; 3]], device: &Device) -> 
     let f = faces.len();
     let flat: Vec<u32> = faces.iter().flatten().copied().collect();
     let idx = const_idx(&flat, device);
-    let c = verts.clone().select(1, idx.clone()).reshape([b, f, 3, 3]);
+    let c = crate::rows::select(verts.clone(), 1, idx.clone()).reshape([b, f, 3, 3]);
     let p0 = c.clone().slice([0..b, 0..f, 0..1, 0..3]);
     let p1 = c.clone().slice([0..b, 0..f, 1..2, 0..3]);
     let p2 = c.slice([0..b, 0..f, 2..3, 0..3]);
     let fnorm = (p1 - p0.clone()).cross(p2 - p0, 3); // [B, F, 1, 3]
     let per_corner = fnorm.repeat_dim(2, 3).reshape([b, 3 * f, 3]);
-    let acc = Tensor::zeros([b, n, 3], &verts.device()).select_assign(
+    let acc = crate::rows::select_add(
+        Tensor::zeros([b, n, 3], &verts.device()),
         1,
         idx,
         per_corner,
-        IndexingUpdateOp::Add,
     );
     normalize3(acc)
 }

@@ -14,8 +14,9 @@ pub enum CaptureError {
     /// The capture's layout: a path under `groundTruth/`
     /// ([`CaptureLayoutError::GroundTruth`]), a malformed manifest, a missing or ambiguous
     /// file or folder, or an I/O failure outside the typed readers.
+    /// (A layout error that is an unreadable file becomes [`CaptureError::Input`].)
     #[error(transparent)]
-    Layout(#[from] CaptureLayoutError),
+    Layout(CaptureLayoutError),
     /// A file could not be read or parsed (Skeletool files, images).
     #[error(transparent)]
     Input(#[from] InputError),
@@ -27,10 +28,24 @@ pub enum CaptureError {
     Invalid(String),
 }
 
+/// The layout's errors are wrapped whole, except an unreadable file, which is an
+/// [`CaptureError::Input`] wherever it was read.
+impl From<CaptureLayoutError> for CaptureError {
+    fn from(e: CaptureLayoutError) -> Self {
+        match e {
+            CaptureLayoutError::Input(e) => CaptureError::Input(e),
+            e => CaptureError::Layout(e),
+        }
+    }
+}
+
 impl CaptureError {
     /// True when the error is the ground-truth guard's refusal.
     pub fn is_ground_truth(&self) -> bool {
-        matches!(self, CaptureError::Layout(CaptureLayoutError::GroundTruth(_)))
+        matches!(
+            self,
+            CaptureError::Layout(CaptureLayoutError::GroundTruth(_))
+        )
     }
 
     pub(crate) fn io(path: impl Into<PathBuf>, e: &std::io::Error) -> Self {

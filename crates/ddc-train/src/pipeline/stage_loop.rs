@@ -57,6 +57,8 @@ pub struct StageSummary {
     pub seconds: f64,
     /// The final checkpoint folder.
     pub checkpoint: PathBuf,
+    /// Seconds per named phase of this call's steps ([`crate::profile`]), in first-use order.
+    pub phases: Vec<(&'static str, f64)>,
 }
 
 /// What one step reports to the loop: the total and the named terms.
@@ -160,6 +162,31 @@ pub fn run_loop<S: LoopStage>(
     mut step_fn: impl FnMut(&mut S, &mut Rng) -> Result<StepOutcome, PipelineError>,
     progress: &mut dyn FnMut(&StageProgress),
 ) -> Result<StageSummary, PipelineError> {
+    run_loop_prefetched(
+        run,
+        spec,
+        stage,
+        |rng| Ok(rng.clone()),
+        |stage, mut rng| step_fn(stage, &mut rng),
+        progress,
+    )
+}
+
+/// [`run_loop`] with each step split into a draw and an update: `draw_fn(rng)` draws and
+/// prepares the step's batch from the step's RNG (data only: images, network inputs), and
+/// `step_fn(stage, batch)` takes the optimiser step on it. While step `s` updates the
+/// networks on this thread, the batch of step `s + 1` is drawn on a second thread, so that
+/// loading views and building motion inputs overlap the step instead of preceding it. The
+/// draws depend only on their seeds, so the run is the one [`run_loop`] would make; a
+/// redrawn (non-finite) step draws again on this thread.
+pub fn run_loop_prefetched<S: LoopStage, D: Send>(
+    run: &RunDir,
+    spec: LoopSpec,
+    stage: &mut S,
+    draw_fn: impl Fn(&mut Rng) -> Result<D, PipelineError> + Sync,
+    mut step_fn: impl FnMut(&mut S, D) -> Result<StepOutcome, PipelineError>,
+    progress: &mut dyn FnMut(&StageProgress),
+) -> Result<StageSummary, PipelineError> {
     let config = run.config();
     let root = run.checkpoint_dir(spec.name);
     // Steps a crashed session logged past its last checkpoint are run again.
@@ -173,12 +200,46 @@ pub fn run_loop<S: LoopStage>(
         last_loss: None,
         seconds: 0.0,
         checkpoint: root.clone(),
+        phases: Vec::new(),
     };
+    crate::profile::take();
     let mut retry = 0u64;
+    // The batch of the next step (retry 0), drawn while the current step ran.
+    let mut prefetched: Option<(u64, Result<D, PipelineError>)> = None;
+    let timed_draw = |step: u64, retry: u64| {
+        let t0 = Instant::now();
+        let d = draw_fn(&mut Rng::new(step_seed(
+            config.seed,
+            spec.salt,
+            step,
+            retry,
+        )));
+        (d, t0.elapsed())
+    };
     while stage.steps() < spec.iterations {
         let step = stage.steps() + 1;
-        let mut rng = Rng::new(step_seed(config.seed, spec.salt, step, retry));
-        let record = match step_fn(stage, &mut rng) {
+        let batch = match prefetched.take() {
+            Some((s, d)) if s == step && retry == 0 => d,
+            _ => {
+                let (d, took) = timed_draw(step, retry);
+                crate::profile::add("draw batch", took);
+                d
+            }
+        };
+        let next = (step < spec.iterations).then_some(step + 1);
+        let (outcome, ahead) = std::thread::scope(|scope| {
+            let ahead = next.map(|n| scope.spawn(move || (n, timed_draw(n, 0))));
+            let outcome = batch.and_then(|b| step_fn(stage, b));
+            let t0 = Instant::now();
+            let ahead = ahead.and_then(|h| h.join().ok());
+            crate::profile::add("wait for the next draw", t0.elapsed());
+            (outcome, ahead)
+        });
+        if let Some((n, (d, took))) = ahead {
+            crate::profile::add("draw batch (overlapped)", took);
+            prefetched = Some((n, d));
+        }
+        let record = match outcome {
             Ok(out) => {
                 retry = 0;
                 summary.first_loss.get_or_insert(out.total);
@@ -237,13 +298,16 @@ pub fn run_loop<S: LoopStage>(
             }
             Err(e) => return Err(e),
         };
-        run.append_metrics(&record)?;
+        crate::profile::phase("log", || run.append_metrics(&record))?;
         let last = stage.steps() >= spec.iterations;
         if !record.skipped && (step.is_multiple_of(config.checkpoints.every) || last) {
-            summary.checkpoint = save_checkpoint(stage, &root, step, config.checkpoints.keep)?;
+            summary.checkpoint = crate::profile::phase("checkpoint", || {
+                save_checkpoint(stage, &root, step, config.checkpoints.keep)
+            })?;
         }
     }
     summary.seconds = started.elapsed().as_secs_f64();
+    summary.phases = crate::profile::take();
     if summary.steps_run > 0 {
         // A plot that cannot be drawn must not fail the stage it describes.
         if let Err(e) = plot_stage(run, spec.name) {

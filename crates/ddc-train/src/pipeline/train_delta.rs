@@ -2,7 +2,9 @@
 //! finished EGNet, supervised by the chroma loss (static texture, fitted lighting), the
 //! silhouette loss and the Laplacian against V_co (paper Sec. 3.5).
 
-use super::stage_loop::{name_salt, restore_latest, run_loop, Draw, LoopSpec, StepOutcome};
+use super::stage_loop::{
+    name_salt, restore_latest, run_loop_prefetched, Draw, LoopSpec, StepOutcome,
+};
 use super::train_eg::open_training_capture;
 use super::train_light::{finished_stage_eg, fitted_lighting};
 use super::{motion_inputs, point_rows, PipelineError, StageProgress, StageSummary};
@@ -12,6 +14,7 @@ use crate::stages::{
     DeltaBatch, DeltaConfig, DeltaSample, DeltaView, EgSample, StageDelta, StageEg,
 };
 use burn::tensor::Device;
+use ddc_learn::losses::SilhouetteImage;
 use ddc_learn::nets::SagcnConfig;
 use std::path::Path;
 
@@ -92,7 +95,10 @@ pub fn train_delta(
         lr: config.deltanet.lr,
         salt: name_salt("delta"),
     };
-    let step = |stage: &mut StageDelta, rng: &mut Rng| {
+    let character = eg.character().clone();
+    // Drawn on the prefetch thread: the views (images, masks), their silhouettes and the
+    // frames' network inputs.
+    let draw = |rng: &mut Rng| {
         let draw = Draw::new(
             &capture,
             rng,
@@ -100,28 +106,33 @@ pub fn train_delta(
             config.data.cameras_per_step,
         )?;
         let silhouettes = draw.silhouettes()?;
-        let (samples, features) = draw.inputs(&capture, &inputs, eg.character())?;
-        let samples = delta_samples(&eg, samples, features)?;
-        let views = (draw.pairs.iter().zip(&draw.views).zip(&silhouettes))
-            .enumerate()
-            .map(|(i, ((&(c, _), view), silhouette))| DeltaView {
-                camera_index: c,
-                camera: &capture.cameras()[c].camera,
-                sample: draw.sample_of(i),
-                silhouette,
-                image: &view.image,
-            })
-            .collect();
-        let l = stage.step(&DeltaBatch { samples, views })?;
-        Ok(StepOutcome {
-            total: l.total,
-            terms: vec![
-                ("chroma", l.chroma),
-                ("silhouette", l.silhouette),
-                ("laplacian", l.laplacian),
-                ("displacement", l.displacement),
-            ],
-        })
+        let (samples, features) = draw.inputs(&capture, &inputs, &character)?;
+        Ok((draw, silhouettes, samples, features))
     };
-    run_loop(run, spec, &mut stage, step, progress)
+    let step =
+        |stage: &mut StageDelta,
+         (draw, silhouettes, samples, features): (Draw, Vec<SilhouetteImage>, _, _)| {
+            let samples = delta_samples(&eg, samples, features)?;
+            let views = (draw.pairs.iter().zip(&draw.views).zip(&silhouettes))
+                .enumerate()
+                .map(|(i, ((&(c, _), view), silhouette))| DeltaView {
+                    camera_index: c,
+                    camera: &capture.cameras()[c].camera,
+                    sample: draw.sample_of(i),
+                    silhouette,
+                    image: &view.image,
+                })
+                .collect();
+            let l = stage.step(&DeltaBatch { samples, views })?;
+            Ok(StepOutcome {
+                total: l.total,
+                terms: vec![
+                    ("chroma", l.chroma),
+                    ("silhouette", l.silhouette),
+                    ("laplacian", l.laplacian),
+                    ("displacement", l.displacement),
+                ],
+            })
+        };
+    run_loop_prefetched(run, spec, &mut stage, draw, step, progress)
 }

@@ -1,11 +1,12 @@
 //! Stage `eg` on a capture: EGNet trained with L_sil + L_arap (paper Sec. 3.3.4).
 
-use super::stage_loop::{restore_latest, run_loop, Draw, LoopSpec, StepOutcome};
+use super::stage_loop::{restore_latest, run_loop_prefetched, Draw, LoopSpec, StepOutcome};
 use super::{motion_inputs, PipelineError, StageProgress, StageSummary};
 use crate::capture::{Capture, LoadOptions, Rng};
 use crate::run::{RunDir, TrainConfig};
 use crate::stages::{EgBatch, EgConfig, EgView, StageEg};
 use burn::tensor::Device;
+use ddc_learn::losses::SilhouetteImage;
 use ddc_learn::nets::SagcnConfig;
 use std::path::Path;
 
@@ -64,7 +65,9 @@ pub fn train_eg(
         lr: config.egnet.lr,
         salt: 0,
     };
-    let step = |stage: &mut StageEg, rng: &mut Rng| {
+    let character = stage.character().clone();
+    // Drawn on the prefetch thread: the views' silhouettes and the frames' network inputs.
+    let draw = |rng: &mut Rng| {
         let draw = Draw::new(
             &capture,
             rng,
@@ -72,7 +75,10 @@ pub fn train_eg(
             config.data.cameras_per_step,
         )?;
         let images = draw.silhouettes()?;
-        let (samples, _) = draw.inputs(&capture, &inputs, stage.character())?;
+        let (samples, _) = draw.inputs(&capture, &inputs, &character)?;
+        Ok((draw, images, samples))
+    };
+    let step = |stage: &mut StageEg, (draw, images, samples): (Draw, Vec<SilhouetteImage>, _)| {
         let views = draw
             .pairs
             .iter()
@@ -95,5 +101,5 @@ pub fn train_eg(
             ],
         })
     };
-    run_loop(run, spec, &mut stage, step, progress)
+    run_loop_prefetched(run, spec, &mut stage, draw, step, progress)
 }

@@ -3,14 +3,14 @@
 //! Sec. 3.4, Eq. 13, `eq:losslight`).
 
 use super::stage_loop::{
-    finished_checkpoint, latest_checkpoint, name_salt, restore_latest, run_loop, Draw, LoopSpec,
-    StepOutcome,
+    finished_checkpoint, latest_checkpoint, name_salt, restore_latest, run_loop_prefetched, Draw,
+    LoopSpec, StepOutcome,
 };
 use super::train_eg::{load_stage_eg, open_training_capture};
 use super::{motion_inputs, point_rows, PipelineError, StageProgress, StageSummary};
 use crate::capture::{Capture, Rng};
 use crate::run::{RunDir, TrainConfig};
-use crate::stages::{LightBatch, LightConfig, LightView, StageEg, StageLight};
+use crate::stages::{EgSample, LightBatch, LightConfig, LightView, StageEg, StageLight};
 use burn::tensor::Device;
 use std::path::Path;
 
@@ -64,14 +64,19 @@ pub fn train_light(
         lr: config.lighting.lr,
         salt: name_salt("light"),
     };
-    let step = |stage: &mut StageLight, rng: &mut Rng| {
+    let character = eg.character().clone();
+    // Drawn on the prefetch thread: the views and the frames' network inputs.
+    let draw = |rng: &mut Rng| {
         let draw = Draw::new(
             &capture,
             rng,
             config.lighting.batch_size,
             config.data.cameras_per_step,
         )?;
-        let (samples, _) = draw.inputs(&capture, &inputs, eg.character())?;
+        let (samples, _) = draw.inputs(&capture, &inputs, &character)?;
+        Ok((draw, samples))
+    };
+    let step = |stage: &mut StageLight, (draw, samples): (Draw, Vec<EgSample>)| {
         let frames = point_rows(eg.coarse_vertices(&samples)?)?;
         let views = draw
             .pairs
@@ -91,7 +96,7 @@ pub fn train_light(
             terms: vec![("lighting", l.lighting)],
         })
     };
-    run_loop(run, spec, &mut stage, step, progress)
+    run_loop_prefetched(run, spec, &mut stage, draw, step, progress)
 }
 
 /// The fitted lighting table `[C][27]` (training cameras) of `run`'s finished stage `light`,

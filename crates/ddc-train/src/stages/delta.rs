@@ -27,6 +27,7 @@ use super::eg::scalar;
 use super::light::shade_views;
 use super::silhouette_fit::SilhouetteFit;
 use super::{io, EgView, LightView, StageError};
+use crate::profile::phase;
 use ddc_learn::losses::{
     chroma_loss, silhouette_loss, Laplacian, SilhouetteImage, SilhouetteOptions,
 };
@@ -258,15 +259,20 @@ impl StageDelta {
     /// One Adam step on `batch`; returns the losses before the update.
     pub fn step(&mut self, batch: &DeltaBatch<'_>) -> Result<DeltaLosses, StageError> {
         let samples = &batch.samples;
-        let d = self.predict(samples)?;
+        let d = phase("delta: DeltaNet forward", || self.predict(samples))?;
         let b = samples.len();
+        let t0 = std::time::Instant::now();
         let (a, t) = (
             self.node_params(samples, true)?,
             self.node_params(samples, false)?,
         );
         let pose = self.pose(samples)?;
-        let coarse = self.model.forward(a.clone(), t.clone(), None, &pose)?;
-        let fine = self.model.forward(a, t, Some(d.clone()), &pose)?;
+        crate::profile::add("delta: skinning transforms", t0.elapsed());
+        let (coarse, fine) = phase("delta: deform + pose (graph)", || {
+            let coarse = self.model.forward(a.clone(), t.clone(), None, &pose)?;
+            let fine = self.model.forward(a, t, Some(d.clone()), &pose)?;
+            Ok::<_, StageError>((coarse, fine))
+        })?;
         let disp = d.square().sum();
         let eg_views: Vec<EgView<'_>> = batch
             .views
@@ -277,10 +283,12 @@ impl StageDelta {
                 image: v.silhouette,
             })
             .collect();
-        let sil_step = self
-            .silhouette
-            .constants(&eg_views, fine.clone(), &self.device)?;
+        let sil_step = phase("delta: silhouette constants", || {
+            self.silhouette
+                .constants(&eg_views, fine.clone(), &self.device)
+        })?;
         let mesh = &self.character.mesh;
+        let t0 = std::time::Instant::now();
         let sil = silhouette_loss(fine.clone(), &sil_step)?.total();
         let light_views: Vec<LightView<'_>> = batch
             .views
@@ -292,6 +300,8 @@ impl StageDelta {
                 image: v.image,
             })
             .collect();
+        crate::profile::add("delta: silhouette loss (graph)", t0.elapsed());
+        let t0 = std::time::Instant::now();
         let (rendered, target, pixels) = shade_views(
             mesh,
             &self.texture,
@@ -300,6 +310,8 @@ impl StageDelta {
             &light_views,
         )?;
         let chroma = chroma_loss(rendered, target)?;
+        crate::profile::add("delta: shading + chroma (graph)", t0.elapsed());
+        let t0 = std::time::Instant::now();
         let lap = self.laplacian.loss(fine, coarse)?;
         let per = 1.0 / b as f32;
         let (chroma, sil, lap, disp) = (chroma * per, sil * per, lap * per, disp * per);
@@ -316,15 +328,19 @@ impl StageDelta {
             displacement: scalar(&disp)?,
             pixels,
         };
+        crate::profile::add("delta: other losses (graph)", t0.elapsed());
         if !losses.total.is_finite() {
             return Err(StageError::Batch(format!(
                 "non-finite loss {losses:?}; not updating"
             )));
         }
-        let grads = GradientsParams::from_grads(total.backward(), &self.net);
-        self.net = self
-            .optim
-            .step(self.config.learning_rate, self.net.clone(), grads);
+        let grads = phase("delta: backward", || {
+            GradientsParams::from_grads(total.backward(), &self.net)
+        });
+        self.net = phase("delta: Adam", || {
+            self.optim
+                .step(self.config.learning_rate, self.net.clone(), grads)
+        });
         self.steps += 1;
         Ok(losses)
     }

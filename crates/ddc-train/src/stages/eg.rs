@@ -26,6 +26,7 @@ use serde::{Deserialize, Serialize};
 
 use super::silhouette_fit::SilhouetteFit;
 use super::{io, StageError};
+use crate::profile::phase;
 use ddc_learn::losses::{silhouette_loss, Arap, SilhouetteImage, SilhouetteOptions};
 use ddc_learn::model::{PoseTransforms, TensorCharacter};
 use ddc_learn::nets::{split_egnet_output, Sagcn, SagcnConfig};
@@ -252,13 +253,17 @@ impl StageEg {
         let samples = &batch.samples;
         self.check_views(batch)?;
         let b = samples.len();
-        let (a, t) = self.predict(samples)?;
-        let pose = self.pose(samples)?;
-        let verts = self.model.forward(a.clone(), t.clone(), None, &pose)?;
-        let sil_step = self
-            .silhouette
-            .constants(&batch.views, verts.clone(), &self.device)?;
+        let (a, t) = phase("eg: EGNet forward", || self.predict(samples))?;
+        let pose = phase("eg: skinning transforms", || self.pose(samples))?;
+        let verts = phase("eg: deform + pose (graph)", || {
+            self.model.forward(a.clone(), t.clone(), None, &pose)
+        })?;
+        let sil_step = phase("eg: silhouette constants", || {
+            self.silhouette
+                .constants(&batch.views, verts.clone(), &self.device)
+        })?;
         let boundary = sil_step.model_to_data_count();
+        let t0 = std::time::Instant::now();
         let sil = silhouette_loss(verts, &sil_step)?;
         let arap = self.arap.loss(a, t)?;
         let per_frame = 1.0 / b as f32;
@@ -274,15 +279,19 @@ impl StageEg {
             arap: scalar(&arap)?,
             boundary_vertices: boundary,
         };
+        crate::profile::add("eg: losses (graph)", t0.elapsed());
         if !losses.total.is_finite() {
             return Err(StageError::Batch(format!(
                 "non-finite loss {losses:?}; not updating"
             )));
         }
-        let grads = GradientsParams::from_grads(total.backward(), &self.net);
-        self.net = self
-            .optim
-            .step(self.config.learning_rate, self.net.clone(), grads);
+        let grads = phase("eg: backward", || {
+            GradientsParams::from_grads(total.backward(), &self.net)
+        });
+        self.net = phase("eg: Adam", || {
+            self.optim
+                .step(self.config.learning_rate, self.net.clone(), grads)
+        });
         self.steps += 1;
         Ok(losses)
     }

@@ -5,7 +5,9 @@
 use burn::tensor::{Device, Tensor};
 use ddc_core::glam::Vec3;
 use ddc_core::Mesh;
+use ddc_render::GrayImage;
 use ddc_render::{boundary_vertices_on_rim, rasterize, BoundaryOptions, RasterOptions, RimFinder};
+use rayon::prelude::*;
 
 use super::eg::detached_points;
 use super::{EgView, StageError};
@@ -55,26 +57,31 @@ impl SilhouetteFit {
             .chunks(n.max(1))
             .flat_map(|frame| mesh.vertex_normals(frame))
             .collect();
-        let mut boundaries = Vec::with_capacity(views.len());
-        let mut segments = Vec::with_capacity(views.len());
-        let mut own = Vec::with_capacity(views.len());
-        for (i, v) in views.iter().enumerate() {
-            if v.sample >= b {
-                return Err(StageError::Batch(format!(
-                    "view {i} shows sample {} of {b}",
-                    v.sample
-                )));
-            }
-            let (w, h) = v.image.distance.size();
-            let cam = v.camera.rescaled(w, h);
-            let frame = &positions[v.sample * n..(v.sample + 1) * n];
-            let raster = rasterize(&cam, frame, &mesh.faces, &RasterOptions::default());
-            let rim = self.rims.rim(&cam, frame);
-            let on_rim = boundary_vertices_on_rim(&cam, frame, &raster, &rim, &self.boundary);
-            segments.push(boundary_edges(&self.edges, &on_rim));
-            boundaries.push(on_rim);
-            own.push(SilhouetteImage::from_mask(&raster.mask()).signed);
+        if let Some((i, v)) = views.iter().enumerate().find(|(_, v)| v.sample >= b) {
+            return Err(StageError::Batch(format!(
+                "view {i} shows sample {} of {b}",
+                v.sample
+            )));
         }
+        // Views are independent: each is rasterized and analysed on its own rayon task, and
+        // the results are collected in view order (the same constants as a serial loop).
+        let per_view: Vec<(Vec<u32>, Vec<[u32; 2]>, GrayImage)> = views
+            .par_iter()
+            .map(|v| {
+                let (w, h) = v.image.distance.size();
+                let cam = v.camera.rescaled(w, h);
+                let frame = &positions[v.sample * n..(v.sample + 1) * n];
+                let raster = rasterize(&cam, frame, &mesh.faces, &RasterOptions::default());
+                let rim = self.rims.rim(&cam, frame);
+                let on_rim = boundary_vertices_on_rim(&cam, frame, &raster, &rim, &self.boundary);
+                let segments = boundary_edges(&self.edges, &on_rim);
+                let own = SilhouetteImage::from_mask(&raster.mask()).signed;
+                (on_rim, segments, own)
+            })
+            .collect();
+        let (boundaries, rest): (Vec<_>, Vec<_>) =
+            per_view.into_iter().map(|(b, e, m)| (b, (e, m))).unzip();
+        let (segments, own): (Vec<_>, Vec<_>) = rest.into_iter().unzip();
         let sil_views: Vec<SilhouetteView<'_>> = views
             .iter()
             .zip(boundaries.iter().zip(&segments).zip(&own))
