@@ -6,6 +6,7 @@ use burn::optim::{AdamConfig, GradientsParams};
 use burn::tensor::{Device, Distribution, Tensor, TensorData};
 use ddc_learn::baselines::{ChebConv, ChebGraph, ChebNet, ChebNetConfig, FcNet, FcNetConfig};
 use ddc_learn::sagc::mesh::grid_adjacency;
+use ddc_testkit::{assert_slices_close, Tol};
 use std::path::PathBuf;
 use std::sync::Arc;
 
@@ -28,18 +29,6 @@ impl Drop for TempDir {
 
 fn data<const D: usize>(t: Tensor<D>) -> Vec<f32> {
     t.into_data().try_into_vec::<f32>().expect("f32 tensor")
-}
-
-/// Asserts |a − b| ≤ tol·(1 + |b|) element-wise, naming the first offending index.
-fn assert_close(what: &str, a: &[f32], b: &[f32], tol: f32) {
-    assert_eq!(a.len(), b.len(), "{what}: lengths differ");
-    for (i, (x, y)) in a.iter().zip(b).enumerate() {
-        let d = (x - y).abs();
-        assert!(
-            d <= tol * (1.0 + y.abs()),
-            "{what}: index {i}: {x} vs {y}, difference {d} > {tol}·(1 + |b|)"
-        );
-    }
 }
 
 fn small_cheb(input: usize, output: usize) -> ChebNetConfig {
@@ -138,7 +127,7 @@ fn chebyshev_layer_matches_dense_reference() {
     }
     let got_lt = graph.dense();
     let lt32: Vec<f32> = lt.iter().map(|&v| v as f32).collect();
-    assert_close("L̃", &got_lt, &lt32, 1e-5);
+    assert_slices_close("L̃", &got_lt, &lt32, Tol::new(1e-5, 1e-5));
 
     let device = Device::flex();
     let mut layer = ChebConv::new(graph.clone(), order, fin, fout, 1.0, &device).expect("layer");
@@ -183,7 +172,7 @@ fn chebyshev_layer_matches_dense_reference() {
             }
         }
     }
-    assert_close("Chebyshev layer vs dense", &y, &want, 1e-4);
+    assert_slices_close("Chebyshev layer vs dense", &y, &want, Tol::new(1e-4, 1e-4));
 
     // The plain-slice L̃x agrees with the dense matrix too.
     let xs: Vec<f32> = (0..n * 2).map(|i| (i as f32 * 0.37).sin()).collect();
@@ -197,7 +186,7 @@ fn chebyshev_layer_matches_dense_reference() {
             }
         }
     }
-    assert_close("L̃x on slices", &ys, &wd, 1e-5);
+    assert_slices_close("L̃x on slices", &ys, &wd, Tol::new(1e-5, 1e-5));
     assert!(graph.apply(&xs[1..], 2, &mut ys).is_err());
 }
 
@@ -242,7 +231,12 @@ fn gradients_match_finite_differences() {
             Tensor::<3>::from_data(TensorData::new(v, [2, n, 3]), &device)
         };
         let fd = (loss(&net, shifted(eps)) - loss(&net, shifted(-eps))) / (2.0 * eps as f64);
-        assert_close(&format!("dL/dx[{i}]"), &[gx[i]], &[fd as f32], 2e-2);
+        assert_slices_close(
+            &format!("dL/dx[{i}]"),
+            &[gx[i]],
+            &[fd as f32],
+            Tol::new(2e-2, 2e-2),
+        );
     }
     // Weight entries: perturb the parameter tensor and rebuild the layer.
     let w = data(net.input.weights.val());
@@ -257,7 +251,12 @@ fn gradients_match_finite_differences() {
             loss(&m, x.clone())
         };
         let fd = (with(eps) - with(-eps)) / (2.0 * eps as f64);
-        assert_close(&format!("dL/dW_input[{i}]"), &[gw[i]], &[fd as f32], 2e-2);
+        assert_slices_close(
+            &format!("dL/dW_input[{i}]"),
+            &[gw[i]],
+            &[fd as f32],
+            Tol::new(2e-2, 2e-2),
+        );
     }
     assert!(
         gb.iter().all(|v| v.is_finite()) && gb.iter().any(|v| *v != 0.0),
@@ -300,7 +299,12 @@ fn gradients_match_finite_differences() {
             Tensor::<2>::from_data(TensorData::new(v, [2, 5]), &device)
         };
         let fd = (floss(sh(eps)) - floss(sh(-eps))) / (2.0 * eps as f64);
-        assert_close(&format!("FC dL/dx[{i}]"), &[gxf[i]], &[fd as f32], 2e-2);
+        assert_slices_close(
+            &format!("FC dL/dx[{i}]"),
+            &[gxf[i]],
+            &[fd as f32],
+            Tol::new(2e-2, 2e-2),
+        );
     }
 }
 
@@ -325,7 +329,7 @@ fn save_load_round_trip() {
         data(a.forward(x.clone()).expect("a")),
         data(b.forward(x).expect("b")),
     );
-    assert_close("ChebNet reloaded", &yb, &ya, 0.0);
+    assert_slices_close("ChebNet reloaded", &yb, &ya, Tol::EXACT);
 
     let fcfg = FcNetConfig {
         width: 16,
@@ -343,7 +347,7 @@ fn save_load_round_trip() {
         data(fa.forward(x.clone()).expect("a")),
         data(fb.forward(x).expect("b")),
     );
-    assert_close("FcNet reloaded", &yb, &ya, 0.0);
+    assert_slices_close("FcNet reloaded", &yb, &ya, Tol::EXACT);
     // A checkpoint of another shape is an error.
     let other = FcNet::new(&FcNetConfig { width: 8, ..fcfg }, &device).expect("other");
     assert!(other.load(&fpath).is_err());

@@ -8,26 +8,10 @@ use ddc_learn::nets::{split_egnet_output, NetError, Sagcn, SagcnConfig};
 use ddc_learn::sagc::mesh::grid_adjacency;
 use ddc_learn::sagc::SagcImpl;
 use ddc_sagc::{PlainSagcn, Precision};
+use ddc_testkit::{assert_slices_close, Tol};
 
 fn data(t: Tensor<3>) -> Vec<f32> {
     t.into_data().try_into_vec::<f32>().unwrap_or_default()
-}
-
-fn assert_close(what: &str, got: &[f32], want: &[f32], tol: f32) {
-    assert_eq!(got.len(), want.len(), "{what}: lengths differ");
-    let (mut worst, mut at) = (0f32, 0usize);
-    for (i, (g, w)) in got.iter().zip(want).enumerate() {
-        let d = (g - w).abs() / (1.0 + w.abs());
-        if d > worst || d.is_nan() {
-            (worst, at) = (d, i);
-        }
-    }
-    assert!(
-        worst <= tol,
-        "{what}: relative difference {worst:e} at index {at} (got {}, want {})",
-        got[at],
-        want[at]
-    );
 }
 
 /// A small config so that tests stay fast: 4 blocks, R = 2.
@@ -97,9 +81,9 @@ fn fused_and_composed_networks_agree_with_gradients() {
     let (yf, gxf, gkf) = run(&fast);
     let (yc, gxc, gkc) = run(&slow);
     assert!(!gxf.is_empty() && !gkf.is_empty(), "no gradients");
-    assert_close("y", &yf, &yc, 1e-4);
-    assert_close("dL/dx", &gxf, &gxc, 1e-4);
-    assert_close("dL/dK (block 0)", &gkf, &gkc, 1e-4);
+    assert_slices_close("y", &yf, &yc, Tol::new(1e-4, 1e-4));
+    assert_slices_close("dL/dx", &gxf, &gxc, Tol::new(1e-4, 1e-4));
+    assert_slices_close("dL/dK (block 0)", &gkf, &gkc, Tol::new(1e-4, 1e-4));
 }
 
 #[test]
@@ -118,7 +102,7 @@ fn burnpack_round_trip() {
     let loaded = fresh.load(&path).expect("load");
     let want = data(net.forward(x.clone()).expect("forward"));
     let got = data(loaded.forward(x).expect("forward"));
-    assert_close("loaded vs saved", &got, &want, 0.0);
+    assert_slices_close("loaded vs saved", &got, &want, Tol::EXACT);
     assert!(
         before != want,
         "a fresh network should differ before loading"
@@ -192,12 +176,17 @@ fn plain_evaluator_matches_burn_inference_forward() {
             .run_batch(&node_major(&input, b, n, cfg.input), b)
             .expect("run")
             .to_vec();
-        assert_close("plain evaluator vs burn inference mode", &got, &want, 1e-5);
+        assert_slices_close(
+            "plain evaluator vs burn inference mode",
+            &got,
+            &want,
+            Tol::new(1e-5, 1e-5),
+        );
         // A second call reuses the buffers and gives the same answer.
         let again = plain
             .run_batch(&node_major(&input, b, n, cfg.input), b)
             .expect("run");
-        assert_close("second run", again, &got, 0.0);
+        assert_slices_close("second run", again, &got, Tol::EXACT);
     }
 }
 
@@ -214,11 +203,11 @@ fn plain_weights_round_trip_into_a_fresh_network() {
     let loaded = fresh.load_plain_weights(&weights).expect("import");
     assert_eq!(loaded.plain_weights().expect("export"), weights);
     let want = data(net.forward(x.clone()).expect("forward"));
-    assert_close(
+    assert_slices_close(
         "imported vs exported",
         &data(loaded.forward(x).expect("forward")),
         &want,
-        0.0,
+        Tol::EXACT,
     );
     assert!(
         before != want,

@@ -3,43 +3,12 @@
 //! kernels themselves (naive loops, central differences, instruction sets) are tested in
 //! ddc-sagc.
 
+use ddc_testkit::{assert_slices_close, signed_values, Tol};
 use std::sync::Arc;
 
 use burn::tensor::{Device, Distribution, Tensor, TensorData};
 use ddc_learn::sagc::mesh::{grid_adjacency, ring_graph};
 use ddc_learn::sagc::{Sagc, SagcConfig, SagcError, SagcGraph, SagcImpl, SagcTopology};
-
-/// Deterministic pseudo-random values in [-1, 1).
-fn values(n: usize, seed: u64) -> Vec<f32> {
-    let mut s = seed
-        .wrapping_mul(6364136223846793005)
-        .wrapping_add(1442695040888963407);
-    (0..n)
-        .map(|_| {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((s >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
-        })
-        .collect()
-}
-
-fn assert_close(what: &str, got: &[f32], want: &[f32], tol: f32) {
-    assert_eq!(got.len(), want.len(), "{what}: lengths differ");
-    let (mut worst, mut at) = (0f32, 0usize);
-    for (i, (g, w)) in got.iter().zip(want).enumerate() {
-        let d = (g - w).abs() / (1.0 + w.abs());
-        if d > worst || d.is_nan() {
-            (worst, at) = (d, i);
-        }
-    }
-    assert!(
-        worst <= tol,
-        "{what}: relative difference {worst:e} at index {at} (got {}, want {})",
-        got[at],
-        want[at]
-    );
-}
 
 fn data(t: Tensor<3>) -> Vec<f32> {
     t.into_data().try_to_vec::<f32>().unwrap_or_default()
@@ -89,10 +58,10 @@ fn fused_vs_composed(topo: SagcTopology, batch: usize, fin: usize, fout: usize) 
         !gxf.is_empty() && !gkf.is_empty() && !gbf.is_empty(),
         "fused op gave no grads"
     );
-    assert_close("y fused vs composed", &yf, &yc, 1e-5);
-    assert_close("dL/dx fused vs composed", &gxf, &gxc, 1e-5);
-    assert_close("dL/dK fused vs composed", &gkf, &gkc, 1e-5);
-    assert_close("dL/db fused vs composed", &gbf, &gbc, 1e-5);
+    assert_slices_close("y fused vs composed", &yf, &yc, Tol::new(1e-5, 1e-5));
+    assert_slices_close("dL/dx fused vs composed", &gxf, &gxc, Tol::new(1e-5, 1e-5));
+    assert_slices_close("dL/dK fused vs composed", &gkf, &gkc, Tol::new(1e-5, 1e-5));
+    assert_slices_close("dL/db fused vs composed", &gbf, &gbc, Tol::new(1e-5, 1e-5));
 }
 
 #[test]
@@ -117,7 +86,7 @@ fn fused_op_results_survive_later_calls() {
     let layer = Sagc::new(&SagcConfig::new(16, 16), topo, &device);
     let input = |seed| {
         Tensor::<3>::from_data(
-            TensorData::new(values(4 * 30 * 16, seed), [4, 30, 16]),
+            TensorData::new(signed_values(4 * 30 * 16, seed), [4, 30, 16]),
             &device,
         )
         .require_grad()
@@ -136,13 +105,13 @@ fn fused_op_results_survive_later_calls() {
         let x = input(seed);
         let _ = step(&x);
     }
-    assert_close("held output", &data(y1), &v1, 0.0);
-    assert_close("held dL/dK", &data(gk1), &k1, 0.0);
+    assert_slices_close("held output", &data(y1), &v1, Tol::EXACT);
+    assert_slices_close("held dL/dK", &data(gk1), &k1, Tol::EXACT);
     assert_eq!(gx1.to_data(), g1, "held dL/dx changed");
     // After the held tensors are gone, the buffers are reused: same results as before.
     let (y, _, gk) = step(&x1);
-    assert_close("output on a reused buffer", &data(y), &v1, 0.0);
-    assert_close("dL/dK on a reused buffer", &data(gk), &k1, 0.0);
+    assert_slices_close("output on a reused buffer", &data(y), &v1, Tol::EXACT);
+    assert_slices_close("dL/dK on a reused buffer", &data(gk), &k1, Tol::EXACT);
 }
 
 #[test]

@@ -3,10 +3,10 @@
 
 mod common;
 
-use common::{assert_close, values};
 use ddc_sagc::kernel::{self, SagcDims, SagcGradsMut};
 use ddc_sagc::mesh::{grid_adjacency, ring_graph};
 use ddc_sagc::{Isa, IsaLevel, SagcError, SagcGraph, SagcTopology};
+use ddc_testkit::{assert_slices_close, signed_values, Tol};
 
 /// A small irregular graph: 2-rings of a 6 × 5 grid.
 fn small_topology() -> SagcTopology {
@@ -76,12 +76,17 @@ fn kernel_forward_matches_naive_sparse_and_dense_on_every_isa() {
                     fin,
                     fout,
                 };
-                let x = values(batch * 30 * fin, 1);
-                let w = values(30 * fin * fout, 2);
-                let b = values(30 * fout, 3);
+                let x = signed_values(batch * 30 * fin, 1);
+                let w = signed_values(30 * fin * fout, 2);
+                let b = signed_values(30 * fout, 3);
                 let y = kernel::forward_with(isa, &topo, &d, &x, &w, &b).expect("forward");
                 let what = format!("{isa}: kernel vs naive, {d:?}");
-                assert_close(&what, &y, &naive(&topo, &d, &x, &w, &b), 1e-5);
+                assert_slices_close(
+                    &what,
+                    &y,
+                    &naive(&topo, &d, &x, &w, &b),
+                    Tol::new(1e-5, 1e-5),
+                );
             }
         }
     }
@@ -99,20 +104,25 @@ fn kernel_isas_agree_forward_and_backward() {
                 fin,
                 fout,
             };
-            let x = values(batch * 30 * fin, 31);
-            let w = values(30 * fin * fout, 32);
-            let b = values(30 * fout, 33);
-            let g = values(batch * 30 * fout, 34);
+            let x = signed_values(batch * 30 * fin, 31);
+            let w = signed_values(30 * fin * fout, 32);
+            let b = signed_values(30 * fout, 33);
+            let g = signed_values(batch * 30 * fout, 34);
             let y0 = kernel::forward_with(*base, &topo, &d, &x, &w, &b).expect("forward");
             let g0 = kernel::backward_with(*base, &topo, &d, &x, &w, &g).expect("backward");
             for &isa in rest {
                 let what = |t: &str| format!("{isa} vs {base}: {t}, {d:?}");
                 let y = kernel::forward_with(isa, &topo, &d, &x, &w, &b).expect("forward");
-                assert_close(&what("y"), &y, &y0, 1e-6);
+                assert_slices_close(&what("y"), &y, &y0, Tol::new(1e-6, 1e-6));
                 let gr = kernel::backward_with(isa, &topo, &d, &x, &w, &g).expect("backward");
-                assert_close(&what("dL/dx"), &gr.x, &g0.x, 1e-6);
-                assert_close(&what("dL/dK"), &gr.kernels, &g0.kernels, 1e-6);
-                assert_close(&what("dL/db"), &gr.bias, &g0.bias, 1e-6);
+                assert_slices_close(&what("dL/dx"), &gr.x, &g0.x, Tol::new(1e-6, 1e-6));
+                assert_slices_close(
+                    &what("dL/dK"),
+                    &gr.kernels,
+                    &g0.kernels,
+                    Tol::new(1e-6, 1e-6),
+                );
+                assert_slices_close(&what("dL/db"), &gr.bias, &g0.bias, Tol::new(1e-6, 1e-6));
             }
         }
     }
@@ -129,9 +139,9 @@ fn kernel_into_buffers_overwrites_stale_contents() {
             fin,
             fout,
         };
-        let x = values(batch * 30 * fin, 11);
-        let w = values(30 * fin * fout, 12);
-        let g = values(batch * 30 * fout, 13);
+        let x = signed_values(batch * 30 * fin, 11);
+        let w = signed_values(30 * fin * fout, 12);
+        let g = signed_values(batch * 30 * fout, 13);
         let want = kernel::backward(&topo, &d, &x, &w, &g).expect("backward");
         let mut gx = vec![f32::NAN; want.x.len()];
         let mut gk = vec![7.0; want.kernels.len()];
@@ -142,9 +152,9 @@ fn kernel_into_buffers_overwrites_stale_contents() {
             bias: &mut gb,
         };
         kernel::backward_into(&topo, &d, &x, &w, &g, grads).expect("backward_into");
-        assert_close("dL/dx into stale buffer", &gx, &want.x, 0.0);
-        assert_close("dL/dK into stale buffer", &gk, &want.kernels, 0.0);
-        assert_close("dL/db into stale buffer", &gb, &want.bias, 0.0);
+        assert_slices_close("dL/dx into stale buffer", &gx, &want.x, Tol::EXACT);
+        assert_slices_close("dL/dK into stale buffer", &gk, &want.kernels, Tol::EXACT);
+        assert_slices_close("dL/db into stale buffer", &gb, &want.bias, Tol::EXACT);
     }
 }
 
@@ -165,10 +175,10 @@ fn kernel_gradients_match_central_differences_on_every_isa() {
                 fin,
                 fout,
             };
-            let x = values(batch * 30 * fin, 4);
-            let w = values(30 * fin * fout, 5);
-            let b = values(30 * fout, 6);
-            let g = values(batch * 30 * fout, 7);
+            let x = signed_values(batch * 30 * fin, 4);
+            let w = signed_values(30 * fin * fout, 5);
+            let b = signed_values(30 * fout, 6);
+            let g = signed_values(batch * 30 * fout, 7);
             let loss = |x: &[f32], w: &[f32], b: &[f32]| -> f64 {
                 let y = kernel::forward_with(isa, &topo, &d, x, w, b).expect("forward");
                 y.iter()
@@ -190,19 +200,24 @@ fn kernel_gradients_match_central_differences_on_every_isa() {
                     })
                     .collect()
             };
-            assert_close(
+            assert_slices_close(
                 &format!("{isa}: dL/dx vs FD"),
                 &grads.x,
                 &fd(0, x.len()),
-                1e-4,
+                Tol::new(1e-4, 1e-4),
             );
             let dk = fd(1, w.len());
-            assert_close(&format!("{isa}: dL/dK vs FD"), &grads.kernels, &dk, 1e-4);
-            assert_close(
+            assert_slices_close(
+                &format!("{isa}: dL/dK vs FD"),
+                &grads.kernels,
+                &dk,
+                Tol::new(1e-4, 1e-4),
+            );
+            assert_slices_close(
                 &format!("{isa}: dL/db vs FD"),
                 &grads.bias,
                 &fd(2, b.len()),
-                1e-4,
+                Tol::new(1e-4, 1e-4),
             );
         }
     }
@@ -236,15 +251,15 @@ fn dense_block_is_o_n_and_matches_naive_at_scale() {
         fin: 2,
         fout: 2,
     };
-    let x = values(n * 2, 8);
-    let w = values(n * 4, 9);
-    let b = values(n * 2, 10);
+    let x = signed_values(n * 2, 8);
+    let w = signed_values(n * 4, 9);
+    let b = signed_values(n * 2, 10);
     let y = kernel::forward(&topo, &d, &x, &w, &b).expect("forward");
-    assert_close(
+    assert_slices_close(
         "dense kernel vs naive",
         &y,
         &naive(&topo, &d, &x, &w, &b),
-        1e-4,
+        Tol::new(1e-4, 1e-4),
     );
 }
 

@@ -53,7 +53,7 @@ fn rings(w: &SagcnWeights) -> Arc<SagcTopology> {
 
 /// Node-major inputs `[N, B, H]` in [-2, 2).
 fn inputs(n: usize, batch: usize, h: usize, seed: u64) -> Vec<f32> {
-    common::values(n * batch * h, seed)
+    ddc_testkit::signed_values(n * batch * h, seed)
         .into_iter()
         .map(|v| 2.0 * v)
         .collect()

@@ -26,4 +26,4 @@ pub use grad::{
     assert_gradient, assert_gradient_at, central_differences, central_differences_at,
     check_gradient_at, GradReport,
 };
-pub use rand::TestRng;
+pub use rand::{signed_values, TestRng};

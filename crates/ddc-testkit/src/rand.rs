@@ -3,6 +3,12 @@
 use ddc_core::rng::SplitMix64;
 use glam::Vec3;
 
+/// `n` values uniform in `[-1, 1)` from [`TestRng`] seeded with `seed`: the test inputs of the
+/// kernel and network tests.
+pub fn signed_values(n: usize, seed: u64) -> Vec<f32> {
+    TestRng::new(seed).vec_f32(n, -1.0, 1.0)
+}
+
 /// A seeded generator of test inputs: the same seed gives the same inputs on every machine.
 #[derive(Debug, Clone)]
 pub struct TestRng(SplitMix64);

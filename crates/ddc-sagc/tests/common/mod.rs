@@ -1,41 +1,10 @@
-//! Helpers shared by the ddc-sagc tests: deterministic values, networks, comparisons.
+//! Helpers shared by the ddc-sagc tests: test networks (values and comparisons are
+//! ddc-testkit's).
 
 #![allow(dead_code)]
 
 use ddc_sagc::{BatchNormWeights, BlockWeights, DenseWeights, LayerWeights, SagcnWeights};
-
-/// Deterministic pseudo-random values in [-1, 1).
-pub fn values(n: usize, seed: u64) -> Vec<f32> {
-    let mut s = seed
-        .wrapping_mul(6364136223846793005)
-        .wrapping_add(1442695040888963407);
-    (0..n)
-        .map(|_| {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((s >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
-        })
-        .collect()
-}
-
-/// Relative closeness |got − want| / (1 + |want|) ≤ tol, naming the worst index.
-pub fn assert_close(what: &str, got: &[f32], want: &[f32], tol: f32) {
-    assert_eq!(got.len(), want.len(), "{what}: lengths differ");
-    let (mut worst, mut at) = (0f32, 0usize);
-    for (i, (g, w)) in got.iter().zip(want).enumerate() {
-        let d = (g - w).abs() / (1.0 + w.abs());
-        if d > worst || d.is_nan() {
-            (worst, at) = (d, i);
-        }
-    }
-    assert!(
-        worst <= tol,
-        "{what}: relative difference {worst:e} at index {at} (got {}, want {})",
-        got[at],
-        want[at]
-    );
-}
+use ddc_testkit::signed_values;
 
 /// The shape of a test network.
 #[derive(Clone, Copy, Debug)]
@@ -57,7 +26,7 @@ pub fn weights(shape: Shape, seed: u64) -> SagcnWeights {
     let mut seed = seed * 1000;
     let mut next = |n: usize, scale: f32, offset: f32| {
         seed += 1;
-        values(n, seed)
+        signed_values(n, seed)
             .into_iter()
             .map(|v| v * scale + offset)
             .collect::<Vec<f32>>()
@@ -80,7 +49,7 @@ pub fn weights(shape: Shape, seed: u64) -> SagcnWeights {
         shape.batch_norm.then(|| {
             norm_seed += 10;
             let v = |k: u64, scale: f32, offset: f32| -> Vec<f32> {
-                values(h, norm_seed + k)
+                signed_values(h, norm_seed + k)
                     .into_iter()
                     .map(|x| x * scale + offset)
                     .collect()
