@@ -118,3 +118,12 @@ pub fn point_rows(
     let points = crate::stages::eg::detached_points(t)?;
     Ok(points.chunks(r).map(<[_]>::to_vec).collect())
 }
+
+/// The autodiff device a stage is built on, with burn's random generator seeded by the run's
+/// seed and the stage's name: a fresh network starts from the same weights in every run with
+/// that seed (burn-flex's generator is process-global, so stages are built one at a time).
+pub(crate) fn seeded_device(run: &crate::run::RunDir, stage: &str) -> burn::tensor::Device {
+    let device = burn::tensor::Device::flex().autodiff();
+    device.seed(run.config().seed ^ stage_loop::name_salt(stage));
+    device
+}

@@ -13,7 +13,6 @@ use crate::run::{RunDir, TrainConfig};
 use crate::stages::{
     DeltaBatch, DeltaConfig, DeltaSample, DeltaView, EgSample, StageDelta, StageEg,
 };
-use burn::tensor::Device;
 use ddc_learn::losses::SilhouetteImage;
 use ddc_learn::nets::SagcnConfig;
 use std::path::Path;
@@ -48,7 +47,7 @@ pub fn load_stage_delta(
     lighting: &[[f32; 27]],
 ) -> Result<StageDelta, PipelineError> {
     let character = capture.load_character(&ddc_character::load::LoadOptions::default())?;
-    let device = Device::flex().autodiff();
+    let device = super::seeded_device(run, "delta");
     let stage = StageDelta::new(character, delta_config(run.config()), lighting, &device)?;
     restore_latest(stage, run, "delta", StageDelta::load)
 }

@@ -5,7 +5,6 @@ use super::{motion_inputs, PipelineError, StageProgress, StageSummary};
 use crate::capture::{Capture, LoadOptions, Rng};
 use crate::run::{RunDir, TrainConfig};
 use crate::stages::{EgBatch, EgConfig, EgView, StageEg};
-use burn::tensor::Device;
 use ddc_learn::losses::SilhouetteImage;
 use ddc_learn::nets::SagcnConfig;
 use std::path::Path;
@@ -42,7 +41,7 @@ pub fn open_training_capture(data: &Path, run: &RunDir) -> Result<Capture, Pipel
 /// Builds stage `eg` for the capture's character and restores the newest checkpoint of `run`.
 pub fn load_stage_eg(capture: &Capture, run: &RunDir) -> Result<StageEg, PipelineError> {
     let character = capture.load_character(&ddc_character::load::LoadOptions::default())?;
-    let device = Device::flex().autodiff();
+    let device = super::seeded_device(run, "eg");
     let stage = StageEg::new(character, eg_config(run.config()), &device)?;
     restore_latest(stage, run, "eg", StageEg::load)
 }

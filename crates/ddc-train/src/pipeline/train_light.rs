@@ -11,7 +11,6 @@ use super::{motion_inputs, point_rows, PipelineError, StageProgress, StageSummar
 use crate::capture::{Capture, Rng};
 use crate::run::{RunDir, TrainConfig};
 use crate::stages::{EgSample, LightBatch, LightConfig, LightView, StageEg, StageLight};
-use burn::tensor::Device;
 use std::path::Path;
 
 /// `light` stage configuration from the run's config.
@@ -34,7 +33,7 @@ pub fn load_stage_light(capture: &Capture, run: &RunDir) -> Result<StageLight, P
     let texture = character.texture.as_ref().ok_or_else(|| {
         PipelineError::Invalid("the capture's character has no static texture".into())
     })?;
-    let device = Device::flex().autodiff();
+    let device = super::seeded_device(run, "light");
     let stage = StageLight::new(
         character.mesh.clone(),
         texture,
