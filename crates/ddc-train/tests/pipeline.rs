@@ -1,6 +1,7 @@
 //! The training pipeline on a tiny studio capture: stages eg → light → delta into one run
 //! folder in order, each logging its loss terms and plotting them, and a crash after a
-//! checkpoint resumed with bit-identical losses (one thread). (The evaluation of such a run is
+//! checkpoint resumed with bit-identical losses, and a second fresh run with the same seed
+//! logging the same losses (one thread). (The evaluation of such a run is
 //! ddc-eval's test.)
 
 use ddc_train::pipeline::{train_delta, train_eg, train_light, trainer, StageProgress};
@@ -66,6 +67,11 @@ fn stages_train_in_order_and_resume_bit_identically() {
         crash_after_step_3(&run, "eg");
         assert_eq!(train_eg(&data, &run, &mut quiet).unwrap().steps_run, 1);
         assert_eq!(losses(&run, "eg"), uninterrupted, "eg resumed losses");
+        // A second fresh run with the same seed starts from the same network (initialisation
+        // seeded by the run's seed) and logs the same losses.
+        let again = RunDir::create(&dir.path().join("run-again"), &config()).unwrap();
+        train_eg(&data, &again, &mut quiet).unwrap();
+        assert_eq!(losses(&again, "eg"), uninterrupted, "a second fresh run");
         assert!(
             train_delta(&data, &run, &mut quiet).is_err(),
             "no lighting yet"
