@@ -28,12 +28,19 @@ pub const DEFAULT_RIGIDITY: f32 = 1.0;
 /// Largest label accepted.
 pub const MAX_LABEL: u8 = 20;
 
+/// Whether `label` is a loose garment (dress 6, coat 7, scarf 11, skirt 12: the [`SOFT`]
+/// class), the garments that swing on their own. The evaluation splits its geometry errors
+/// into these vertices (`garment`) and all others (`body`, tight garments included).
+pub fn is_loose_garment(label: u8) -> bool {
+    matches!(label, 6 | 7 | 11 | 12)
+}
+
 /// s for one human-parsing label; `None` above [`MAX_LABEL`].
 pub fn label_rigidity(label: u8) -> Option<f32> {
     Some(match label {
         1 | 2 | 3 | 4 | 13..=19 => RIGID,
         5 | 8 | 9 | 10 => TIGHT,
-        6 | 7 | 11 | 12 => SOFT,
+        l if is_loose_garment(l) => SOFT,
         0 | 20 => DEFAULT_RIGIDITY,
         _ => return None,
     })
@@ -124,4 +131,18 @@ pub fn neighbor_rigidity(graph: &EmbeddedGraph, s: &[f32]) -> Result<Vec<f32>> {
         }
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn loose_garments_are_the_soft_labels() {
+        for l in 0..=u8::MAX {
+            let soft = label_rigidity(l) == Some(SOFT);
+            assert_eq!(is_loose_garment(l), soft, "label {l}");
+        }
+        assert!([6, 7, 11, 12].into_iter().all(is_loose_garment));
+    }
 }

@@ -2,128 +2,48 @@
 //! every `stride`-th frame, all cameras of the split:
 //!
 //! - **AMVIoU** in percent: the mean over frames and cameras of the IoU of the rendered model
-//!   mask and the capture's foreground mask (paper Sec. 4.4.1).
+//!   mask and the capture's foreground mask (paper Sec. 4.4.1). The `truth` row renders the
+//!   ground-truth meshes (template faces) through the same cameras: the ceiling at the
+//!   capture's resolution.
+//! - **Gap ratio**: (truth − method) / (truth − skinning) of the split's AMVIoU
+//!   ([`crate::rows::gap_ratio`]).
 //! - **Static-texture MSE / SSIM** against the captured images: the character's static
 //!   texture rendered on the geometry (`ddc-render`, Lambertian SH shading) with the fitted
 //!   lighting of stage `light` (training cameras: their own row; held-out cameras: the mean of
 //!   the rows). MSE is on the 0–255 scale over the union of the rendered and the image
 //!   silhouette; SSIM is over the whole image with the pixels outside that union set to black
-//!   in both images.
-//! - **Vertex error** in mm (mean and 95th percentile over frames × vertices) against the
-//!   studio's ground-truth meshes (`ddc_groundtruth`, [`crate::vertex_error`]), where the
-//!   capture has them. It
-//!   depends only on the motion split; both camera rows of a motion split carry it.
+//!   in both images. The `truth` row shades the ground-truth meshes the same way.
+//! - **Geometry errors** against the studio's ground-truth meshes (`ddc_groundtruth`), where
+//!   the capture has them, each with mean / p95 and the garment / body split
+//!   ([`crate::geometry_error`]): the vertex error ([`crate::vertex_error`]), the symmetric
+//!   point-to-surface distance ([`crate::p2s`]) and the acceleration error ([`crate::accel`],
+//!   which also poses the frames before and after each evaluated frame). They depend only on
+//!   the motion split; both camera rows of a motion split carry them. The `truth` row has
+//!   none (0 by definition, reported as `None`).
 //!
-//! Methods: `skinning` (DQS alone), `eg` (EGNet, stage `eg`), `eg+delta` (EGNet + DeltaNet,
-//! only with a stage-`delta` checkpoint), and `static` (the static texture on the `eg`
-//! geometry with identity lighting: the baseline the fitted lighting must beat; only texture
-//! metrics).
+//! Methods ([`Method`]): `truth`, `skinning` (DQS alone), `eg` (EGNet, stage `eg`),
+//! `eg+delta` (EGNet + DeltaNet, only with a stage-`delta` checkpoint), and `static` (the
+//! static texture on the `eg` geometry with identity lighting: the baseline the fitted
+//! lighting must beat; only texture metrics).
 
+use crate::accel::{accel_frames, AccelErrors};
 use crate::error::EvalError;
-use crate::vertex_error::{VertexError, VertexErrors};
+use crate::geometry_error::{GarmentMask, GeometryError};
+use crate::p2s::{P2sErrors, SampledSurface, P2S_SAMPLES};
+use crate::rows::{fill_gap_ratios, EvalRow, EvalSplit, Lighting, Method};
+use crate::texture::{float_texture, split_lighting, texture_error};
+use crate::vertex_error::VertexErrors;
 use ddc_character::{Character, Skinning};
 use ddc_core::glam::Vec3;
-use ddc_core::Camera;
 use ddc_groundtruth::GroundTruth;
-use ddc_render::metrics::{iou, mse, ssim};
-use ddc_render::{
-    rasterize, shade, Albedo, Mask, RasterOptions, RgbImage, ShLighting, ShadeOptions, Surface,
-};
+use ddc_render::metrics::iou;
+use ddc_render::{rasterize, RasterOptions, RgbImage, ShLighting};
 use ddc_runtime::{GeometryRuntime, NetSource, RuntimeOptions};
-use ddc_train::capture::{Capture, LoadOptions, Split, View};
+use ddc_train::capture::{Capture, FrameRef, LoadOptions, Split};
 use ddc_train::pipeline::{latest_lighting, open_training_capture, trained_weights};
 use ddc_train::run::RunDir;
 use std::cell::RefCell;
 use std::path::Path;
-
-/// Which geometry (and shading) is evaluated.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Method {
-    /// The template posed by DQS alone.
-    Skinning,
-    /// EGNet's embedded deformation, then DQS (stage `eg`).
-    Eg,
-    /// EGNet and DeltaNet's per-vertex displacements (stage `delta`).
-    EgDelta,
-    /// The static texture on the `eg` geometry with identity lighting (texture metrics only).
-    Static,
-}
-
-impl Method {
-    /// All methods, in table order.
-    pub const ALL: [Method; 4] = [
-        Method::Skinning,
-        Method::Eg,
-        Method::EgDelta,
-        Method::Static,
-    ];
-
-    /// The method's name in the table: `skinning`, `eg`, `eg+delta`, `static`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Method::Skinning => "skinning",
-            Method::Eg => "eg",
-            Method::EgDelta => "eg+delta",
-            Method::Static => "static",
-        }
-    }
-}
-
-/// One cell of the split table.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct EvalSplit {
-    /// Training or held-out motions.
-    pub motions: Split,
-    /// Training or held-out cameras.
-    pub cameras: Split,
-}
-
-impl EvalSplit {
-    /// All four cells, train/train first.
-    pub const ALL: [EvalSplit; 4] = [
-        EvalSplit {
-            motions: Split::Train,
-            cameras: Split::Train,
-        },
-        EvalSplit {
-            motions: Split::Train,
-            cameras: Split::Test,
-        },
-        EvalSplit {
-            motions: Split::Test,
-            cameras: Split::Train,
-        },
-        EvalSplit {
-            motions: Split::Test,
-            cameras: Split::Test,
-        },
-    ];
-
-    /// `train-motion/test-camera` etc.
-    pub fn name(&self) -> String {
-        let s = |x: Split| if x == Split::Train { "train" } else { "test" };
-        format!("{}-motion/{}-camera", s(self.motions), s(self.cameras))
-    }
-}
-
-/// One row of the evaluation table; `None` where a value does not apply.
-#[derive(Debug, Clone, PartialEq)]
-pub struct EvalRow {
-    /// The method evaluated.
-    pub method: Method,
-    /// The split it was evaluated on.
-    pub split: EvalSplit,
-    /// AMVIoU in percent.
-    pub amviou: Option<f64>,
-    /// Static-texture MSE (0–255 scale, union of silhouettes).
-    pub mse: Option<f64>,
-    /// Static-texture SSIM.
-    pub ssim: Option<f64>,
-    /// Vertex error against the ground truth, mm.
-    pub vertex_err_mm: Option<VertexError>,
-    /// Frames × cameras evaluated.
-    pub views: usize,
-}
 
 /// Sums of one method over a split.
 #[derive(Debug, Clone, Default)]
@@ -132,12 +52,30 @@ struct Sums {
     mse: (f64, usize),
     ssim: (f64, usize),
     vertex: VertexErrors,
+    p2s: P2sErrors,
+    accel: AccelErrors,
 }
 
 impl Sums {
     fn mean(s: (f64, usize)) -> Option<f64> {
         (s.1 > 0).then(|| s.0 / s.1 as f64)
     }
+
+    fn geometry(&self) -> GeometryErrors {
+        GeometryErrors {
+            vertex: self.vertex.finish(),
+            p2s: self.p2s.finish(),
+            accel: self.accel.finish(),
+        }
+    }
+}
+
+/// The geometry errors of one method on one motion split.
+#[derive(Debug, Clone, Copy)]
+struct GeometryErrors {
+    vertex: Option<GeometryError>,
+    p2s: Option<GeometryError>,
+    accel: Option<GeometryError>,
 }
 
 /// The trained parts of a run, as far as they exist: the shipped methods as the runtime
@@ -182,10 +120,13 @@ pub fn evaluate(data: &Path, run: &RunDir, stride: usize) -> Result<Vec<EvalRow>
         lighting,
     };
     let character = &character;
+    let garment = GarmentMask::of_character(character)?;
     let texture = character.texture.as_ref().map(float_texture);
     let mut rows = Vec::new();
-    // Vertex errors of each motion split, filled by its first camera split.
-    let mut vertex: [Option<[Option<VertexError>; 4]>; 2] = [None, None];
+    // Per motion split (train, test): its ground truth, loaded by its first camera split, and
+    // the geometry errors of each method (indexed as `Method::ALL`), measured there.
+    let mut ground_truth: [Option<Option<GroundTruth>>; 2] = [None, None];
+    let mut geometry: [Option<Vec<GeometryErrors>>; 2] = [None, None];
     for split in EvalSplit::ALL {
         let options = LoadOptions {
             frames: split.motions,
@@ -202,37 +143,39 @@ pub fn evaluate(data: &Path, run: &RunDir, stride: usize) -> Result<Vec<EvalRow>
             continue;
         }
         let m = usize::from(split.motions == Split::Test);
-        let ground_truth = match vertex[m] {
-            Some(_) => None,
-            None => {
-                let names: Vec<&str> = capture.motions().iter().map(|m| m.name.as_str()).collect();
-                GroundTruth::load(data, &names)?
-            }
-        };
+        if ground_truth[m].is_none() {
+            let names: Vec<&str> = capture.motions().iter().map(|m| m.name.as_str()).collect();
+            ground_truth[m] = Some(GroundTruth::load(data, &names)?);
+        }
         let lights = split_lighting(trained.lighting.as_deref(), &capture, split.cameras);
-        let mut sums: [Sums; 4] = Default::default();
+        let mut sums: Vec<Sums> = vec![Sums::default(); Method::ALL.len()];
         let ctx = SplitContext {
             capture: &capture,
             character,
             trained: &trained,
             texture: texture.as_ref(),
             lights: &lights,
-            ground_truth: ground_truth.as_ref(),
+            ground_truth: ground_truth[m].as_ref().and_then(Option::as_ref),
+            garment: garment.as_ref(),
+            measure_geometry: geometry[m].is_none(),
         };
         for f in (0..capture.frames().len()).step_by(stride) {
             ctx.frame(f, &mut sums)?;
         }
-        let errs =
-            *vertex[m].get_or_insert_with(|| std::array::from_fn(|i| sums[i].vertex.finish()));
-        for (i, method) in Method::ALL.into_iter().enumerate() {
-            let s = &sums[i];
+        let errs = geometry[m].get_or_insert_with(|| sums.iter().map(Sums::geometry).collect());
+        for method in Method::ALL {
+            let (s, e) = (&sums[method.index()], errs[method.index()]);
             let row = EvalRow {
                 method,
                 split,
                 amviou: Sums::mean(s.iou).map(|x| 100.0 * x),
+                gap_ratio: None,
                 mse: Sums::mean(s.mse),
                 ssim: Sums::mean(s.ssim),
-                vertex_err_mm: errs[i],
+                psnr: None,
+                vertex_err_mm: e.vertex,
+                p2s_mm: e.p2s,
+                accel_err_mm: e.accel,
                 views: s.iou.1.max(s.mse.1),
             };
             if row.views > 0 {
@@ -240,38 +183,12 @@ pub fn evaluate(data: &Path, run: &RunDir, stride: usize) -> Result<Vec<EvalRow>
             }
         }
     }
+    fill_gap_ratios(&mut rows);
     Ok(rows)
 }
 
-/// The lighting of each camera of an evaluation capture: training cameras their fitted row
-/// (the evaluation capture lists them in the training capture's order), held-out cameras the
-/// mean of all rows. `None` without a fitted table.
-fn split_lighting(
-    table: Option<&[[f32; 27]]>,
-    capture: &Capture,
-    cameras: Split,
-) -> Option<Vec<ShLighting>> {
-    let table = table.filter(|t| !t.is_empty())?;
-    let n = capture.cameras().len();
-    if cameras == Split::Train && table.len() == n {
-        return Some(table.iter().map(ShLighting::from_flat).collect());
-    }
-    let mut mean = [0.0f32; 27];
-    for row in table {
-        for (m, v) in mean.iter_mut().zip(row) {
-            *m += v / table.len() as f32;
-        }
-    }
-    Some(vec![ShLighting::from_flat(&mean); n])
-}
-
-fn float_texture(t: &image::RgbImage) -> RgbImage {
-    ddc_render::Image {
-        width: t.width(),
-        height: t.height(),
-        data: t.pixels().map(|p| p.0.map(|c| c as f32 / 255.0)).collect(),
-    }
-}
+/// The posed geometry `[N]` of each method that has its own, in a fixed method order.
+type Geometries = Vec<(Method, Vec<Vec3>)>;
 
 /// What evaluating the frames of one split needs.
 struct SplitContext<'a> {
@@ -281,61 +198,76 @@ struct SplitContext<'a> {
     texture: Option<&'a RgbImage>,
     lights: &'a Option<Vec<ShLighting>>,
     ground_truth: Option<&'a GroundTruth>,
+    garment: Option<&'a GarmentMask>,
+    /// Whether this split measures the geometry errors (the first camera split of a motion
+    /// split).
+    measure_geometry: bool,
 }
 
 impl SplitContext<'_> {
-    /// Adds frame `f` (every camera) to the sums, indexed as [`Method::ALL`].
-    fn frame(&self, f: usize, sums: &mut [Sums; 4]) -> Result<(), EvalError> {
-        let character = self.character;
-        let r = self.capture.frames()[f];
-        let motion = &self.capture.motions()[r.motion].motion.frames;
-        let dofs = motion.get(r.row).ok_or_else(|| {
+    /// The geometry of every posed method at row `row` of `motion` (`[T][D]`); the window of
+    /// the row (first-frame padding) as training builds it.
+    fn geometry(&self, f: usize, motion: &[Vec<f32>], row: usize) -> Result<Geometries, EvalError> {
+        let dofs = motion.get(row).ok_or_else(|| {
             EvalError::Invalid(format!(
-                "frame {f}: motion row {} of {}",
-                r.row,
+                "frame {f}: motion row {row} of {}",
                 motion.len()
             ))
         })?;
-        let skinned = character.pose(dofs, Skinning::Dqs)?;
-        // The window of row `r.row` (first-frame padding), as training builds it.
-        let mut geometry: [Option<Vec<Vec3>>; 3] = [Some(skinned), None, None];
+        let mut out = vec![(Method::Skinning, self.character.pose(dofs, Skinning::Dqs)?)];
         if let Some(rt) = &self.trained.runtime {
             let mut rt = rt.borrow_mut();
-            let fine = rt.frame(motion, r.row)?.to_vec();
+            let fine = rt.frame(motion, row)?.to_vec();
             if self.trained.has_delta {
                 let mut coarse = Vec::new();
                 rt.coarse_vertices_into(&mut coarse)?;
-                geometry[1] = Some(coarse);
-                geometry[2] = Some(fine);
+                out.push((Method::Eg, coarse));
+                out.push((Method::EgDelta, fine));
             } else {
-                geometry[1] = Some(fine);
+                out.push((Method::Eg, fine));
             }
         }
-        if let Some(gt) = self.ground_truth {
-            let name = &self.capture.motions()[r.motion].name;
-            if let Some(truth) = gt.positions(name, r.frame_id) {
-                for (m, verts) in geometry.iter().enumerate() {
-                    if let Some(v) = verts {
-                        sums[m].vertex.push(v, truth)?;
-                    }
-                }
-            }
+        Ok(out)
+    }
+
+    /// The ground-truth vertices `[N]` of frame `r`, where the capture has them.
+    fn truth(&self, r: &FrameRef) -> Result<Option<&[Vec3]>, EvalError> {
+        let Some(gt) = self.ground_truth else {
+            return Ok(None);
+        };
+        let name = &self.capture.motions()[r.motion].name;
+        let Some(truth) = gt.positions(name, r.frame_id) else {
+            return Ok(None);
+        };
+        let n = self.character.mesh.vertex_count();
+        if truth.len() != n {
+            return Err(EvalError::VertexCount {
+                truth: truth.len(),
+                predicted: n,
+            });
         }
+        Ok(Some(truth))
+    }
+
+    /// Adds frame `f` (every camera) to the sums, indexed as [`Method::ALL`].
+    fn frame(&self, f: usize, sums: &mut [Sums]) -> Result<(), EvalError> {
+        let character = self.character;
+        let r = self.capture.frames()[f];
+        let motion = &self.capture.motions()[r.motion].motion.frames;
+        let geometry = self.geometry(f, motion, r.row)?;
+        let truth = self.truth(&r)?;
+        if let (true, Some(truth)) = (self.measure_geometry, truth) {
+            self.geometry_errors(f, &geometry, truth, sums)?;
+        }
+        let shapes: Vec<(Method, &[Vec3])> = (truth.map(|t| (Method::Truth, t)).into_iter())
+            .chain(geometry.iter().map(|(m, v)| (*m, v.as_slice())))
+            .collect();
         let identity = ShLighting::identity();
         for c in 0..self.capture.cameras().len() {
             let view = self.capture.view(c, f)?;
             let camera = &self.capture.cameras()[c].camera;
-            for (m, verts) in geometry.iter().enumerate() {
-                let Some(verts) = verts else { continue };
-                let fitted = self.lights.as_ref().map(|l| &l[c]);
-                // The eg geometry is also shaded without lighting: method `static`.
-                let shadings: &[(usize, Option<&ShLighting>)] = if m == 1 {
-                    &[(1, fitted), (3, Some(&identity))]
-                } else if m == 2 {
-                    &[(2, fitted)]
-                } else {
-                    &[]
-                };
+            let fitted = self.lights.as_ref().map(|l| &l[c]);
+            for &(method, verts) in &shapes {
                 let raster = rasterize(
                     camera,
                     verts,
@@ -343,65 +275,69 @@ impl SplitContext<'_> {
                     &RasterOptions::default(),
                 );
                 let value = iou(&raster.mask(), &view.mask)?;
-                sums[m].iou.0 += value;
-                sums[m].iou.1 += 1;
+                let s = &mut sums[method.index()];
+                s.iou.0 += value;
+                s.iou.1 += 1;
                 let Some(texture) = self.texture else {
                     continue;
                 };
-                for &(row, light) in shadings {
+                for &(row, lighting) in method.shadings() {
+                    let light = match lighting {
+                        Lighting::Fitted => fitted,
+                        Lighting::Identity => Some(&identity),
+                    };
                     let Some(light) = light else { continue };
                     let (e, s) =
                         texture_error(camera, character, verts, &raster, texture, light, &view)?;
-                    sums[row].mse.0 += e;
-                    sums[row].mse.1 += 1;
-                    sums[row].ssim.0 += s;
-                    sums[row].ssim.1 += 1;
+                    let sum = &mut sums[row.index()];
+                    sum.mse.0 += e;
+                    sum.mse.1 += 1;
+                    sum.ssim.0 += s;
+                    sum.ssim.1 += 1;
                 }
             }
         }
         Ok(())
     }
-}
 
-/// MSE (union of silhouettes, 0–255) and SSIM (outside the union black in both) of the static
-/// texture on `verts` shaded with `light` against the view's image.
-fn texture_error(
-    camera: &Camera,
-    character: &Character,
-    verts: &[Vec3],
-    raster: &ddc_render::Raster,
-    texture: &RgbImage,
-    light: &ShLighting,
-    view: &View,
-) -> Result<(f64, f64), EvalError> {
-    let mesh = &character.mesh;
-    let normals = mesh.vertex_normals(verts);
-    let surface = Surface {
-        positions: verts,
-        faces: &mesh.faces,
-        normals: &normals,
-        albedo: Albedo::Texture {
-            uvs: &mesh.uvs,
-            face_uvs: &mesh.face_uvs,
-            texture,
-        },
-    };
-    let shaded = shade(raster, camera, &surface, light, &ShadeOptions::default());
-    let union = Mask {
-        width: view.mask.width,
-        height: view.mask.height,
-        data: (shaded.mask.data.iter().zip(&view.mask.data))
-            .map(|(&a, &b)| a || b)
-            .collect(),
-    };
-    let e = mse(&shaded.rgb, &view.image, Some(&union))?;
-    let masked = |img: &RgbImage| RgbImage {
-        width: img.width,
-        height: img.height,
-        data: (img.data.iter().zip(&union.data))
-            .map(|(&p, &u)| if u { p } else { [0.0; 3] })
-            .collect(),
-    };
-    let s = ssim(&masked(&shaded.rgb), &masked(&view.image))?;
-    Ok((e, s))
+    /// The vertex, point-to-surface and (where frame `f` has both neighbours in its motion)
+    /// acceleration errors of `geometry` against `truth: [N]`.
+    fn geometry_errors(
+        &self,
+        f: usize,
+        geometry: &Geometries,
+        truth: &[Vec3],
+        sums: &mut [Sums],
+    ) -> Result<(), EvalError> {
+        let faces = &self.character.mesh.faces;
+        let vertex_garment = self.garment.map(|g| g.vertices.as_slice());
+        let face_garment = self.garment.map(|g| g.faces.as_slice());
+        let truth_surface = SampledSurface::new(truth, faces, P2S_SAMPLES);
+        for (method, verts) in geometry {
+            let s = &mut sums[method.index()];
+            s.vertex.push(verts, truth, vertex_garment)?;
+            let surface = SampledSurface::new(verts, faces, P2S_SAMPLES);
+            s.p2s.push(&surface, &truth_surface, face_garment)?;
+        }
+        let frames = self.capture.frames();
+        let Some([before, _, after]) = accel_frames(frames, f) else {
+            return Ok(());
+        };
+        let (before, after) = (frames[before], frames[after]);
+        let (Some(truth_before), Some(truth_after)) = (self.truth(&before)?, self.truth(&after)?)
+        else {
+            return Ok(());
+        };
+        let motion = &self.capture.motions()[before.motion].motion.frames;
+        let prev = self.geometry(f, motion, before.row)?;
+        let next = self.geometry(f, motion, after.row)?;
+        for ((p, x), n) in prev.iter().zip(geometry).zip(&next) {
+            sums[x.0.index()].accel.push(
+                [&p.1, &x.1, &n.1],
+                [truth_before, truth, truth_after],
+                vertex_garment,
+            )?;
+        }
+        Ok(())
+    }
 }

@@ -1,17 +1,38 @@
-//! Evaluation of a trained run on a capture: per method (`skinning`, `eg`, `eg+delta`,
-//! `static`) and split (train/test motion × train/test camera) the AMVIoU, the static-texture
-//! MSE / SSIM and, where the capture has ground truth, the vertex error ([`evaluate`], see
-//! [`eval`] for the definitions).
+//! Evaluation of a trained run on a capture: per method (`truth`, `skinning`, `eg`,
+//! `eg+delta`, `static`) and split (train/test motion × train/test camera) the AMVIoU and its
+//! gap ratio, the static-texture MSE / SSIM and, where the capture has ground truth, the
+//! vertex error, the symmetric point-to-surface distance and the acceleration error, each with
+//! a garment / body split ([`evaluate`], see [`eval`] for the definitions).
+//!
+//! | module | what |
+//! | --- | --- |
+//! | [`eval`] | [`evaluate`]: the frame loop over splits, cameras and methods |
+//! | [`rows`] | [`Method`], [`EvalSplit`], [`EvalRow`], the gap ratio |
+//! | [`geometry_error`] | mean / p95 with the garment / body split ([`GeometryError`]) |
+//! | [`vertex_error`] | per-vertex distance to the ground truth |
+//! | [`p2s`] | symmetric point-to-surface distance (surface samples, both ways) |
+//! | [`bvh`] | closest point on a triangle, triangle hierarchy for nearest-surface queries |
+//! | [`accel`] | acceleration (second difference) error over consecutive frames |
 //!
 //! This is the one crate that reads ground truth (through `ddc-groundtruth`); training
 //! (`ddc-train`) cannot.
 
 #![warn(missing_docs)]
 
+pub mod accel;
+pub mod bvh;
 pub mod error;
 pub mod eval;
+pub mod geometry_error;
+pub mod p2s;
+pub mod rows;
+mod texture;
 pub mod vertex_error;
 
+pub use accel::AccelErrors;
 pub use error::EvalError;
-pub use eval::{evaluate, EvalRow, EvalSplit, Method};
-pub use vertex_error::{VertexError, VertexErrors};
+pub use eval::evaluate;
+pub use geometry_error::{ErrorStats, GarmentMask, GeometryError};
+pub use p2s::{P2sErrors, P2S_SAMPLES};
+pub use rows::{gap_ratio, EvalRow, EvalSplit, Method};
+pub use vertex_error::VertexErrors;

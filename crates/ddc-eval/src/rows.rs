@@ -1,0 +1,206 @@
+//! The evaluation table: [`Method`] × [`EvalSplit`] → [`EvalRow`], and the gap ratio that
+//! relates each row's AMVIoU to the `truth` ceiling and the `skinning` floor of its split.
+
+use crate::geometry_error::GeometryError;
+use ddc_train::capture::Split;
+
+/// Which geometry (and shading) is evaluated.
+///
+/// A method with its own geometry is added by a variant, its entry in [`Method::ALL`] and
+/// [`Method::name`], its shadings in [`Method::shadings`] and the code that poses it (the
+/// evaluation's `SplitContext::geometry`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Method {
+    /// The ground-truth meshes (synthetic captures' `groundTruth/`): the ceiling at the
+    /// capture's resolution. Its geometry errors are 0 by definition and reported as `None`.
+    Truth,
+    /// The template posed by DQS alone.
+    Skinning,
+    /// EGNet's embedded deformation, then DQS (stage `eg`).
+    Eg,
+    /// EGNet and DeltaNet's per-vertex displacements (stage `delta`).
+    EgDelta,
+    /// The static texture on the `eg` geometry with identity lighting (texture metrics only).
+    Static,
+}
+
+/// The lighting a method's geometry is shaded with for the texture metrics.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Lighting {
+    /// The fitted table of stage `light` (rows without it get no texture metrics).
+    Fitted,
+    /// Identity lighting (no shading).
+    Identity,
+}
+
+impl Method {
+    /// All methods, in table order.
+    pub const ALL: [Method; 5] = [
+        Method::Truth,
+        Method::Skinning,
+        Method::Eg,
+        Method::EgDelta,
+        Method::Static,
+    ];
+
+    /// The method's name in the table: `truth`, `skinning`, `eg`, `eg+delta`, `static`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Truth => "truth",
+            Method::Skinning => "skinning",
+            Method::Eg => "eg",
+            Method::EgDelta => "eg+delta",
+            Method::Static => "static",
+        }
+    }
+
+    /// Position in [`Method::ALL`].
+    pub fn index(self) -> usize {
+        Method::ALL
+            .iter()
+            .position(|&m| m == self)
+            .unwrap_or_default()
+    }
+
+    /// The rows this method's geometry is shaded for, and how: `eg`'s geometry also gives the
+    /// `static` row (identity lighting); `skinning` has no texture rows; `static` is no
+    /// geometry of its own.
+    pub fn shadings(self) -> &'static [(Method, Lighting)] {
+        match self {
+            Method::Truth => &[(Method::Truth, Lighting::Fitted)],
+            Method::Skinning | Method::Static => &[],
+            Method::Eg => &[
+                (Method::Eg, Lighting::Fitted),
+                (Method::Static, Lighting::Identity),
+            ],
+            Method::EgDelta => &[(Method::EgDelta, Lighting::Fitted)],
+        }
+    }
+
+    /// Whether the method's geometry is measured against the ground truth (vertex, P2S and
+    /// acceleration errors): every posed method, not the truth itself.
+    pub fn has_geometry_errors(self) -> bool {
+        !matches!(self, Method::Truth | Method::Static)
+    }
+}
+
+/// One cell of the split table.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct EvalSplit {
+    /// Training or held-out motions.
+    pub motions: Split,
+    /// Training or held-out cameras.
+    pub cameras: Split,
+}
+
+impl EvalSplit {
+    /// All four cells, train/train first.
+    pub const ALL: [EvalSplit; 4] = [
+        EvalSplit {
+            motions: Split::Train,
+            cameras: Split::Train,
+        },
+        EvalSplit {
+            motions: Split::Train,
+            cameras: Split::Test,
+        },
+        EvalSplit {
+            motions: Split::Test,
+            cameras: Split::Train,
+        },
+        EvalSplit {
+            motions: Split::Test,
+            cameras: Split::Test,
+        },
+    ];
+
+    /// `train-motion/test-camera` etc.
+    pub fn name(&self) -> String {
+        let s = |x: Split| if x == Split::Train { "train" } else { "test" };
+        format!("{}-motion/{}-camera", s(self.motions), s(self.cameras))
+    }
+}
+
+/// One row of the evaluation table; `None` where a value does not apply.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EvalRow {
+    /// The method evaluated.
+    pub method: Method,
+    /// The split it was evaluated on.
+    pub split: EvalSplit,
+    /// AMVIoU in percent.
+    pub amviou: Option<f64>,
+    /// (truth − method) / (truth − skinning) of the split's AMVIoU: 0 at the ground truth,
+    /// 1 at skinning ([`gap_ratio`]).
+    pub gap_ratio: Option<f64>,
+    /// Static-texture MSE (0–255 scale, union of silhouettes).
+    pub mse: Option<f64>,
+    /// Static-texture SSIM.
+    pub ssim: Option<f64>,
+    /// PSNR of a textured row; `None` until the evaluation has texture rows.
+    pub psnr: Option<f64>,
+    /// Per-vertex distance to the ground truth, mm ([`crate::vertex_error`]).
+    pub vertex_err_mm: Option<GeometryError>,
+    /// Symmetric point-to-surface distance to the ground truth, mm ([`crate::p2s`]).
+    pub p2s_mm: Option<GeometryError>,
+    /// Per-vertex acceleration error, mm per frame² ([`crate::accel`]).
+    pub accel_err_mm: Option<GeometryError>,
+    /// Frames × cameras evaluated.
+    pub views: usize,
+}
+
+/// (truth − method) / (truth − skinning); `None` when one of the three is missing or
+/// truth == skinning.
+pub fn gap_ratio(truth: Option<f64>, skinning: Option<f64>, method: Option<f64>) -> Option<f64> {
+    let (t, s, m) = (truth?, skinning?, method?);
+    (t != s).then(|| (t - m) / (t - s))
+}
+
+/// Fills [`EvalRow::gap_ratio`] of every row from the `truth` and `skinning` rows of its
+/// split.
+pub fn fill_gap_ratios(rows: &mut [EvalRow]) {
+    let amviou = |rows: &[EvalRow], method: Method, split: EvalSplit| {
+        rows.iter()
+            .find(|r| r.method == method && r.split == split)
+            .and_then(|r| r.amviou)
+    };
+    for i in 0..rows.len() {
+        let split = rows[i].split;
+        let truth = amviou(rows, Method::Truth, split);
+        let skinning = amviou(rows, Method::Skinning, split);
+        rows[i].gap_ratio = gap_ratio(truth, skinning, rows[i].amviou);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gap_ratio_is_zero_at_truth_one_at_skinning() {
+        assert_eq!(gap_ratio(Some(98.0), Some(94.0), Some(98.0)), Some(0.0));
+        assert_eq!(gap_ratio(Some(98.0), Some(94.0), Some(94.0)), Some(1.0));
+        assert_eq!(gap_ratio(Some(98.0), Some(94.0), Some(97.0)), Some(0.25));
+        assert_eq!(gap_ratio(Some(98.0), Some(98.0), Some(97.0)), None);
+        assert_eq!(gap_ratio(None, Some(94.0), Some(97.0)), None);
+        assert_eq!(gap_ratio(Some(98.0), None, Some(97.0)), None);
+        assert_eq!(gap_ratio(Some(98.0), Some(94.0), None), None);
+    }
+
+    #[test]
+    fn method_names_and_indices() {
+        for (i, m) in Method::ALL.into_iter().enumerate() {
+            assert_eq!(m.index(), i, "{m:?}");
+        }
+        let names: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
+        assert_eq!(names, ["truth", "skinning", "eg", "eg+delta", "static"]);
+        // Every row is shaded by at most one geometry.
+        for m in Method::ALL {
+            let from: Vec<Method> = Method::ALL
+                .into_iter()
+                .filter(|g| g.shadings().iter().any(|(r, _)| *r == m))
+                .collect();
+            assert!(from.len() <= 1, "{m:?} shaded by {from:?}");
+        }
+    }
+}
