@@ -179,7 +179,7 @@ fn train_all_stages_then_eval_json_has_delta_rows_and_vertex_errors() {
     assert!(ok, "ddc eval failed: {stderr}");
     let v: Value = serde_json::from_str(stdout.trim()).unwrap();
     let rows = v["rows"].as_array().unwrap();
-    for method in ["skinning", "eg", "eg+delta", "static"] {
+    for method in ["truth", "skinning", "eg", "eg+delta", "static"] {
         let of: Vec<&Value> = rows.iter().filter(|r| r["method"] == method).collect();
         assert_eq!(of.len(), 4, "{method}: one row per split in {v}");
         for r in of {
@@ -187,9 +187,64 @@ fn train_all_stages_then_eval_json_has_delta_rows_and_vertex_errors() {
                 assert!(r.get(key).is_some(), "{key} missing in {r}");
             }
             let has_geometry = method != "static";
+            let has_errors = has_geometry && method != "truth";
             assert_eq!(r["amviou"].is_number(), has_geometry, "{r}");
-            assert_eq!(r["vertex_err_mm"]["mean"].is_number(), has_geometry, "{r}");
+            assert_eq!(r["vertex_err_mm"]["mean"].is_number(), has_errors, "{r}");
             assert_eq!(r["mse"].is_number(), method != "skinning", "{r}");
+        }
+    }
+}
+
+/// Checks the documented shape of every row of `ddc eval --json`: the keys, `psnr` null,
+/// `gap_ratio` 0 at `truth` and 1 at `skinning`, and the geometry errors
+/// `{mean, p95, garment: {mean, p95}, body: {mean, p95}}` on the posed methods (the studio
+/// character has a segmentation), null on `truth` and `static`.
+fn check_eval_rows_shape(rows: &[Value]) {
+    const KEYS: [&str; 11] = [
+        "method",
+        "split",
+        "amviou",
+        "gap_ratio",
+        "mse",
+        "ssim",
+        "psnr",
+        "vertex_err_mm",
+        "p2s_mm",
+        "accel_err_mm",
+        "views",
+    ];
+    for r in rows {
+        let o = r.as_object().unwrap();
+        for k in KEYS {
+            assert!(o.contains_key(k), "{k} missing in {r}");
+        }
+        assert_eq!(o.len(), KEYS.len(), "{r}");
+        assert!(r["psnr"].is_null(), "{r}");
+        assert!(r["views"].as_u64().unwrap() > 0, "{r}");
+        let method = r["method"].as_str().unwrap();
+        match method {
+            "truth" => assert_eq!(r["gap_ratio"].as_f64(), Some(0.0), "{r}"),
+            "skinning" => assert_eq!(r["gap_ratio"].as_f64(), Some(1.0), "{r}"),
+            "static" => assert!(r["gap_ratio"].is_null(), "{r}"),
+            _ => assert!(r["gap_ratio"].is_number(), "{r}"),
+        }
+        for key in ["vertex_err_mm", "p2s_mm", "accel_err_mm"] {
+            let e = &r[key];
+            if method == "truth" || method == "static" {
+                assert!(e.is_null(), "{key}: {r}");
+                continue;
+            }
+            assert_eq!(e.as_object().map(|o| o.len()), Some(4), "{key}: {r}");
+            for part in [e, &e["garment"], &e["body"]] {
+                let (mean, p95) = (part["mean"].as_f64(), part["p95"].as_f64());
+                assert!(
+                    mean.is_some_and(|m| m >= 0.0) && p95 >= mean,
+                    "{key}: {part} in {r}"
+                );
+            }
+            for part in ["garment", "body"] {
+                assert_eq!(e[part].as_object().unwrap().len(), 2, "{key}.{part}: {r}");
+            }
         }
     }
 }
@@ -228,6 +283,21 @@ fn demo_tiny_runs_end_to_end() {
     }
     let v: Value = serde_json::from_str(stdout.trim()).unwrap();
     let rows = v["rows"].as_array().unwrap();
+    check_eval_rows_shape(rows);
+    // The ground-truth meshes through the same cameras are the AMVIoU ceiling on every split.
+    for split in [
+        "train-motion/train-camera",
+        "train-motion/test-camera",
+        "test-motion/train-camera",
+        "test-motion/test-camera",
+    ] {
+        let truth = eval_row(rows, "truth", split)["amviou"].as_f64().unwrap();
+        for method in ["skinning", "eg", "eg+delta"] {
+            let a = eval_row(rows, method, split)["amviou"].as_f64().unwrap();
+            assert!(truth >= a, "{split}: truth {truth} below {method} {a}");
+        }
+        println!("{split}: truth {truth:.2}");
+    }
     for split in ["test-motion/train-camera", "test-motion/test-camera"] {
         let skin = eval_row(rows, "skinning", split)["amviou"]
             .as_f64()

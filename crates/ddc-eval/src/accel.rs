@@ -154,7 +154,11 @@ mod tests {
             ("garment", s.garment.unwrap().mean),
             ("body", s.body.unwrap().mean),
         ] {
-            assert!((got - 2.0).abs() < 1e-3, "{what}: {got}, difference {}", got - 2.0);
+            assert!(
+                (got - 2.0).abs() < 1e-3,
+                "{what}: {got}, difference {}",
+                got - 2.0
+            );
         }
     }
 

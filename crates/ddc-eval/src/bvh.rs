@@ -111,10 +111,17 @@ impl TriangleBvh {
     /// Distance from `p` to the nearest point of the surface (`f32::INFINITY` without
     /// triangles).
     pub fn distance(&self, p: Vec3) -> f32 {
+        self.distance_within(p, f32::INFINITY)
+    }
+
+    /// The smaller of `bound` and the distance from `p` to the nearest point of the surface:
+    /// with `bound` the distance to some point known to lie on the surface, the exact
+    /// distance, found faster (subtrees farther than `bound` are never visited).
+    pub fn distance_within(&self, p: Vec3, bound: f32) -> f32 {
         if self.nodes.is_empty() {
-            return f32::INFINITY;
+            return bound;
         }
-        let mut best = f32::INFINITY;
+        let mut best = bound * bound;
         // The tree is balanced (median splits): a depth-d tree never holds more than d + 1
         // entries here, and d ≤ 31 for any u32-indexed triangle count.
         let mut stack = [0u32; 64];
@@ -172,12 +179,10 @@ fn build(nodes: &mut Vec<Node>, tris: &mut [[Vec3; 3]], at: usize, start: usize,
         return;
     }
     let centroid = |t: &[Vec3; 3]| t[0] + t[1] + t[2];
-    let (cmin, cmax) = tris[start..end]
-        .iter()
-        .map(centroid)
-        .fold((Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)), |(lo, hi), c| {
-            (lo.min(c), hi.max(c))
-        });
+    let (cmin, cmax) = tris[start..end].iter().map(centroid).fold(
+        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+        |(lo, hi), c| (lo.min(c), hi.max(c)),
+    );
     let extent = cmax - cmin;
     let axis = if extent.x >= extent.y && extent.x >= extent.z {
         0
@@ -214,4 +219,3 @@ fn box_distance2(p: Vec3, min: Vec3, max: Vec3) -> f32 {
     let d = (min - p).max(p - max).max(Vec3::ZERO);
     d.length_squared()
 }
-

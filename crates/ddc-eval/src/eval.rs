@@ -101,7 +101,10 @@ pub fn evaluate(data: &Path, run: &RunDir, stride: usize) -> Result<Vec<EvalRow>
         None => train.load_character(&ddc_character::load::LoadOptions::default())?,
     };
     // DeltaNet is trained with the fitted lighting: without it there is no delta stage.
-    let deltanet = match (&lighting, weights.as_ref().and_then(|w| w.deltanet.as_ref())) {
+    let deltanet = match (
+        &lighting,
+        weights.as_ref().and_then(|w| w.deltanet.as_ref()),
+    ) {
         (Some(_), Some(d)) => Some(d),
         _ => None,
     };
@@ -209,10 +212,7 @@ impl SplitContext<'_> {
     /// the row (first-frame padding) as training builds it.
     fn geometry(&self, f: usize, motion: &[Vec<f32>], row: usize) -> Result<Geometries, EvalError> {
         let dofs = motion.get(row).ok_or_else(|| {
-            EvalError::Invalid(format!(
-                "frame {f}: motion row {row} of {}",
-                motion.len()
-            ))
+            EvalError::Invalid(format!("frame {f}: motion row {row} of {}", motion.len()))
         })?;
         let mut out = vec![(Method::Skinning, self.character.pose(dofs, Skinning::Dqs)?)];
         if let Some(rt) = &self.trained.runtime {

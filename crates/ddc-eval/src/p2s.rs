@@ -89,32 +89,32 @@ pub fn sample_surface(verts: &[Vec3], faces: &[[u32; 3]], count: usize) -> Vec<S
 
 /// One mesh prepared for point-to-surface queries: the hierarchy over its triangles and
 /// [`sample_surface`]'s points placed on it.
-pub struct SampledSurface {
+pub struct SampledSurface<'a> {
+    verts: &'a [Vec3],
+    faces: &'a [[u32; 3]],
     bvh: TriangleBvh,
-    /// Sample positions `[S]`, metres.
-    points: Vec<Vec3>,
-    /// The face each sample lies on `[S]`.
-    faces: Vec<u32>,
+    /// The samples `[S]` and their positions `[S]`, metres.
+    samples: Vec<(SurfaceSample, Vec3)>,
 }
 
-impl SampledSurface {
+impl<'a> SampledSurface<'a> {
     /// `verts: [N]` with `faces: [F][3]` and `count` samples on it.
-    pub fn new(verts: &[Vec3], faces: &[[u32; 3]], count: usize) -> SampledSurface {
-        let samples = sample_surface(verts, faces, count);
-        let (points, faces_of): (Vec<Vec3>, Vec<u32>) = samples
-            .iter()
-            .filter_map(|s| Some((s.position(verts, faces)?, s.face)))
-            .unzip();
+    pub fn new(verts: &'a [Vec3], faces: &'a [[u32; 3]], count: usize) -> SampledSurface<'a> {
+        let samples = sample_surface(verts, faces, count)
+            .into_iter()
+            .filter_map(|s| Some((s, s.position(verts, faces)?)))
+            .collect();
         SampledSurface {
+            verts,
+            faces,
             bvh: TriangleBvh::new(verts, faces),
-            points,
-            faces: faces_of,
+            samples,
         }
     }
 
     /// The sample positions `[S]`.
-    pub fn points(&self) -> &[Vec3] {
-        &self.points
+    pub fn points(&self) -> impl Iterator<Item = Vec3> + '_ {
+        self.samples.iter().map(|s| s.1)
     }
 
     /// Distance from `p` to the nearest point of this surface.
@@ -122,16 +122,30 @@ impl SampledSurface {
         self.bvh.distance(p)
     }
 
-    /// Distances of this surface's samples to the surface `other`, `[S]` (in parallel).
+    /// Distances of this surface's samples to the surface `other`, `[S]` (in parallel). Where
+    /// both meshes have one topology, the same face and barycentric point on `other` bounds
+    /// each query (the result is still the distance to the whole surface, only found faster).
     pub fn distances_to(&self, other: &SampledSurface) -> Vec<f32> {
-        self.points.par_iter().map(|&p| other.distance(p)).collect()
+        let same_topology = self.faces == other.faces && self.verts.len() == other.verts.len();
+        self.samples
+            .par_iter()
+            .map(|(s, p)| {
+                let bound = if same_topology {
+                    (s.position(other.verts, other.faces)).map_or(f32::INFINITY, |q| q.distance(*p))
+                } else {
+                    f32::INFINITY
+                };
+                other.bvh.distance_within(*p, bound)
+            })
+            .collect()
     }
 
     /// The garment flag of each sample `[S]` from per-face flags `[F]`.
     fn garment_flags(&self, garment_faces: &[bool]) -> Result<Vec<bool>, EvalError> {
-        self.faces
+        self.samples
             .iter()
-            .map(|&f| {
+            .map(|(s, _)| {
+                let f = s.face;
                 garment_faces.get(f as usize).copied().ok_or_else(|| {
                     EvalError::Invalid(format!(
                         "garment mask: {} faces, a surface sample lies on face {f}",
@@ -256,12 +270,16 @@ mod tests {
                 .wrapping_add(1442695040888963407);
             let r = |sh: u32| ((s >> sh) & 0xffff) as f32 / 65535.0 * 4.0 - 2.0;
             let p = Vec3::new(r(0), r(16), r(32));
-            let (got, want) = (bvh.distance(p), naive(p, &v, &f));
-            assert!(
-                (got - want).abs() < 1e-6,
-                "point {k} {p}: bvh {got} naive {want}, difference {}",
-                got - want
-            );
+            let want = naive(p, &v, &f);
+            // Unbounded, and bounded by the distance to a vertex (a point on the surface).
+            let bound = p.distance(v[k % v.len()]);
+            for got in [bvh.distance(p), bvh.distance_within(p, bound)] {
+                assert!(
+                    (got - want).abs() < 1e-6,
+                    "point {k} {p}: bvh {got} naive {want}, difference {}",
+                    got - want
+                );
+            }
         }
     }
 
@@ -270,7 +288,11 @@ mod tests {
         let (a, b) = (Vec3::ZERO, Vec3::X);
         let p = Vec3::new(0.5, 1.0, 0.0);
         // Coincident corners and collinear corners.
-        for (t, want) in [([a, a, b], 1.0), ([a, b, b * 2.0], 1.0), ([a, a, a], p.length())] {
+        for (t, want) in [
+            ([a, a, b], 1.0),
+            ([a, b, b * 2.0], 1.0),
+            ([a, a, a], p.length()),
+        ] {
             let q = closest_point_on_triangle(p, t[0], t[1], t[2]);
             let d = q.distance(p);
             assert!((d - want).abs() < 1e-6, "{t:?}: {d} vs {want}");
@@ -309,11 +331,19 @@ mod tests {
         let (ab, ba) = point_to_surface(&a, &b);
         assert_eq!((ab.len(), ba.len()), (1000, 1000));
         for (i, d) in ab.iter().chain(&ba).enumerate() {
-            assert!((d - 0.02).abs() < 1e-5, "sample {i}: {d}, difference {}", d - 0.02);
+            assert!(
+                (d - 0.02).abs() < 1e-5,
+                "sample {i}: {d}, difference {}",
+                d - 0.02
+            );
         }
         // The same plane against itself is 0 both ways.
         let (ab, _) = point_to_surface(&a, &a);
-        assert!(ab.iter().all(|&d| d < 1e-6), "{:?}", ab.iter().cloned().fold(0.0, f32::max));
+        assert!(
+            ab.iter().all(|&d| d < 1e-6),
+            "{:?}",
+            ab.iter().cloned().fold(0.0, f32::max)
+        );
     }
 
     #[test]

@@ -59,8 +59,14 @@ mod tests {
         assert!((s.mean - 9.5).abs() < 1e-3, "{s:?}");
         assert!((s.p95 - 18.0).abs() < 1e-3, "{s:?}");
         let (g, b) = (s.garment.unwrap(), s.body.unwrap());
-        assert!((g.mean - 2.0).abs() < 1e-3 && (g.p95 - 4.0).abs() < 1e-3, "{g:?}");
-        assert!((b.mean - 12.0).abs() < 1e-3 && (b.p95 - 19.0).abs() < 1e-3, "{b:?}");
+        assert!(
+            (g.mean - 2.0).abs() < 1e-3 && (g.p95 - 4.0).abs() < 1e-3,
+            "{g:?}"
+        );
+        assert!(
+            (b.mean - 12.0).abs() < 1e-3 && (b.p95 - 19.0).abs() < 1e-3,
+            "{b:?}"
+        );
         assert_eq!(s.frames, 1);
         assert!(matches!(
             e.push(&pred[..3], &truth, None),
