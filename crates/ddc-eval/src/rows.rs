@@ -139,11 +139,13 @@ pub struct EvalRow {
     pub ssim: Option<f64>,
     /// PSNR of a textured row; `None` until the evaluation has texture rows.
     pub psnr: Option<f64>,
-    /// Per-vertex distance to the ground truth, mm ([`crate::vertex_error`]).
+    /// Per-vertex distance to the ground truth, mm ([`crate::vertex_error`]). This and the
+    /// next two are `None` without ground truth and on the `truth` and `static` rows.
     pub vertex_err_mm: Option<GeometryError>,
     /// Symmetric point-to-surface distance to the ground truth, mm ([`crate::p2s`]).
     pub p2s_mm: Option<GeometryError>,
-    /// Per-vertex acceleration error, mm per frame² ([`crate::accel`]).
+    /// Per-vertex acceleration error, mm per frame² ([`crate::accel`]); also `None` when no
+    /// evaluated frame has both neighbours in its motion.
     pub accel_err_mm: Option<GeometryError>,
     /// Frames × cameras evaluated.
     pub views: usize,
