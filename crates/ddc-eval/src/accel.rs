@@ -33,6 +33,11 @@ pub struct AccelErrors {
 }
 
 impl AccelErrors {
+    /// Appends `other`'s frames after this one's.
+    pub fn merge(&mut self, other: AccelErrors) {
+        self.samples.merge(other.samples);
+    }
+
     /// Adds frame t: `predicted` and `truth` are the template's vertices `[N]` (metres) at
     /// t − 1, t and t + 1; `garment: [N]` flags the loose-garment vertices (`None`: no
     /// segmentation).

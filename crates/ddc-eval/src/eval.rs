@@ -42,8 +42,13 @@ use ddc_runtime::{GeometryRuntime, NetSource, RuntimeOptions};
 use ddc_train::capture::{Capture, FrameRef, LoadOptions, Split};
 use ddc_train::pipeline::{latest_lighting, open_training_capture, trained_weights};
 use ddc_train::run::RunDir;
-use std::cell::RefCell;
+use rayon::prelude::*;
 use std::path::Path;
+use std::sync::Mutex;
+
+/// Frames evaluated in parallel before their sums are merged (bounds the per-frame samples
+/// held at once).
+const FRAMES_PER_BLOCK: usize = 32;
 
 /// Sums of one method over a split.
 #[derive(Debug, Clone, Default)]
@@ -57,6 +62,21 @@ struct Sums {
 }
 
 impl Sums {
+    /// Adds `other`'s frames after this one's.
+    fn merge(&mut self, other: Sums) {
+        for (a, b) in [
+            (&mut self.iou, other.iou),
+            (&mut self.mse, other.mse),
+            (&mut self.ssim, other.ssim),
+        ] {
+            a.0 += b.0;
+            a.1 += b.1;
+        }
+        self.vertex.merge(other.vertex);
+        self.p2s.merge(other.p2s);
+        self.accel.merge(other.accel);
+    }
+
     fn mean(s: (f64, usize)) -> Option<f64> {
         (s.1 > 0).then(|| s.0 / s.1 as f64)
     }
@@ -81,10 +101,12 @@ struct GeometryErrors {
 /// The trained parts of a run, as far as they exist: the shipped methods as the runtime
 /// evaluates them (plain weights, batch norm with its running statistics). One runtime
 /// serves both `eg` and `eg+delta`: EGNet runs once per frame, and the `eg` row is the same
-/// pass posed without DeltaNet's displacements.
+/// pass posed without DeltaNet's displacements. Frames are evaluated in parallel, so there is
+/// one runtime per rayon thread (each poses whole windows: no state between frames).
 struct Trained {
-    /// EGNet, with DeltaNet where the run has a delta stage.
-    runtime: Option<RefCell<GeometryRuntime>>,
+    /// EGNet, with DeltaNet where the run has a delta stage, one per rayon thread; empty
+    /// without an `eg` checkpoint.
+    runtimes: Vec<Mutex<GeometryRuntime>>,
     /// Whether the runtime holds DeltaNet (method `eg+delta`).
     has_delta: bool,
     lighting: Option<Vec<[f32; 27]>>,
@@ -108,17 +130,22 @@ pub fn evaluate(data: &Path, run: &RunDir, stride: usize) -> Result<Vec<EvalRow>
         (Some(_), Some(d)) => Some(d),
         _ => None,
     };
-    let runtime = match &weights {
-        Some(w) => Some(RefCell::new(GeometryRuntime::new(
-            character.clone(),
-            NetSource::Weights(&w.egnet),
-            deltanet.map(NetSource::Weights),
-            RuntimeOptions::default(),
-        )?)),
-        None => None,
+    let runtimes = match &weights {
+        Some(w) => (0..rayon::current_num_threads().max(1))
+            .map(|_| {
+                GeometryRuntime::new(
+                    character.clone(),
+                    NetSource::Weights(&w.egnet),
+                    deltanet.map(NetSource::Weights),
+                    RuntimeOptions::default(),
+                )
+                .map(Mutex::new)
+            })
+            .collect::<Result<Vec<_>, _>>()?,
+        None => Vec::new(),
     };
     let trained = Trained {
-        runtime,
+        runtimes,
         has_delta: deltanet.is_some(),
         lighting,
     };
@@ -162,8 +189,22 @@ pub fn evaluate(data: &Path, run: &RunDir, stride: usize) -> Result<Vec<EvalRow>
             garment: garment.as_ref(),
             measure_geometry: geometry[m].is_none(),
         };
-        for f in (0..capture.frames().len()).step_by(stride) {
-            ctx.frame(f, &mut sums)?;
+        // Frames in parallel, a block at a time, merged in frame order.
+        let frames: Vec<usize> = (0..capture.frames().len()).step_by(stride).collect();
+        for block in frames.chunks(FRAMES_PER_BLOCK) {
+            let per_frame = block
+                .par_iter()
+                .map(|&f| {
+                    let mut s = vec![Sums::default(); Method::ALL.len()];
+                    ctx.frame(f, &mut s)?;
+                    Ok(s)
+                })
+                .collect::<Result<Vec<_>, EvalError>>()?;
+            for frame in per_frame {
+                for (total, s) in sums.iter_mut().zip(frame) {
+                    total.merge(s);
+                }
+            }
         }
         let errs = geometry[m].get_or_insert_with(|| sums.iter().map(Sums::geometry).collect());
         for method in Method::ALL {
@@ -215,8 +256,12 @@ impl SplitContext<'_> {
             EvalError::Invalid(format!("frame {f}: motion row {row} of {}", motion.len()))
         })?;
         let mut out = vec![(Method::Skinning, self.character.pose(dofs, Skinning::Dqs)?)];
-        if let Some(rt) = &self.trained.runtime {
-            let mut rt = rt.borrow_mut();
+        let runtimes = &self.trained.runtimes;
+        if !runtimes.is_empty() {
+            let slot = rayon::current_thread_index().unwrap_or(0) % runtimes.len();
+            let mut rt = runtimes[slot]
+                .lock()
+                .map_err(|_| EvalError::Invalid("a runtime panicked".into()))?;
             let fine = rt.frame(motion, row)?.to_vec();
             if self.trained.has_delta {
                 let mut coarse = Vec::new();

@@ -80,6 +80,19 @@ impl ErrorSamples {
         Ok(())
     }
 
+    /// Appends `other`'s frames after this one's (frames evaluated in parallel are merged in
+    /// frame order, so the statistics equal a serial pass's).
+    pub fn merge(&mut self, other: ErrorSamples) {
+        self.distances.extend(other.distances);
+        self.unlabelled |= other.unlabelled;
+        if self.unlabelled {
+            self.garment.clear();
+        } else {
+            self.garment.extend(other.garment);
+        }
+        self.frames += other.frames;
+    }
+
     /// The statistics in millimetres; `None` without samples.
     pub fn finish(&self) -> Option<GeometryError> {
         let all = stats(self.distances.clone())?;

@@ -170,6 +170,11 @@ pub struct P2sErrors {
 }
 
 impl P2sErrors {
+    /// Appends `other`'s frames after this one's.
+    pub fn merge(&mut self, other: P2sErrors) {
+        self.samples.merge(other.samples);
+    }
+
     /// Adds one frame: the distances of `predicted`'s samples to `truth` and of `truth`'s
     /// samples to `predicted` (both meshes of the template's topology, `garment_faces: [F]`
     /// the garment triangles; `None`: no segmentation).

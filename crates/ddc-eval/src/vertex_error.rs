@@ -13,6 +13,11 @@ pub struct VertexErrors {
 }
 
 impl VertexErrors {
+    /// Appends `other`'s frames after this one's.
+    pub fn merge(&mut self, other: VertexErrors) {
+        self.samples.merge(other.samples);
+    }
+
     /// Adds one frame: `predicted: [N]` and `truth: [N]` are the same template's vertices
     /// (metres); `garment: [N]` flags the loose-garment vertices (`None`: no segmentation).
     pub fn push(
