@@ -18,6 +18,7 @@ use ddc_render::procedural::look_at;
 use ddc_render::{
     boundary_vertices, boundary_vertices_on_rim, BoundaryOptions, GrayImage, Mask, RimFinder,
 };
+use ddc_testkit::{assert_gradient_scaled, central_differences_at};
 use shading_common::*;
 
 fn scalar(t: Tensor<1>) -> f64 {
@@ -130,8 +131,8 @@ fn image_loss_gradients_match_finite_differences() {
         )
         .backward();
         let ad = values(x.grad(&g).unwrap());
-        let fd = central(&mut |x| eval(x), &a, &idx, 1e-3);
-        assert_grad(name, &ad, &fd, &idx, 1e-2, 1e-3);
+        let fd = central_differences_at(&a, &idx, 1e-3, |x| eval(x));
+        assert_gradient_scaled(name, &ad, &fd, &idx, 1e-2, 1e-3);
     }
 }
 
@@ -448,8 +449,8 @@ fn silhouette_gradients_match_finite_differences() {
         let (l, t) = eval(&pos, true);
         let g = pick(l).backward();
         let ad = values(t.grad(&g).unwrap());
-        let fd = central(&mut |p| scalar(pick(eval(p, false).0)), &pos, &idx, 1e-3);
-        assert_grad(
+        let fd = central_differences_at(&pos, &idx, 1e-3, |p| scalar(pick(eval(p, false).0)));
+        assert_gradient_scaled(
             if half == 0 {
                 "model → data"
             } else {
@@ -512,8 +513,8 @@ fn laplacian_matches_naive_and_finite_differences() {
     let g = l.backward();
     let ad = values(t.grad(&g).unwrap());
     let idx: Vec<usize> = (0..12).map(|_| rng.index(3 * n)).collect();
-    let fd = central(&mut |f| naive(f), &fine, &idx, 1e-3);
-    assert_grad("Laplacian", &ad, &fd, &idx, 1e-2, 1e-3);
+    let fd = central_differences_at(&fine, &idx, 1e-3, |f| naive(f));
+    assert_gradient_scaled("Laplacian", &ad, &fd, &idx, 1e-2, 1e-3);
     assert!(Laplacian::new(&adj, &s[1..], &dev).is_err());
 }
 
@@ -588,9 +589,9 @@ fn arap_matches_naive_and_finite_differences() {
     let idx: Vec<usize> = (0..3 * k).collect();
     // L1 has kinks where a component of d_kl is 0: the f64 naive loss with eps 1e-4 stays on
     // one side of them for these random parameters.
-    let fd = central(&mut |x| naive(x, &t), &a, &idx, 1e-4);
-    assert_grad("ARAP d/da", &ga, &fd, &idx, 1e-2, 1e-3);
-    let fd = central(&mut |x| naive(&a, x), &t, &idx, 1e-4);
-    assert_grad("ARAP d/dt", &gt, &fd, &idx, 1e-2, 1e-3);
+    let fd = central_differences_at(&a, &idx, 1e-4, |x| naive(x, &t));
+    assert_gradient_scaled("ARAP d/da", &ga, &fd, &idx, 1e-2, 1e-3);
+    let fd = central_differences_at(&t, &idx, 1e-4, |x| naive(&a, x));
+    assert_gradient_scaled("ARAP d/dt", &gt, &fd, &idx, 1e-2, 1e-3);
     assert!(Arap::new(&nodes, &offsets[1..], &indices, &u, &dev).is_err());
 }

@@ -13,6 +13,7 @@ use ddc_learn::shading::{
     ViewRaster,
 };
 use ddc_render::{Albedo, GrayImage, RgbImage, ShLighting, ShadeOptions, Surface};
+use ddc_testkit::{assert_gradient_scaled, central_differences_at};
 use shading_common::*;
 
 /// Random lighting near white: `[V · 27]`.
@@ -372,29 +373,20 @@ fn shade_gradients_match_finite_differences() {
     let idx: Vec<usize> = (0..12)
         .map(|_| 3 * used[rng.index(used.len())] + rng.index(3))
         .collect();
-    let fd = central(
-        &mut |p| loss_host(run(p, &tex, &light, false).0),
-        &pos,
-        &idx,
-        1e-3,
-    );
-    assert_grad("d loss / d vertex", &g_pos, &fd, &idx, 1e-2, 1e-3);
+    let fd = central_differences_at(&pos, &idx, 1e-3, |p| {
+        loss_host(run(p, &tex, &light, false).0)
+    });
+    assert_gradient_scaled("d loss / d vertex", &g_pos, &fd, &idx, 1e-2, 1e-3);
     let tidx: Vec<usize> = (0..10).map(|_| rng.index(s * s * 3)).collect();
-    let fd = central(
-        &mut |t| loss_host(run(&pos, t, &light, false).0),
-        &tex,
-        &tidx,
-        1e-2,
-    );
-    assert_grad("d loss / d texel", &g_tex, &fd, &tidx, 1e-2, 1e-3);
+    let fd = central_differences_at(&tex, &tidx, 1e-2, |t| {
+        loss_host(run(&pos, t, &light, false).0)
+    });
+    assert_gradient_scaled("d loss / d texel", &g_tex, &fd, &tidx, 1e-2, 1e-3);
     let lidx: Vec<usize> = (0..54).step_by(5).collect();
-    let fd = central(
-        &mut |l| loss_host(run(&pos, &tex, l, false).0),
-        &light,
-        &lidx,
-        1e-2,
-    );
-    assert_grad("d loss / d lighting", &g_light, &fd, &lidx, 1e-2, 1e-3);
+    let fd = central_differences_at(&light, &lidx, 1e-2, |l| {
+        loss_host(run(&pos, &tex, l, false).0)
+    });
+    assert_gradient_scaled("d loss / d lighting", &g_light, &fd, &lidx, 1e-2, 1e-3);
 }
 
 #[test]
@@ -440,11 +432,11 @@ fn bilinear_gradients_match_finite_differences() {
         values(p_t.grad(&grads).unwrap()),
     );
     let idx: Vec<usize> = (0..40).collect();
-    let fd = central(&mut |p| host(eval(&img, p, false).0), &xy, &idx, 1e-3);
-    assert_grad("d sample / d xy", &g_xy, &fd, &idx, 1e-2, 1e-3);
+    let fd = central_differences_at(&xy, &idx, 1e-3, |p| host(eval(&img, p, false).0));
+    assert_gradient_scaled("d sample / d xy", &g_xy, &fd, &idx, 1e-2, 1e-3);
     let iidx: Vec<usize> = (0..w * h * 2).collect();
-    let fd = central(&mut |i| host(eval(i, &xy, false).0), &img, &iidx, 1e-2);
-    assert_grad("d sample / d image", &g_img, &fd, &iidx, 1e-2, 1e-3);
+    let fd = central_differences_at(&img, &iidx, 1e-2, |i| host(eval(i, &xy, false).0));
+    assert_gradient_scaled("d sample / d image", &g_img, &fd, &iidx, 1e-2, 1e-3);
 }
 
 #[test]

@@ -31,11 +31,15 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn per_frame_inputs_allocate_nothing() {
-    // Run on a worker of a dedicated pool: rayon's parallel loops called from outside any pool
-    // push jobs through the global injector, whose queue blocks are allocated now and then
-    // (seen under load in the workspace test run); on a worker they stay on its local deque.
+    // Run on the one worker of a dedicated pool. The counter sees every thread of the
+    // process, and rayon's own scheduling allocates now and then where the code under test
+    // does not: loops called from outside any pool push jobs through the global injector,
+    // whose queue blocks are allocated (seen under load in the workspace test run), and with
+    // two workers on a loaded machine a fresh 2-thread pool allocated once in a few frames
+    // ([0, 0, 1, 1, 0] per call in a CI run on a shared machine). On a single worker the parallel loops run inline on its local deque, so
+    // every allocation counted is the per-frame paths' own.
     let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(2)
+        .num_threads(1)
         .build()
         .unwrap();
     pool.install(per_frame_inputs_allocate_nothing_on_a_worker);

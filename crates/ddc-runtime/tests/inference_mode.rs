@@ -19,6 +19,7 @@ use ddc_motion::MotionInputs;
 use ddc_runtime::synth::{self, SynthSpec};
 use ddc_runtime::{deltanet_adjacency, egnet_adjacency, GeometryRuntime, NetSource};
 use ddc_runtime::{RuntimeOptions, SagcnWeights};
+use ddc_testkit::{assert_vec3s_close, Tol};
 use glam::Vec3;
 
 const SPEC: SynthSpec = SynthSpec {
@@ -112,23 +113,14 @@ fn reference(
         .collect()
 }
 
-/// Largest per-vertex distance, failing above [`TOL_M`] with the frame, vertex and positions.
+/// Asserts every vertex within [`TOL_M`] (ddc-testkit names the vertex and both positions)
+/// and returns the largest distance, for the printed summary.
 fn assert_within(what: &str, got: &[Vec3], want: &[Vec3]) -> f32 {
-    assert_eq!(got.len(), want.len(), "{what}: vertex counts");
-    let (mut worst, mut at) = (0f32, 0);
-    for (i, (p, q)) in got.iter().zip(want).enumerate() {
-        let d = p.distance(*q);
-        if d > worst || d.is_nan() {
-            (worst, at) = (d, i);
-        }
-    }
-    assert!(
-        worst <= TOL_M,
-        "{what}: vertex {at}: runtime {} vs burn {}, distance {worst:e} m",
-        got[at],
-        want[at]
-    );
-    worst
+    assert_vec3s_close(what, got, want, Tol::abs(f64::from(TOL_M)));
+    got.iter()
+        .zip(want)
+        .map(|(p, q)| p.distance(*q))
+        .fold(0.0, f32::max)
 }
 
 #[test]

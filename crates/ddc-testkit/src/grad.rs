@@ -146,6 +146,45 @@ pub fn assert_gradient_at<T: Real, G: Real>(
     );
 }
 
+/// Asserts precomputed finite differences `numeric[k]` (at parameter `indices[k]`) against the
+/// analytic gradient `analytic` (one entry per parameter) with a tolerance relative to the
+/// check's own scale: `|analytic_i − numeric_k| ≤ rel · max(|numeric_k|, 0.1 · max_j
+/// |numeric_j|, floor)`, so entries near zero are judged against the gradient's size rather
+/// than their own. Fails when every finite difference is within `floor` of zero (a vacuous
+/// check), naming the entry, both values and the allowed difference otherwise.
+#[track_caller]
+pub fn assert_gradient_scaled<G: Real>(
+    what: &str,
+    analytic: &[G],
+    numeric: &[f64],
+    indices: &[usize],
+    rel: f64,
+    floor: f64,
+) {
+    assert_eq!(
+        numeric.len(),
+        indices.len(),
+        "{what}: {} finite differences for {} indices",
+        numeric.len(),
+        indices.len()
+    );
+    let big = numeric.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!(
+        big > floor,
+        "{what}: every checked gradient is ~0 ({big:.3e}), the check is vacuous"
+    );
+    for (&i, &n) in indices.iter().zip(numeric) {
+        let a = analytic[i].to_f64();
+        let allowed = rel * n.abs().max(0.1 * big).max(floor);
+        let diff = (a - n).abs();
+        assert!(
+            diff <= allowed,
+            "{what}: entry {i}: analytic {a:.6e} vs finite differences {n:.6e} (diff {diff:.3e}, \
+             allowed {allowed:.3e})"
+        );
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -219,5 +258,22 @@ mod tests {
         assert!(msg.contains("vacuous"), "{msg}");
         let r = check_gradient_at(&[1.0f64], &[0.0f64], &[0], 1e-3, Tol::abs(1e-9), |_| 3.0);
         assert_eq!((r.failures, r.max_numeric), (0, 0.0));
+    }
+
+    #[test]
+    fn scaled_gradient_check_judges_small_entries_by_the_gradients_size() {
+        let analytic = [1.0f32, 0.0005, -2.0];
+        // Entry 1 is off by 5e-4, small against 0.1 · max |numeric| = 0.2: it passes.
+        assert_gradient_scaled("ok", &analytic, &[1.0, 0.0, -2.0], &[0, 1, 2], 1e-2, 1e-3);
+        let wrong = std::panic::catch_unwind(|| {
+            assert_gradient_scaled("bad", &analytic, &[1.1, 0.0, -2.0], &[0, 1, 2], 1e-2, 1e-3)
+        })
+        .expect_err("entry 0 is off by 10 %");
+        let msg = wrong.downcast_ref::<String>().cloned().unwrap_or_default();
+        assert!(msg.contains("entry 0"), "{msg}");
+        let vacuous = std::panic::catch_unwind(|| {
+            assert_gradient_scaled("zero", &[0.0f32; 2], &[0.0, 1e-6], &[0, 1], 1e-2, 1e-3)
+        });
+        assert!(vacuous.is_err(), "an all-zero check must fail");
     }
 }

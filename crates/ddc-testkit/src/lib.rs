@@ -23,7 +23,7 @@ pub use close::{
     assert_vec3_close, assert_vec3s_close, compare, max_abs_diff, Comparison, Mismatch, Real, Tol,
 };
 pub use grad::{
-    assert_gradient, assert_gradient_at, central_differences, central_differences_at,
-    check_gradient_at, GradReport,
+    assert_gradient, assert_gradient_at, assert_gradient_scaled, central_differences,
+    central_differences_at, check_gradient_at, GradReport,
 };
 pub use rand::{signed_values, TestRng};

@@ -68,38 +68,3 @@ pub fn t_points(p: &[Vec3], device: &Device) -> Tensor<3> {
 pub fn values<const D: usize>(t: Tensor<D>) -> Vec<f32> {
     t.into_data().try_into_vec::<f32>().expect("f32 tensor")
 }
-
-/// Central differences of `f` at `x` for the entries `idx`, step `eps`.
-pub fn central(f: &mut dyn FnMut(&[f32]) -> f64, x: &[f32], idx: &[usize], eps: f32) -> Vec<f64> {
-    idx.iter()
-        .map(|&i| {
-            let mut p = x.to_vec();
-            p[i] = x[i] + eps;
-            let fp = f(&p);
-            p[i] = x[i] - eps;
-            let fm = f(&p);
-            (fp - fm) / (2.0 * (eps as f64))
-        })
-        .collect()
-}
-
-/// Asserts `|ad − fd| ≤ rel · max(|fd|, 0.1 · max_j |fd_j|, floor)` for each checked entry,
-/// naming the entry on failure.
-pub fn assert_grad(name: &str, ad: &[f32], fd: &[f64], idx: &[usize], rel: f64, floor: f64) {
-    let big = fd.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    assert!(
-        big > floor,
-        "{name}: every checked gradient is ~0 ({big:.3e}), the check is vacuous"
-    );
-    for (k, &i) in idx.iter().enumerate() {
-        let a = ad[i] as f64;
-        let scale = fd[k].abs().max(0.1 * big).max(floor);
-        let err = (a - fd[k]).abs();
-        assert!(
-            err <= rel * scale,
-            "{name}: entry {i}: autodiff {a:.6e} vs finite differences {:.6e} (diff {err:.3e}, allowed {:.3e})",
-            fd[k],
-            rel * scale
-        );
-    }
-}
