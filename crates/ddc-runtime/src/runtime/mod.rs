@@ -256,25 +256,10 @@ impl GeometryRuntime {
             }
         }
         let t3 = Instant::now();
-        let deformation = Deformation {
-            rotations: &self.rotations,
-            translations: &self.translations,
-            displacements: if self.deltanet.is_some() {
-                &self.displacements
-            } else {
-                &[]
-            },
-        };
-        // θ, α, z of Eq. 1 (`eq:character`) are the unnormalised current frame (the root
-        // translation is DOFs).
-        self.character.pose_into(
-            self.ws.raw.current(),
-            Vec3::ZERO,
-            Some(&deformation),
-            self.skinning,
-            &mut self.pose,
-            &mut self.vertices,
-        )?;
+        let mut vertices = std::mem::take(&mut self.vertices);
+        let posed = self.pose_current(true, &mut vertices);
+        self.vertices = vertices;
+        posed?;
         let t4 = Instant::now();
         let s = &mut self.times;
         s.frames += 1;
@@ -291,11 +276,23 @@ impl GeometryRuntime {
     /// without running EGNet a second time).
     pub fn coarse_vertices_into(&mut self, out: &mut Vec<Vec3>) -> Result<()> {
         out.resize(self.vertices.len(), Vec3::ZERO);
+        self.pose_current(false, out)
+    }
+
+    /// Poses the current frame of the window with the last network outputs A, T (and D
+    /// where `with_displacements` and DeltaNet exists) into `out: [N]`.
+    fn pose_current(&mut self, with_displacements: bool, out: &mut [Vec3]) -> Result<()> {
         let deformation = Deformation {
             rotations: &self.rotations,
             translations: &self.translations,
-            displacements: &[],
+            displacements: if with_displacements && self.deltanet.is_some() {
+                &self.displacements
+            } else {
+                &[]
+            },
         };
+        // θ, α, z of Eq. 1 (`eq:character`) are the unnormalised current frame (the root
+        // translation is DOFs).
         self.character.pose_into(
             self.ws.raw.current(),
             Vec3::ZERO,
