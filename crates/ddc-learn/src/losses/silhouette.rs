@@ -59,10 +59,7 @@ impl SilhouetteImage {
     /// From a foreground mask and its contour distance `D_c` ([`dt::contour_distance`] of
     /// the same mask, e.g. cached on disk); `mask` and `distance` must have the same size.
     pub fn from_distance(mask: &Mask, distance: GrayImage) -> SilhouetteImage {
-        let mut signed = distance.clone();
-        for (s, &fg) in signed.data.iter_mut().zip(&mask.data) {
-            *s = if fg { -(*s + 0.5) } else { *s - 0.5 };
-        }
+        let signed = signed_from_distance(mask, distance.clone());
         let (w, h) = (mask.width as i64, mask.height as i64);
         let fg = |x: i64, y: i64| mask.data[(y * w + x) as usize];
         let mut contour = Vec::new();
@@ -85,6 +82,12 @@ impl SilhouetteImage {
         }
     }
 
+    /// Only [`Self::signed`] of a mask: what the model's own offset of a training step needs
+    /// (no contour points, no second copy of the distance image).
+    pub fn signed_from_mask(mask: &Mask) -> GrayImage {
+        signed_from_distance(mask, dt::contour_distance(mask))
+    }
+
     /// The outward image normal at `(x, y)`: the normalised central-difference gradient
     /// (step 1 pixel) of [`Self::signed`], `None` where it vanishes or is not finite.
     pub fn normal(&self, x: f32, y: f32) -> Option<Vec2> {
@@ -92,6 +95,14 @@ impl SilhouetteImage {
         let g = Vec2::new(s(x + 1.0, y) - s(x - 1.0, y), s(x, y + 1.0) - s(x, y - 1.0));
         (g.is_finite() && g.length() > 1e-6).then(|| g.normalize())
     }
+}
+
+/// [`SilhouetteImage::signed`] from `distance` (`D_c` of `mask`), in place.
+fn signed_from_distance(mask: &Mask, mut distance: GrayImage) -> GrayImage {
+    for (s, &fg) in distance.data.iter_mut().zip(&mask.data) {
+        *s = if fg { -(*s + 0.5) } else { *s - 0.5 };
+    }
+    distance
 }
 
 /// Options of [`SilhouetteStep::new`].

@@ -75,7 +75,7 @@ impl SilhouetteFit {
                 let rim = self.rims.rim(&cam, frame);
                 let on_rim = boundary_vertices_on_rim(&cam, frame, &raster, &rim, &self.boundary);
                 let segments = boundary_edges(&self.edges, &on_rim);
-                let own = SilhouetteImage::from_mask(&raster.mask()).signed;
+                let own = SilhouetteImage::signed_from_mask(&raster.mask());
                 (on_rim, segments, own)
             })
             .collect();
