@@ -4,9 +4,10 @@
 //! |a_pred − a_gt| in mm per frame², with mean and p95 over vertices × frames and the
 //! garment / body split of [`crate::geometry_error`].
 //!
-//! Frame t contributes only where both neighbours are frames of the same motion, at the
-//! previous and next rows, with consecutive frame ids ([`accel_frames`]): never across a motion
-//! boundary, and not at a motion's first or last frame.
+//! Frame t contributes only where both neighbours are the frames before and after it in time
+//! ([`accel_frames`]): the previous and next rows of its motion, or across the boundary to the
+//! adjacent motion of a continuous performance (consecutive frame ids, the later frame a
+//! motion's first); never across a gap in the frame ids.
 
 use crate::error::EvalError;
 use crate::geometry_error::{ErrorSamples, GeometryError};
@@ -14,14 +15,21 @@ use ddc_core::glam::Vec3;
 use ddc_train::capture::FrameRef;
 
 /// `[f − 1, f, f + 1]` where frames `f − 1` and `f + 1` of `frames` (the list of
-/// `Capture::frames`) are the previous and next rows of frame `f`'s motion with consecutive
-/// frame ids; `None` at a motion's ends, across a boundary or a gap, and for `f` out of range.
+/// `Capture::frames`) are the frames before and after `f` in time: consecutive frame ids,
+/// each pair the consecutive rows of one motion or the last row of a motion and the first of
+/// the next (a continuous performance); `None` across a gap, at the ends of the list, and for
+/// `f` out of range.
 pub fn accel_frames(frames: &[FrameRef], f: usize) -> Option<[usize; 3]> {
     let cur = frames.get(f)?;
     let prev = frames.get(f.checked_sub(1)?)?;
     let next = frames.get(f + 1)?;
     let follows = |a: &FrameRef, b: &FrameRef| {
-        a.motion == b.motion && a.row + 1 == b.row && a.frame_id.checked_add(1) == Some(b.frame_id)
+        let rows = if a.motion == b.motion {
+            a.row + 1 == b.row
+        } else {
+            b.row == 0
+        };
+        rows && a.frame_id.checked_add(1) == Some(b.frame_id)
     };
     (follows(prev, cur) && follows(cur, next)).then_some([f - 1, f, f + 1])
 }
@@ -168,26 +176,41 @@ mod tests {
     }
 
     #[test]
-    fn accel_respects_motion_boundaries() {
-        // Two motions; the truth is the prediction shifted by 0 in the first motion and by
-        // 1 m in the second: within each motion the accelerations agree, across the boundary
-        // they would differ by 1 m / frame².
+    fn accel_crosses_a_continuous_boundary_but_not_a_cut() {
+        // Two motions of one continuous performance (frame ids continue): the boundary frames
+        // have both neighbours.
         let f = frames(&[6, 7]);
+        assert_eq!(
+            accel_frames(&f, 5),
+            Some([4, 5, 6]),
+            "last frame of motion 0"
+        );
+        assert_eq!(
+            accel_frames(&f, 6),
+            Some([5, 6, 7]),
+            "first frame of motion 1"
+        );
+        assert_eq!(accel_frames(&f, 0), None);
+        assert_eq!(accel_frames(&f, 12), None);
+        // A cut between the motions (frame ids jump): the truth is shifted by 1 m after it,
+        // within each motion the accelerations agree; nothing is measured across the cut.
+        let mut cut = frames(&[6, 7]);
+        for r in cut.iter_mut().filter(|r| r.motion == 1) {
+            r.frame_id += 10;
+        }
         let pred = trajectory(3, 13, Vec3::Y * 0.01, Vec3::ZERO);
-        let truth: Vec<Vec<Vec3>> = (pred.iter().zip(&f))
+        let truth: Vec<Vec<Vec3>> = (pred.iter().zip(&cut))
             .map(|(p, r)| p.iter().map(|x| *x + Vec3::X * r.motion as f32).collect())
             .collect();
-        let s = sequence_accel_error(&f, &pred, &truth, None)
+        let s = sequence_accel_error(&cut, &pred, &truth, None)
             .unwrap()
             .unwrap();
         assert_eq!(s.frames, 4 + 5, "interior frames of each motion");
-        assert!(s.p95 < 1e-3, "an error across the boundary: {s:?}");
-        assert_eq!(accel_frames(&f, 5), None, "last frame of motion 0");
-        assert_eq!(accel_frames(&f, 6), None, "first frame of motion 1");
-        assert_eq!(accel_frames(&f, 7), Some([6, 7, 8]));
-        assert_eq!(accel_frames(&f, 0), None);
-        assert_eq!(accel_frames(&f, 13), None);
-        // A gap in the frame ids is no pair of consecutive frames either.
+        assert!(s.p95 < 1e-3, "an error across the cut: {s:?}");
+        assert_eq!(accel_frames(&cut, 5), None, "last frame before the cut");
+        assert_eq!(accel_frames(&cut, 6), None, "first frame after the cut");
+        assert_eq!(accel_frames(&cut, 7), Some([6, 7, 8]));
+        // A gap in the frame ids inside a motion is no pair of consecutive frames either.
         let mut gap = frames(&[5]);
         gap[3].frame_id += 1;
         assert_eq!(accel_frames(&gap, 2), None);

@@ -39,7 +39,7 @@ use ddc_groundtruth::GroundTruth;
 use ddc_render::metrics::iou;
 use ddc_render::{rasterize, RasterOptions, RgbImage, ShLighting};
 use ddc_runtime::{GeometryRuntime, NetSource, RuntimeOptions};
-use ddc_train::capture::{Capture, FrameRef, LoadOptions, Split};
+use ddc_train::capture::{Capture, FrameRef, LoadOptions, MotionSplit};
 use ddc_train::pipeline::{latest_lighting, open_training_capture, trained_weights};
 use ddc_train::run::RunDir;
 use rayon::prelude::*;
@@ -153,10 +153,11 @@ pub fn evaluate(data: &Path, run: &RunDir, stride: usize) -> Result<Vec<EvalRow>
     let garment = GarmentMask::of_character(character)?;
     let texture = character.texture.as_ref().map(float_texture);
     let mut rows = Vec::new();
-    // Per motion split (train, test): its ground truth, loaded by its first camera split, and
-    // the geometry errors of each method (indexed as `Method::ALL`), measured there.
-    let mut ground_truth: [Option<Option<GroundTruth>>; 2] = [None, None];
-    let mut geometry: [Option<Vec<GeometryErrors>>; 2] = [None, None];
+    // Per motion split (train, test, unseen-kind): its ground truth, loaded by its first
+    // camera split, and the geometry errors of each method (indexed as `Method::ALL`),
+    // measured there.
+    let mut ground_truth: [Option<Option<GroundTruth>>; 3] = [None, None, None];
+    let mut geometry: [Option<Vec<GeometryErrors>>; 3] = [None, None, None];
     for split in EvalSplit::ALL {
         let options = LoadOptions {
             frames: split.motions,
@@ -172,7 +173,10 @@ pub fn evaluate(data: &Path, run: &RunDir, stride: usize) -> Result<Vec<EvalRow>
         if capture.frames().is_empty() || capture.cameras().is_empty() {
             continue;
         }
-        let m = usize::from(split.motions == Split::Test);
+        let m = MotionSplit::ALL
+            .iter()
+            .position(|&x| x == split.motions)
+            .unwrap_or(0);
         if ground_truth[m].is_none() {
             let names: Vec<&str> = capture.motions().iter().map(|m| m.name.as_str()).collect();
             ground_truth[m] = Some(GroundTruth::load(data, &names)?);
@@ -249,20 +253,23 @@ struct SplitContext<'a> {
 }
 
 impl SplitContext<'_> {
-    /// The geometry of every posed method at row `row` of `motion` (`[T][D]`); the window of
-    /// the row (first-frame padding) as training builds it.
-    fn geometry(&self, f: usize, motion: &[Vec<f32>], row: usize) -> Result<Geometries, EvalError> {
-        let dofs = motion.get(row).ok_or_else(|| {
-            EvalError::Invalid(format!("frame {f}: motion row {row} of {}", motion.len()))
-        })?;
-        let mut out = vec![(Method::Skinning, self.character.pose(dofs, Skinning::Dqs)?)];
+    /// The geometry of every posed method at frame `f` (index into `Capture::frames`), from
+    /// the frame's motion window as training builds it (`Capture::window`: reaching into the
+    /// previous motion of a continuous performance, first-frame padding otherwise).
+    fn geometry(&self, f: usize) -> Result<Geometries, EvalError> {
+        let window = self.capture.window(f)?;
+        let row = window.dofs.len() - 1;
+        let mut out = vec![(
+            Method::Skinning,
+            self.character.pose(&window.dofs[row], Skinning::Dqs)?,
+        )];
         let runtimes = &self.trained.runtimes;
         if !runtimes.is_empty() {
             let slot = rayon::current_thread_index().unwrap_or(0) % runtimes.len();
             let mut rt = runtimes[slot]
                 .lock()
                 .map_err(|_| EvalError::Invalid("a runtime panicked".into()))?;
-            let fine = rt.frame(motion, row)?.to_vec();
+            let fine = rt.frame(&window.dofs, row)?.to_vec();
             if self.trained.has_delta {
                 let mut coarse = Vec::new();
                 rt.coarse_vertices_into(&mut coarse)?;
@@ -298,8 +305,7 @@ impl SplitContext<'_> {
     fn frame(&self, f: usize, sums: &mut [Sums]) -> Result<(), EvalError> {
         let character = self.character;
         let r = self.capture.frames()[f];
-        let motion = &self.capture.motions()[r.motion].motion.frames;
-        let geometry = self.geometry(f, motion, r.row)?;
+        let geometry = self.geometry(f)?;
         let truth = self.truth(&r)?;
         if let (true, Some(truth)) = (self.measure_geometry, truth) {
             self.geometry_errors(f, &geometry, truth, sums)?;
@@ -368,14 +374,13 @@ impl SplitContext<'_> {
         let Some([before, _, after]) = accel_frames(frames, f) else {
             return Ok(());
         };
-        let (before, after) = (frames[before], frames[after]);
-        let (Some(truth_before), Some(truth_after)) = (self.truth(&before)?, self.truth(&after)?)
+        let (Some(truth_before), Some(truth_after)) =
+            (self.truth(&frames[before])?, self.truth(&frames[after])?)
         else {
             return Ok(());
         };
-        let motion = &self.capture.motions()[before.motion].motion.frames;
-        let prev = self.geometry(f, motion, before.row)?;
-        let next = self.geometry(f, motion, after.row)?;
+        let prev = self.geometry(before)?;
+        let next = self.geometry(after)?;
         for ((p, x), n) in prev.iter().zip(geometry).zip(&next) {
             sums[x.0.index()].accel.push(
                 [&p.1, &x.1, &n.1],

@@ -2,7 +2,7 @@
 //! relates each row's AMVIoU to the `truth` ceiling and the `skinning` floor of its split.
 
 use crate::geometry_error::GeometryError;
-use ddc_train::capture::Split;
+use ddc_train::capture::{MotionSplit, Split};
 
 /// Which geometry (and shading) is evaluated.
 ///
@@ -87,37 +87,42 @@ impl Method {
 /// One cell of the split table.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct EvalSplit {
-    /// Training or held-out motions.
-    pub motions: Split,
+    /// Training, test or unseen-kind motions.
+    pub motions: MotionSplit,
     /// Training or held-out cameras.
     pub cameras: Split,
 }
 
 impl EvalSplit {
-    /// All four cells, train/train first.
-    pub const ALL: [EvalSplit; 4] = [
-        EvalSplit {
-            motions: Split::Train,
-            cameras: Split::Train,
-        },
-        EvalSplit {
-            motions: Split::Train,
-            cameras: Split::Test,
-        },
-        EvalSplit {
-            motions: Split::Test,
-            cameras: Split::Train,
-        },
-        EvalSplit {
-            motions: Split::Test,
-            cameras: Split::Test,
-        },
+    /// All six cells, train/train first; the two `unseen-kind` cells (motion kinds training
+    /// never shows) last, reported apart from the headline test cells.
+    pub const ALL: [EvalSplit; 6] = [
+        EvalSplit::new(MotionSplit::Train, Split::Train),
+        EvalSplit::new(MotionSplit::Train, Split::Test),
+        EvalSplit::new(MotionSplit::Test, Split::Train),
+        EvalSplit::new(MotionSplit::Test, Split::Test),
+        EvalSplit::new(MotionSplit::UnseenKind, Split::Train),
+        EvalSplit::new(MotionSplit::UnseenKind, Split::Test),
     ];
 
-    /// `train-motion/test-camera` etc.
+    /// The cell of `motions` × `cameras`.
+    pub const fn new(motions: MotionSplit, cameras: Split) -> EvalSplit {
+        EvalSplit { motions, cameras }
+    }
+
+    /// `train-motion/test-camera`, `test-motion/train-camera`, `unseen-kind/test-camera`, ….
     pub fn name(&self) -> String {
-        let s = |x: Split| if x == Split::Train { "train" } else { "test" };
-        format!("{}-motion/{}-camera", s(self.motions), s(self.cameras))
+        let motions = match self.motions {
+            MotionSplit::Train => "train-motion",
+            MotionSplit::Test => "test-motion",
+            MotionSplit::UnseenKind => "unseen-kind",
+        };
+        let cameras = if self.cameras == Split::Train {
+            "train"
+        } else {
+            "test"
+        };
+        format!("{motions}/{cameras}-camera")
     }
 }
 

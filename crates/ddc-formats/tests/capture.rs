@@ -3,8 +3,8 @@
 
 use ddc_formats::capture::{
     parse_manifest, read_manifest, view_extension, view_file_name, view_path, write_manifest,
-    CaptureLayoutError, CaptureManifest, Layout, ManifestMotion, PathGuard, GROUND_TRUTH_DIR,
-    MANIFEST_FILE,
+    CaptureLayoutError, CaptureManifest, Layout, ManifestMotion, MotionSplit, PathGuard,
+    GROUND_TRUTH_DIR, MANIFEST_FILE,
 };
 use std::path::Path;
 
@@ -191,8 +191,8 @@ fn dynacap_discovery_lists_the_training_files() {
         (root.join("images"), root.join("foregroundSegmentation"))
     );
     let want = vec![
-        (root.join("a.motion"), false),
-        (root.join("motions/b.motion"), false),
+        (root.join("a.motion"), MotionSplit::Train),
+        (root.join("motions/b.motion"), MotionSplit::Train),
     ];
     assert_eq!(l.motions, want, "the rest pose is not a training motion");
     assert!(g
@@ -233,8 +233,8 @@ fn a_manifest_decides_the_layout() {
     let l = Layout::discover(root, &g).unwrap();
     assert_eq!(l.manifest, Some(manifest()));
     let want = vec![
-        (root.join("motions/walk.motion"), false),
-        (root.join("motions/spin.motion"), true),
+        (root.join("motions/walk.motion"), MotionSplit::Train),
+        (root.join("motions/spin.motion"), MotionSplit::Test),
     ];
     assert_eq!(l.motions, want);
 }
@@ -268,4 +268,28 @@ fn view_names_tokens_and_extensions() {
         l.camera_token("back", 7, &g),
         Err(CaptureLayoutError::Layout { .. })
     ));
+}
+
+#[test]
+fn motion_splits_by_name_including_unseen_kind() {
+    for s in MotionSplit::ALL {
+        assert_eq!(MotionSplit::from_name(s.name()), Some(s), "{s:?}");
+    }
+    assert_eq!(MotionSplit::from_name("eval"), None);
+    assert!(!MotionSplit::Train.is_held_out());
+    assert!(MotionSplit::Test.is_held_out() && MotionSplit::UnseenKind.is_held_out());
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path();
+    dynacap(root);
+    let mut m = manifest();
+    m.motions[1].split = "unseen-kind".into();
+    write_manifest(&root.join(MANIFEST_FILE), &m).unwrap();
+    let l = Layout::discover(root, &PathGuard::new(root).unwrap()).unwrap();
+    assert_eq!(
+        l.motions,
+        vec![
+            (root.join("motions/walk.motion"), MotionSplit::Train),
+            (root.join("motions/spin.motion"), MotionSplit::UnseenKind),
+        ]
+    );
 }

@@ -45,6 +45,8 @@ pub struct Character {
     pub correctives: Vec<Corrective>,
     /// Rest (template-pose) global joint transforms `[J]`: the bind transforms.
     pub rest: Vec<Mat4>,
+    /// DOF values `[D]` of the template pose (a take starts from them).
+    pub rest_dofs: Vec<f32>,
     /// Positions `[N]` the cloth's rest lengths come from (the garment's design shape, before
     /// it settled under gravity into the template).
     pub cloth_rest: Vec<Vec3>,
@@ -124,6 +126,7 @@ impl Character {
             capsules,
             correctives: Vec::new(),
             rest,
+            rest_dofs: rest_pose.to_vec(),
         })
     }
 
@@ -255,7 +258,8 @@ pub fn procedural_character(preset: Preset, seed: u64) -> Character {
             gain: 0.006,
         });
     }
-    let rest = global_transforms(&rig.skeleton, &vec![0.0; rig.skeleton.dofs.len()]);
+    let rest_dofs = vec![0.0; rig.skeleton.dofs.len()];
+    let rest = global_transforms(&rig.skeleton, &rest_dofs);
     let mut ch = Character {
         mesh: mesh.clone(),
         skeleton: rig.skeleton,
@@ -265,6 +269,7 @@ pub fn procedural_character(preset: Preset, seed: u64) -> Character {
         capsules,
         correctives,
         rest,
+        rest_dofs,
         cloth_rest: t.positions.clone(),
     };
     settle(

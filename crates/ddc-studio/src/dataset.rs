@@ -4,17 +4,18 @@
 use crate::cameras::{dome, lights};
 use crate::character::{procedural_character, Character};
 use crate::cloth::{Capsule, Cloth, ClothParams};
-use crate::dynamics::{mean_p95, simulate, GroundTruth};
-use crate::motions::{generate, library, MotionKind, FPS};
+use crate::dynamics::{mean_p95, GroundTruth};
+use crate::motions::{generate_frames, library, MotionKind, FPS};
 use crate::output::{mkdir, prepare, write_gray, write_rgb};
+use crate::performance::{frames_of, simulate_take, take, BLEND_SECONDS, PRE_ROLL_SECONDS};
 use crate::preset::Preset;
 use crate::render::{film, float_texture, fold_occlusion, Scene};
-use crate::rig::build_rig;
+use crate::rig::{build_rig, Rig};
 use crate::{Result, StudioError};
 use ddc_core::Motion;
 use ddc_formats::capture::{
-    view_file_name, write_manifest, CaptureManifest, ManifestMotion, GROUND_TRUTH_DIR, IMAGES_DIR,
-    MANIFEST_FILE, MANIFEST_FORMAT, MASKS_DIR,
+    view_file_name, write_manifest, CaptureManifest, ManifestMotion, MotionSplit, GROUND_TRUTH_DIR,
+    IMAGES_DIR, MANIFEST_FILE, MANIFEST_FORMAT, MASKS_DIR,
 };
 use ddc_formats::skeletool::{write_calibration, write_character, write_motion, CharacterFiles};
 use ddc_groundtruth::{
@@ -32,12 +33,33 @@ pub struct NamedMotion {
     pub name: String,
     /// DOF values per frame, as many DOFs as the character's skeleton.
     pub motion: Motion,
-    /// Held out for testing.
-    pub test: bool,
+    /// The split whose take it is part of.
+    pub split: MotionSplit,
     /// Kind recorded in the manifest, for library motions.
     pub kind: Option<MotionKind>,
     /// Speed recorded in the manifest, in the kind's unit.
     pub speed: Option<f32>,
+    /// The motion's own frames before the filmed ones `[L][D]`, oldest first (may be empty):
+    /// the pre-roll of a take that starts with it ([`crate::performance::take`]).
+    pub lead_in: Vec<Vec<f32>>,
+    /// The motion's own continuation after its last filmed frame `[L][D]` (may be empty):
+    /// what the actor keeps doing while blending into the next motion.
+    pub lead_out: Vec<Vec<f32>>,
+}
+
+impl NamedMotion {
+    /// A motion of `split` without a kind, a speed, a lead-in or a lead-out.
+    pub fn new(name: &str, motion: Motion, split: MotionSplit) -> NamedMotion {
+        NamedMotion {
+            name: name.to_string(),
+            motion,
+            split,
+            kind: None,
+            speed: None,
+            lead_in: Vec::new(),
+            lead_out: Vec::new(),
+        }
+    }
 }
 
 /// How to film a character.
@@ -121,19 +143,7 @@ pub fn synth(
     let p = preset.params();
     let ch = procedural_character(preset, seed);
     let rig = build_rig();
-    let (train, test) = library(preset);
-    let motions: Vec<NamedMotion> = train
-        .iter()
-        .map(|s| (s, false))
-        .chain(test.iter().map(|s| (s, true)))
-        .map(|(s, t)| NamedMotion {
-            name: s.name.clone(),
-            motion: generate(&rig, s, seed),
-            test: t,
-            kind: Some(s.kind),
-            speed: Some(s.speed),
-        })
-        .collect();
+    let motions = library_motions(preset, &rig, seed);
     let opts = FilmOptions {
         seed,
         cameras: p.cameras,
@@ -150,9 +160,41 @@ pub fn synth(
     film_capture(&ch, &motions, out_dir, &opts, progress)
 }
 
+/// The motions of `preset`'s repertoire ([`library`]) for `rig`, split by split in take order,
+/// each with a pre-roll's worth of its curve before the filmed frames and a blend's worth
+/// after them ([`NamedMotion::lead_in`], [`NamedMotion::lead_out`]).
+pub fn library_motions(preset: Preset, rig: &Rig, seed: u64) -> Vec<NamedMotion> {
+    let repertoire = library(preset);
+    let (pre, blend) = (frames_of(PRE_ROLL_SECONDS), frames_of(BLEND_SECONDS));
+    (repertoire.train.iter().map(|s| (s, MotionSplit::Train)))
+        .chain(repertoire.test.iter().map(|s| (s, MotionSplit::Test)))
+        .chain((repertoire.unseen_kind.iter()).map(|s| (s, MotionSplit::UnseenKind)))
+        .map(|(s, split)| {
+            // The curve from the template pose: a pre-roll's worth before the filmed frames,
+            // a blend's worth after them.
+            let n = s.frames();
+            let curve = generate_frames(rig, s, seed, pre + n + blend);
+            let mut motion = curve.clone();
+            motion.frames = curve.frames[pre..pre + n].to_vec();
+            motion.frame_ids = (0..n as i64).collect();
+            NamedMotion {
+                name: s.name.clone(),
+                motion,
+                split,
+                kind: Some(s.kind),
+                speed: Some(s.speed),
+                lead_in: curve.frames[..pre].to_vec(),
+                lead_out: curve.frames[pre + n..].to_vec(),
+            }
+        })
+        .collect()
+}
+
 /// Films any rigged character doing `motions` into `out_dir`. Ground truth is skinning (plus
 /// the character's correctives) unless its segmentation marks a garment, which is then
-/// simulated as cloth.
+/// simulated as cloth. The motions of each split are one continuous take, in the order given
+/// ([`crate::performance::take`]); the capture holds the train take, then the test take, then
+/// the unseen-kind take.
 pub fn synth_character(
     character: &Character,
     motions: &[NamedMotion],
@@ -219,22 +261,29 @@ fn film_capture(
     let light = lights(cams.len(), o.seed);
     write_calibration(&out.join("cameras.calibration"), &cams)?;
     let train_cams: Vec<usize> = (0..cams.len()).filter(|c| !test_cams.contains(c)).collect();
-    // Motions and ground truth (motions are independent: simulated in parallel).
+    // Motions and ground truth: one continuous take per split (takes are independent:
+    // simulated in parallel), filmed frames numbered take after take.
     mkdir(&out.join("motions"))?;
     let gdir = out.join(GROUND_TRUTH_DIR);
     mkdir(&gdir)?;
-    let mut first = Vec::with_capacity(motions.len());
-    let mut total = 0usize;
-    for m in motions {
-        first.push(total);
-        total += m.motion.frames.len();
-    }
+    let takes: Vec<_> = MotionSplit::ALL
+        .iter()
+        .map(|&split| {
+            let group: Vec<NamedMotion> = motions
+                .iter()
+                .filter(|m| m.split == split)
+                .cloned()
+                .collect();
+            take(&group, &ch.skeleton, &ch.rest_dofs)
+        })
+        .filter(|t| !t.motions.is_empty())
+        .collect();
     let done = AtomicUsize::new(0);
-    let gts: Vec<GroundTruth> = motions
+    let simulated: Vec<Vec<GroundTruth>> = takes
         .par_iter()
-        .map(|m| {
-            let g = simulate(ch, &m.motion, &o.cloth);
-            let d = done.fetch_add(1, Ordering::Relaxed) + 1;
+        .map(|t| {
+            let g = simulate_take(ch, t, &o.cloth);
+            let d = done.fetch_add(t.motions.len(), Ordering::Relaxed) + t.motions.len();
             progress(Progress {
                 stage: Stage::Simulate,
                 done: d,
@@ -243,6 +292,14 @@ fn film_capture(
             g
         })
         .collect();
+    let motions: Vec<&NamedMotion> = takes.iter().flat_map(|t| &t.motions).collect();
+    let gts: Vec<GroundTruth> = simulated.into_iter().flatten().collect();
+    let mut first = Vec::with_capacity(motions.len());
+    let mut total = 0usize;
+    for m in &motions {
+        first.push(total);
+        total += m.motion.frames.len();
+    }
     let garment = ch.garment();
     let mut reports = Vec::new();
     let mut test_dev = Vec::new();
@@ -256,10 +313,10 @@ fn film_capture(
         ddc_groundtruth::write_mesh(&out.join(&gfile), &g.frames, f0 as u32)?;
         let dev = g.garment_deviations(&garment);
         let (mean, p95) = mean_p95(&dev);
-        if m.test {
+        if m.split == MotionSplit::Test {
             test_dev.extend(dev);
         }
-        let split = if m.test { "test" } else { "train" }.to_string();
+        let split = m.split.name().to_string();
         reports.push(GroundTruthMotion {
             name: m.name.clone(),
             split: split.clone(),

@@ -23,6 +23,19 @@ pub struct GroundTruth {
 }
 
 impl GroundTruth {
+    /// Frames `range` of the simulation (the statistics of a cloth-free simulation stay
+    /// empty).
+    pub fn slice(&self, range: std::ops::Range<usize>) -> GroundTruth {
+        let part = |v: &[(f32, f32)]| v.get(range.clone()).unwrap_or_default().to_vec();
+        GroundTruth {
+            frames: self.frames[range.clone()].to_vec(),
+            skinned: self.skinned[range.clone()].to_vec(),
+            stretch_residual: part(&self.stretch_residual),
+            bend_residual: part(&self.bend_residual),
+            max_penetration: self.max_penetration.get(range).unwrap_or_default().to_vec(),
+        }
+    }
+
     /// Distances `|gt − skinned|` of the garment vertices over all frames (metres).
     pub fn garment_deviations(&self, garment: &[bool]) -> Vec<f32> {
         let mut d = Vec::new();

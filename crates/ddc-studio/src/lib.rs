@@ -41,6 +41,7 @@ pub mod dynamics;
 pub mod error;
 pub mod motions;
 mod output;
+pub mod performance;
 pub mod preset;
 pub mod render;
 pub mod rig;
@@ -49,6 +50,8 @@ pub mod tube;
 pub mod weights;
 
 pub use character::{procedural_character, Character};
-pub use dataset::{synth, synth_character, FilmOptions, NamedMotion, Progress, Stage, SynthReport};
+pub use dataset::{
+    library_motions, synth, synth_character, FilmOptions, NamedMotion, Progress, Stage, SynthReport,
+};
 pub use error::{Result, StudioError};
 pub use preset::{Preset, PresetParams};

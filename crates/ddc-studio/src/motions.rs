@@ -1,5 +1,7 @@
-//! The motion library: procedural DOF curves at 25 fps. Every motion starts in the template
-//! pose (amplitudes and speeds ramp in over the first 0.6 s) so the cloth starts at rest.
+//! The motion library: procedural DOF curves at 25 fps. Every curve starts in the template
+//! pose (amplitudes and speeds ramp in over the first 0.6 s); the studio films a motion from
+//! [`crate::performance::PRE_ROLL_SECONDS`] into its curve, inside one continuous take per
+//! split ([`crate::performance`]).
 
 use crate::preset::Preset;
 use crate::rig::Rig;
@@ -62,6 +64,19 @@ impl MotionKind {
     }
 }
 
+/// Which way a circling motion (walk, run, turn) turns.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Turning {
+    /// Drawn from the seed (test motions: either way may come).
+    #[default]
+    Drawn,
+    /// To the actor's left: the heading (yaw about +y) increases.
+    Left,
+    /// To the actor's right: the heading decreases.
+    Right,
+}
+
 /// One motion of the library.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MotionSpec {
@@ -73,17 +88,43 @@ pub struct MotionSpec {
     pub speed: f32,
     /// Duration in seconds.
     pub seconds: f32,
+    /// Which way walks, runs and turns circle (other kinds ignore it).
+    #[serde(default)]
+    pub turning: Turning,
 }
 
 impl MotionSpec {
-    /// A motion spec.
+    /// A motion spec that turns the way the seed draws.
     pub fn new(name: &str, kind: MotionKind, speed: f32, seconds: f32) -> Self {
         MotionSpec {
             name: name.to_string(),
             kind,
             speed,
             seconds,
+            turning: Turning::Drawn,
         }
+    }
+
+    /// This spec turning `turning`, named `<name>_left` / `<name>_right`.
+    pub fn turning(&self, turning: Turning) -> Self {
+        let suffix = match turning {
+            Turning::Drawn => "",
+            Turning::Left => "_left",
+            Turning::Right => "_right",
+        };
+        MotionSpec {
+            name: format!("{}{suffix}", self.name),
+            turning,
+            ..self.clone()
+        }
+    }
+
+    /// Whether the kind circles (walk, run, turn in place).
+    pub fn circles(&self) -> bool {
+        matches!(
+            self.kind,
+            MotionKind::Walk | MotionKind::Run | MotionKind::Turn
+        )
     }
 
     /// Frame count at 25 fps (at least 3).
@@ -92,60 +133,88 @@ impl MotionSpec {
     }
 }
 
-/// Training and test motions of a preset, disjoint. As in the paper's protocol the test
-/// motions are new performances of the kinds training shows, at speeds *between* the trained
-/// ones (walk 1.2 between 0.8 and 1.6 m/s, run 2.8 between 2.2 and 3.4, turn 3.7 between 2.5
-/// and 5.0 rad/s); `demo` also holds one kind training never shows (kicks), the paper's
-/// stated limitation, so the table shows what extrapolation costs.
+/// The motions of a preset, by split: each split is filmed as one continuous take, in this
+/// order ([`crate::performance`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Repertoire {
+    /// What training sees.
+    pub train: Vec<MotionSpec>,
+    /// New performances of the trained kinds (the headline test split).
+    pub test: Vec<MotionSpec>,
+    /// Kinds training never shows (reported apart).
+    pub unseen_kind: Vec<MotionSpec>,
+}
+
+/// The repertoire of a preset. As in the paper's protocol the test motions are new
+/// performances of the kinds training shows, at speeds *between* the trained ones (walk 1.2
+/// between 0.8 and 1.6 m/s, run 2.8 between 2.2 and 3.4, turn 3.7 between 2.5 and 5.0 rad/s);
+/// `demo` also holds one kind training never shows (kicks) in its own `unseen-kind` split,
+/// the paper's stated limitation, so the table shows what extrapolation costs without mixing
+/// it into the headline.
+///
+/// Training covers both turning directions of every circling kind at speeds bracketing each
+/// test speed, since a test motion turns whichever way its seed draws: `demo` and `paper`
+/// perform each trained walk, run and turn both ways; `tiny` alternates the direction over its
+/// four speeds per kind (0.8 and 1.4 m/s left, 1.0 and 1.6 right; runs likewise).
 ///
 /// Why not faster-than-trained test speeds: with 80 frames per motion a pose-driven network
 /// cannot extrapolate the cloth's dynamics (an earlier split with turn 5.0 and run 3.4 only
 /// in the test set lowered their AMVIoU below skinning while the interpolated walk gained
 /// 1.3 points), which measures the size of the training set rather than the method.
-pub fn library(preset: Preset) -> (Vec<MotionSpec>, Vec<MotionSpec>) {
+pub fn library(preset: Preset) -> Repertoire {
     use MotionKind::*;
+    use Turning::{Left, Right};
     let s = preset.params().motion_seconds;
     let m = MotionSpec::new;
     match preset {
         // Walks and runs, whose skirt swings away from skinning (turns in place move it
         // ~1.3 cm, less than a pixel at 64², so tiny leaves them to `demo`), four of each
-        // kind: each motion circles left or right by the seed's draw, and with two per kind
-        // a test run often circled the way no trained run did (seed 1: EGNet's test-motion
-        // AMVIoU 0.3 points above skinning with two, 0.4–0.75 with four).
-        Preset::Tiny => (
-            vec![
-                m("walk_slow", Walk, 0.8, s),
-                m("walk_easy", Walk, 1.0, s),
-                m("walk_brisk", Walk, 1.4, s),
-                m("walk_fast", Walk, 1.6, s),
-                m("run_slow", Run, 2.2, s),
-                m("run_easy", Run, 2.5, s),
-                m("run_brisk", Run, 3.1, s),
-                m("run_fast", Run, 3.4, s),
+        // kind (seed 1: EGNet's test-motion AMVIoU 0.3 points above skinning with two per
+        // kind, 0.4–0.75 with four).
+        Preset::Tiny => Repertoire {
+            train: vec![
+                m("walk_slow", Walk, 0.8, s).turning(Left),
+                m("walk_easy", Walk, 1.0, s).turning(Right),
+                m("walk_brisk", Walk, 1.4, s).turning(Left),
+                m("walk_fast", Walk, 1.6, s).turning(Right),
+                m("run_slow", Run, 2.2, s).turning(Left),
+                m("run_easy", Run, 2.5, s).turning(Right),
+                m("run_brisk", Run, 3.1, s).turning(Left),
+                m("run_fast", Run, 3.4, s).turning(Right),
                 m("jumping_jacks", JumpingJacks, 1.2, s),
             ],
-            vec![m("walk_medium", Walk, 1.2, s), m("run", Run, 2.8, s)],
-        ),
-        _ => (
-            vec![
+            test: vec![m("walk_medium", Walk, 1.2, s), m("run", Run, 2.8, s)],
+            unseen_kind: Vec::new(),
+        },
+        _ => {
+            let both = |x: MotionSpec| [x.turning(Left), x.turning(Right)];
+            let mut train = Vec::new();
+            for x in [
                 m("walk_slow", Walk, 0.8, s),
                 m("walk_fast", Walk, 1.6, s),
                 m("run_slow", Run, 2.2, s),
                 m("run_fast", Run, 3.4, s),
                 m("turn_slow", Turn, 2.5, s),
                 m("turn_fast", Turn, 5.0, s),
+            ] {
+                train.extend(both(x));
+            }
+            train.extend([
                 m("dance", Dance, 0.5, s),
                 m("dance_fast", Dance, 0.9, s),
                 m("jumping_jacks", JumpingJacks, 1.2, s),
                 m("arm_swing", ArmSwing, 0.6, s),
-            ],
-            vec![
-                m("walk_medium", Walk, 1.2, s),
-                m("run", Run, 2.8, s),
-                m("turn_medium", Turn, 3.7, s),
-                m("kick", Kick, 0.9, s),
-            ],
-        ),
+            ]);
+            Repertoire {
+                train,
+                test: vec![
+                    m("walk_medium", Walk, 1.2, s),
+                    m("run", Run, 2.8, s),
+                    m("turn_medium", Turn, 3.7, s),
+                ],
+                unseen_kind: vec![m("kick", Kick, 0.9, s)],
+            }
+        }
     }
 }
 
@@ -175,13 +244,24 @@ fn smooth(x: f32) -> f32 {
     x * x * (3.0 - 2.0 * x)
 }
 
-/// Generates the DOF curves of `spec` for `rig` (seeded jitter of amplitudes and phase).
+/// Generates the DOF curves of `spec` for `rig` (seeded jitter of amplitudes and phase):
+/// [`MotionSpec::frames`] frames from the template pose.
 pub fn generate(rig: &Rig, spec: &MotionSpec, seed: u64) -> Motion {
+    generate_frames(rig, spec, seed, spec.frames())
+}
+
+/// The first `n` frames of `spec`'s curve (as [`generate`], any length: a motion goes on
+/// past its duration at the same speed).
+pub fn generate_frames(rig: &Rig, spec: &MotionSpec, seed: u64, n: usize) -> Motion {
     let mut rng = SplitMix64::for_stream(seed, 100 + spec.name.bytes().map(u64::from).sum::<u64>());
     let amp = rng.range_f32(0.9, 1.1);
     let phase0 = rng.range_f32(0.0, 0.3);
-    let dir = if rng.unit_f32() < 0.5 { 1.0 } else { -1.0 };
-    let n = spec.frames();
+    let drawn = if rng.unit_f32() < 0.5 { 1.0 } else { -1.0 };
+    let dir = match spec.turning {
+        Turning::Drawn => drawn,
+        Turning::Left => 1.0,
+        Turning::Right => -1.0,
+    };
     let dt = 1.0 / FPS;
     let (mut dist, mut phase, mut yaw) = (0.0f32, phase0, 0.0f32);
     let mut frames = Vec::with_capacity(n);

@@ -1,8 +1,10 @@
 //! Studio tests on the tiny preset (seconds), plus the demo deviation measurement.
 
+use ddc_formats::capture::MotionSplit;
 use ddc_studio::cloth::ClothParams;
 use ddc_studio::dynamics::{mean_p95, simulate};
-use ddc_studio::motions::{generate, library, MotionKind, MotionSpec};
+use ddc_studio::motions::{generate, library, MotionKind, MotionSpec, Turning};
+use ddc_studio::performance::{simulate_take, take, PRE_ROLL_SECONDS};
 use ddc_studio::rig::{build_rig, global_transforms, lbs};
 use ddc_studio::*;
 use ddc_testkit::{assert_mat4_close, assert_vec3s_close, Tol};
@@ -74,7 +76,7 @@ fn tiny_character_is_well_formed() {
 fn fk_and_skinning_match_ddc_character() {
     let ch = procedural_character(Preset::Tiny, 1);
     let rig = build_rig();
-    let (train, _) = library(Preset::Tiny);
+    let train = library(Preset::Tiny).train;
     let m = generate(&rig, &train[1], 1);
     let dofs = &m.frames[m.frames.len() / 2];
     let ours = global_transforms(&ch.skeleton, dofs);
@@ -100,8 +102,8 @@ fn fk_and_skinning_match_ddc_character() {
 fn cloth_residuals_and_penetration_are_small() {
     let ch = procedural_character(Preset::Tiny, 1);
     let rig = build_rig();
-    let (train, test) = library(Preset::Tiny);
-    for spec in train.iter().chain(&test) {
+    let r = library(Preset::Tiny);
+    for spec in r.train.iter().chain(&r.test) {
         let gt = simulate(&ch, &generate(&rig, spec, 1), &params(Preset::Tiny));
         let mean_stretch =
             gt.stretch_residual.iter().map(|x| x.0).sum::<f32>() / gt.stretch_residual.len() as f32;
@@ -148,18 +150,256 @@ fn demo_test_motions_deviate_from_skinning() {
     let ch = procedural_character(Preset::Demo, 1);
     let rig = build_rig();
     let garment = ch.garment();
-    let (_, test) = library(Preset::Demo);
+    let tests: Vec<NamedMotion> = library_motions(Preset::Demo, &rig, 1)
+        .into_iter()
+        .filter(|m| m.split == MotionSplit::Test)
+        .collect();
+    let t = take(&tests, &ch.skeleton, &ch.rest_dofs);
     let mut all = Vec::new();
-    for spec in &test {
-        let gt = simulate(&ch, &generate(&rig, spec, 1), &params(Preset::Demo));
+    for (m, gt) in t
+        .motions
+        .iter()
+        .zip(simulate_take(&ch, &t, &params(Preset::Demo)))
+    {
         let d = gt.garment_deviations(&garment);
         let (mean, p95) = mean_p95(&d);
-        println!("demo {:12} mean {mean:.4} m p95 {p95:.4} m", spec.name);
+        println!("demo {:12} mean {mean:.4} m p95 {p95:.4} m", m.name);
         all.extend(d);
     }
     let (mean, p95) = mean_p95(&all);
-    println!("demo test motions: garment deviation mean {mean:.4} m, p95 {p95:.4} m");
+    println!("demo test take: garment deviation mean {mean:.4} m, p95 {p95:.4} m");
     assert!(mean >= 0.03 && p95 >= 0.08, "mean {mean} p95 {p95}");
+}
+
+/// Garment acceleration `[F - 2]`: per interior frame of `frames: [F][N]`, the largest
+/// |x_{f+1} − 2 x_f + x_{f−1}| over garment vertices (m per frame²), for frames 1 … F−2.
+fn garment_accelerations(frames: &[Vec<glam::Vec3>], garment: &[bool]) -> Vec<f32> {
+    (1..frames.len() - 1)
+        .map(|f| {
+            (0..garment.len())
+                .filter(|&i| garment[i])
+                .map(|i| (frames[f + 1][i] - 2.0 * frames[f][i] + frames[f - 1][i]).length())
+                .fold(0.0, f32::max)
+        })
+        .collect()
+}
+
+#[test]
+fn a_take_never_restarts_the_cloth() {
+    // The tiny training take: every motion boundary is as smooth for the garment as the
+    // frames inside the motions (no reset to rest, no jump), and the first filmed frame
+    // already moves (the pre-roll ran from rest before it).
+    let ch = procedural_character(Preset::Tiny, 3);
+    let rig = build_rig();
+    let garment = ch.garment();
+    let train: Vec<NamedMotion> = library_motions(Preset::Tiny, &rig, 3)
+        .into_iter()
+        .filter(|m| m.split == MotionSplit::Train)
+        .collect();
+    let t = take(&train, &ch.skeleton, &ch.rest_dofs);
+    assert_eq!(t.pre_roll.len(), (PRE_ROLL_SECONDS * 25.0) as usize);
+    // The pre-roll is the first motion's curve from the template pose (only the root stands
+    // elsewhere), where the cloth starts at rest.
+    assert_eq!(t.pre_roll[0], train[0].lead_in[0]);
+    for (d, &x) in ch.skeleton.dofs.iter().zip(&t.pre_roll[0]) {
+        if !d.name.starts_with("Root_t") {
+            assert!(x.abs() < 1e-6, "{} = {x} at the start of the take", d.name);
+        }
+    }
+    let gts = simulate_take(&ch, &t, &params(Preset::Tiny));
+    let frames: Vec<Vec<glam::Vec3>> = gts.iter().flat_map(|g| g.frames.clone()).collect();
+    let acc = garment_accelerations(&frames, &garment);
+    let mut boundaries = Vec::new();
+    let mut at = 0;
+    for g in &gts[..gts.len() - 1] {
+        at += g.frames.len();
+        boundaries.push(at); // first frame of the next motion
+    }
+    let interior: Vec<f32> = (0..acc.len())
+        .filter(|f| !boundaries.iter().any(|&b| (f + 1).abs_diff(b) <= 1))
+        .map(|f| acc[f])
+        .collect();
+    let worst_inside = interior.iter().copied().fold(0.0, f32::max);
+    for &b in &boundaries {
+        for f in [b - 1, b] {
+            println!(
+                "boundary frame {f}: garment acceleration {:.4} m/frame²",
+                acc[f - 1]
+            );
+            assert!(
+                acc[f - 1] <= worst_inside,
+                "frame {f}: {} m/frame² at a motion boundary, worst inside a motion {worst_inside}",
+                acc[f - 1]
+            );
+        }
+    }
+    let first_speed = (0..garment.len())
+        .filter(|&i| garment[i])
+        .map(|i| (frames[1][i] - frames[0][i]).length())
+        .sum::<f32>()
+        / garment.iter().filter(|&&g| g).count() as f32;
+    println!("garment speed at the first filmed frame: {first_speed:.4} m/frame");
+    assert!(
+        first_speed > 1e-3,
+        "{first_speed} m/frame: the cloth starts at rest"
+    );
+    // The filmed frames are the motions' own after the blend: the first motion's are its
+    // curve from the pre-roll on, unchanged.
+    assert_eq!(t.motions[0].motion.frames, train[0].motion.frames);
+}
+
+#[test]
+fn takes_unwrap_whole_turns_and_keep_frame_counts() {
+    let ch = procedural_character(Preset::Tiny, 1);
+    let rig = build_rig();
+    let turn = |name: &str, turning: Turning| {
+        let spec = MotionSpec::new(name, MotionKind::Turn, 5.0, 3.2).turning(turning);
+        let m = generate(&rig, &spec, 1);
+        NamedMotion::new(&spec.name, m, MotionSplit::Train)
+    };
+    let (a, b) = (turn("spin", Turning::Left), turn("spin", Turning::Right));
+    let t = take(&[a.clone(), b.clone()], &ch.skeleton, &ch.rest_dofs);
+    let ry = ch.skeleton.dof_index("Root_ry").unwrap();
+    let last = a.motion.frames.last().unwrap()[ry];
+    assert!(last > 10.0, "the left turn ends {last} rad round");
+    // The right turn continues from where the left one ended, not from 0.
+    let start = t.motions[1].motion.frames[0][ry];
+    assert!((start - last).abs() < 0.5, "{start} after {last}");
+    for (m, k) in t.motions.iter().zip([&a, &b]) {
+        assert_eq!(m.motion.frames.len(), k.motion.frames.len(), "{}", m.name);
+    }
+    // Without a lead-in the pre-roll blends from rest into the first frame.
+    assert_eq!(t.pre_roll.first().unwrap(), &ch.rest_dofs);
+}
+
+#[test]
+fn studio_parameters_are_pinned() {
+    // What makes the capture hard stays as it is: the cloth, the garment, the motion kinds,
+    // their speeds and the gaps between trained and test speeds.
+    let c = ClothParams::default();
+    assert_eq!(
+        (c.gravity, c.drag, c.stretch_compliance, c.bend_compliance),
+        (9.81, 0.6, 1e-8, 2e-5)
+    );
+    assert_eq!(
+        (c.substeps, c.iterations, c.collision_margin, c.friction),
+        (10, 4, 0.01, 0.05)
+    );
+    let p = |x: Preset| {
+        let q = x.params();
+        (q.ring, q.spacing, q.motion_seconds, q.substeps)
+    };
+    assert_eq!(p(Preset::Tiny), (20, 0.06, 1.6, 8));
+    assert_eq!(p(Preset::Demo), (24, 0.04, 3.2, 10));
+    assert_eq!(p(Preset::Paper), (36, 0.024, 6.0, 12));
+    let g = |x: Preset| {
+        let ch = procedural_character(x, 1);
+        let garment = ch.garment();
+        let n = garment.iter().filter(|&&g| g).count();
+        let centroid = (0..garment.len())
+            .filter(|&i| garment[i])
+            .map(|i| ch.cloth_rest[i])
+            .sum::<glam::Vec3>()
+            / n as f32;
+        // How far the skirt flares: mean distance of its design shape from the body's axis.
+        let flare = (0..garment.len())
+            .filter(|&i| garment[i])
+            .map(|i| glam::Vec2::new(ch.cloth_rest[i].x, ch.cloth_rest[i].z).length())
+            .sum::<f32>()
+            / n as f32;
+        (n, centroid, flare)
+    };
+    for (preset, count, centroid, flare) in [
+        (
+            Preset::Tiny,
+            180usize,
+            glam::Vec3::new(0.0, 0.731_110_6, 0.000_168_035),
+            0.255_426_6,
+        ),
+        (
+            Preset::Demo,
+            312,
+            glam::Vec3::new(0.0, 0.739_999_6, 0.0),
+            0.252_738_2,
+        ),
+    ] {
+        let (n, c, f) = g(preset);
+        println!("{preset:?}: {n} garment vertices, design-shape centroid {c:?}, flare {f} m");
+        assert_eq!(n, count, "{preset:?} garment vertices");
+        assert!((c - centroid).length() < 1e-4, "{preset:?}: centroid {c:?}");
+        assert!(
+            (f - flare).abs() < 1e-4,
+            "{preset:?}: flare {f} m, pinned {flare}"
+        );
+    }
+    let speeds = |v: &[MotionSpec]| -> Vec<(MotionKind, f32, f32)> {
+        let mut out: Vec<_> = v.iter().map(|m| (m.kind, m.speed, m.seconds)).collect();
+        out.dedup();
+        out
+    };
+    use MotionKind::*;
+    let tiny = library(Preset::Tiny);
+    assert_eq!(
+        speeds(&tiny.train),
+        [
+            (Walk, 0.8, 1.6),
+            (Walk, 1.0, 1.6),
+            (Walk, 1.4, 1.6),
+            (Walk, 1.6, 1.6),
+            (Run, 2.2, 1.6),
+            (Run, 2.5, 1.6),
+            (Run, 3.1, 1.6),
+            (Run, 3.4, 1.6),
+            (JumpingJacks, 1.2, 1.6)
+        ]
+    );
+    assert_eq!(speeds(&tiny.test), [(Walk, 1.2, 1.6), (Run, 2.8, 1.6)]);
+    assert!(tiny.unseen_kind.is_empty());
+    let demo = library(Preset::Demo);
+    assert_eq!(
+        speeds(&demo.train),
+        [
+            (Walk, 0.8, 3.2),
+            (Walk, 1.6, 3.2),
+            (Run, 2.2, 3.2),
+            (Run, 3.4, 3.2),
+            (Turn, 2.5, 3.2),
+            (Turn, 5.0, 3.2),
+            (Dance, 0.5, 3.2),
+            (Dance, 0.9, 3.2),
+            (JumpingJacks, 1.2, 3.2),
+            (ArmSwing, 0.6, 3.2)
+        ]
+    );
+    assert_eq!(
+        speeds(&demo.test),
+        [(Walk, 1.2, 3.2), (Run, 2.8, 3.2), (Turn, 3.7, 3.2)]
+    );
+    assert_eq!(speeds(&demo.unseen_kind), [(Kick, 0.9, 3.2)]);
+    // Both turning directions of every trained circling kind, bracketing each test speed.
+    for r in [&tiny, &demo] {
+        for t in &r.test {
+            for turning in [Turning::Left, Turning::Right] {
+                let trained = |below: bool| {
+                    r.train.iter().any(|m| {
+                        m.kind == t.kind
+                            && m.turning == turning
+                            && if below {
+                                m.speed < t.speed
+                            } else {
+                                m.speed > t.speed
+                            }
+                    })
+                };
+                assert!(
+                    trained(true) && trained(false),
+                    "{}: {turning:?} not trained on both sides of {}",
+                    t.name,
+                    t.speed
+                );
+            }
+        }
+    }
 }
 
 #[test]
@@ -224,13 +464,20 @@ fn formats_readers_load_the_capture_and_masks_match_ground_truth() {
     assert!(!test_kinds.is_empty());
     assert!(!train_kinds.contains(&Some(MotionKind::Kick)));
     for k in &test_kinds {
-        assert!(
-            *k == Some(MotionKind::Kick) || train_kinds.contains(k),
-            "test kind {k:?} is not trained"
-        );
+        assert!(train_kinds.contains(k), "test kind {k:?} is not trained");
     }
-    let (_, demo_test) = library(Preset::Demo);
-    assert!(demo_test.iter().any(|m| m.kind == MotionKind::Kick));
+    let demo = library(Preset::Demo);
+    assert!(demo.unseen_kind.iter().all(|m| m.kind == MotionKind::Kick));
+    assert!(!demo.test.iter().any(|m| m.kind == MotionKind::Kick));
+    // Frames are numbered take after take, without gaps: train, then test.
+    let mut next = 0;
+    for split in ["train", "test", "unseen-kind"] {
+        for m in man.motions.iter().filter(|m| m.split == split) {
+            assert_eq!(m.first_frame, next, "{}", m.name);
+            next += m.frame_count;
+        }
+    }
+    assert_eq!(next, man.frames);
     let mut checked = 0;
     for m in &man.motions {
         let motion = read_motion(&out.join(&m.file)).unwrap();
@@ -282,7 +529,7 @@ fn pipeline_loads_the_character_and_poses_it_like_the_studio() {
     println!("tiny: {} vertices, {k} graph nodes", loaded.vertex_count());
     assert!(k <= 120, "{k} nodes");
     let rig = build_rig();
-    let (train, _) = library(Preset::Tiny);
+    let train = library(Preset::Tiny).train;
     let m = generate(&rig, &train[0], 4);
     let dofs = &m.frames[m.frames.len() - 1];
     let theirs = loaded.pose(dofs, ddc_character::Skinning::Lbs).unwrap();
@@ -326,13 +573,7 @@ fn synth_character_without_garment_films_pure_skinning() {
         overwrite: false,
         preset: "custom".into(),
     };
-    let nm = NamedMotion {
-        name: "wave".into(),
-        motion: motion.clone(),
-        test: false,
-        kind: None,
-        speed: None,
-    };
+    let nm = NamedMotion::new("wave", motion.clone(), MotionSplit::Train);
     let r = synth_character(&ch, &[nm], dir.path(), &opts, &|_| {}).unwrap();
     assert_eq!(r.images, motion.frames.len() * 3);
     let g = ddc_groundtruth::read_mesh(&dir.path().join("groundTruth/wave.gtmesh")).unwrap();
@@ -383,13 +624,7 @@ fn synth_character_films_an_imported_gltf_figure() {
         overwrite: false,
         preset: "custom".into(),
     };
-    let nm = NamedMotion {
-        name: "clip".into(),
-        motion,
-        test: true,
-        kind: None,
-        speed: None,
-    };
+    let nm = NamedMotion::new("clip", motion, MotionSplit::Test);
     let r = synth_character(&ch, &[nm], dir.path(), &opts, &|_| {}).unwrap();
     assert_eq!(r.cameras, 3);
     assert!(dir.path().join("capture.toml").exists());

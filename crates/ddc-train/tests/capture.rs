@@ -8,7 +8,9 @@ use capture_common::{mask, tempdir, write_capture, H, MANIFEST, W};
 use ddc_formats::capture::CaptureLayoutError;
 use ddc_render::{dt, Image};
 use ddc_train::capture::resample::{resample_mask, resample_rgb, training_size};
-use ddc_train::capture::{Capture, CaptureError, LoadOptions, Rng, Split, GROUND_TRUTH_DIR};
+use ddc_train::capture::{
+    Capture, CaptureError, LoadOptions, MotionSplit, Rng, Split, GROUND_TRUTH_DIR,
+};
 use std::path::Path;
 
 fn opts(res: Option<u32>) -> LoadOptions {
@@ -53,9 +55,9 @@ fn loads_training_frames_and_cameras_at_training_resolution() {
     assert_eq!(cap.motions()[0].name, "walk");
     // Windows of 3 frames, the first frame repeated before the start.
     let w0 = cap.window(0).unwrap();
-    assert_eq!(w0.rows, [0, 0, 0]);
+    assert_eq!(w0.frames, [0, 0, 0]);
     let w2 = cap.window(2).unwrap();
-    assert_eq!(w2.rows, [0, 1, 2]);
+    assert_eq!(w2.frames, [0, 1, 2]);
     assert_eq!(w2.dofs, [vec![0.0], vec![0.1], vec![0.2]]);
     assert!(cap.window(3).is_err());
     // A view: downsampled image, mask and its contour distance.
@@ -105,7 +107,7 @@ fn test_split_only_on_request() {
     let dir = tempdir();
     write_capture(dir.path(), true);
     let o = LoadOptions {
-        frames: Split::Test,
+        frames: MotionSplit::Test,
         cameras: Split::Test,
         ..opts(Some(16))
     };
@@ -119,7 +121,7 @@ fn test_split_only_on_request() {
         [2]
     );
     let o = LoadOptions {
-        frames: Split::Train,
+        frames: MotionSplit::Train,
         cameras: Split::Test,
         ..opts(None)
     };
@@ -326,7 +328,7 @@ fn dynacap_layout_without_manifest_is_all_training() {
     assert_eq!(ids, [0, 1, 2, 3, 4]);
     assert_eq!(cap.motions().len(), 2);
     let o = LoadOptions {
-        frames: Split::Test,
+        frames: MotionSplit::Test,
         ..opts(None)
     };
     assert!(matches!(
@@ -436,4 +438,33 @@ fn area_resampling() {
     assert!((r.data[0][0] - 1.0 / 3.0).abs() < 1e-6 && (r.data[1][0] - 5.0 / 3.0).abs() < 1e-6);
     let m = Image::from_fn(4, 4, |x, _| x < 2);
     assert_eq!(resample_mask(&m, 2, 2).data, [true, false, true, false]);
+}
+
+#[test]
+fn windows_reach_into_the_previous_motion_of_a_take() {
+    // Both motions training motions: walk (frames 0–2) then spin (3–4), one continuous take.
+    let dir = tempdir();
+    write_capture(dir.path(), true);
+    let path = dir.path().join("capture.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    std::fs::write(&path, text.replace("split = \"test\"", "split = \"train\"")).unwrap();
+    let cap = Capture::open(dir.path(), &opts(None)).unwrap();
+    let ids: Vec<i64> = cap.frames().iter().map(|f| f.frame_id).collect();
+    assert_eq!(ids, [0, 1, 2, 3, 4]);
+    assert!(cap.continues(3), "spin's first frame follows walk's last");
+    assert_eq!(cap.window(3).unwrap().frames, [1, 2, 3]);
+    assert_eq!(cap.window(4).unwrap().frames, [2, 3, 4]);
+    let w = cap.window(3).unwrap();
+    assert_eq!(w.dofs[0], cap.motions()[0].motion.frames[1]);
+    assert_eq!(w.dofs[2], cap.motions()[1].motion.frames[0]);
+    // Without a manifest the files are listed by name (spin 3–4, then walk 0–2): walk's first
+    // frame does not follow spin's last, so its window is padded.
+    let dir = tempdir();
+    write_capture(dir.path(), false);
+    let cap = Capture::open(dir.path(), &opts(None)).unwrap();
+    let ids: Vec<i64> = cap.frames().iter().map(|f| f.frame_id).collect();
+    assert_eq!(ids, [3, 4, 0, 1, 2]);
+    assert!(!cap.continues(2));
+    assert_eq!(cap.window(2).unwrap().frames, [2, 2, 2]);
+    assert_eq!(cap.window(4).unwrap().frames, [2, 3, 4]);
 }

@@ -10,6 +10,7 @@
 use super::motion_arg::{extension, match_dofs, read_motion};
 use crate::progress;
 use anyhow::{bail, Context, Result};
+use ddc_formats::capture::MotionSplit;
 use ddc_formats::{gltf_import, skeletool};
 use ddc_studio::cloth::ClothParams;
 use ddc_studio::{FilmOptions, NamedMotion, Preset, Progress, Stage, SynthReport};
@@ -119,13 +120,12 @@ fn film_character(
             .collect::<Result<_>>()
             .with_context(|| format!("motion {spec}"))?;
         let name = motion_name(spec, motions.len());
-        motions.push(NamedMotion {
-            name,
-            motion,
-            test,
-            kind: None,
-            speed: None,
-        });
+        let split = if test {
+            MotionSplit::Test
+        } else {
+            MotionSplit::Train
+        };
+        motions.push(NamedMotion::new(&name, motion, split));
     }
     let ch = ddc_studio::Character::from_parts(
         mesh,

@@ -5,7 +5,7 @@
 
 use super::error::{CaptureLayoutError, Result};
 use super::guard::{PathGuard, GROUND_TRUTH_DIR};
-use super::manifest::{read_manifest, CaptureManifest, MANIFEST_FILE};
+use super::manifest::{read_manifest, CaptureManifest, MotionSplit, MANIFEST_FILE};
 use std::path::{Path, PathBuf};
 
 /// Folder of the RGB images of a DynaCap-style capture: `images/<c>/image_c_<c>_f_<f>.<ext>`.
@@ -46,8 +46,8 @@ pub struct Layout {
     pub images: PathBuf,
     /// Mask folder (`foregroundSegmentation/`).
     pub masks: PathBuf,
-    /// Motion files with their split (`true` = test), in order.
-    pub motions: Vec<(PathBuf, bool)>,
+    /// Motion files with their split, in order.
+    pub motions: Vec<(PathBuf, MotionSplit)>,
 }
 
 impl Layout {
@@ -62,7 +62,7 @@ impl Layout {
             let motions = m
                 .motions
                 .iter()
-                .map(|x| (at(&x.file), x.is_test()))
+                .map(|x| (at(&x.file), x.motion_split()))
                 .collect();
             return Ok(Layout {
                 root: root.to_path_buf(),
@@ -90,12 +90,12 @@ impl Layout {
         let calibration = one("calibration")?;
         // The character's rest pose is a `.motion` too: it is not training data.
         let pose = guard_character(&character, guard)?;
-        let mut motions: Vec<(PathBuf, bool)> = files
+        let mut motions: Vec<(PathBuf, MotionSplit)> = files
             .iter()
             .filter(|p| has_ext(p, "motion") && !pose.as_ref().is_some_and(|q| same_file(p, q)))
-            .map(|p| (p.clone(), false))
+            .map(|p| (p.clone(), MotionSplit::Train))
             .collect();
-        motions.sort();
+        motions.sort_by(|a, b| a.0.cmp(&b.0));
         if motions.is_empty() {
             return Err(CaptureLayoutError::layout(
                 root,

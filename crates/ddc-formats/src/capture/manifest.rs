@@ -17,7 +17,7 @@
 //! test_cameras = [2]
 //! [[motions]]
 //! name = "walk"
-//! split = "train"                    # or "test"
+//! split = "train"                    # "test", or "unseen-kind"
 //! file = "motions/walk.motion"       # frame ids = global frame indices f
 //! first_frame = 0
 //! frame_count = 60
@@ -74,12 +74,55 @@ pub struct CaptureManifest {
     pub motions: Vec<ManifestMotion>,
 }
 
+/// Which part of a capture a motion belongs to (`split` in `capture.toml`).
+///
+/// The studio films each split as one continuous performance: consecutive motions of a split
+/// follow each other without a cut, so a motion window may reach into the previous motion.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum MotionSplit {
+    /// `train`: the motions training sees (the default; every motion without a manifest).
+    #[default]
+    Train,
+    /// `test`: new performances of the trained repertoire, held out for evaluation.
+    Test,
+    /// `unseen-kind`: kinds of motion training never shows, held out and reported apart.
+    UnseenKind,
+}
+
+impl MotionSplit {
+    /// Every split, in table order.
+    pub const ALL: [MotionSplit; 3] = [
+        MotionSplit::Train,
+        MotionSplit::Test,
+        MotionSplit::UnseenKind,
+    ];
+
+    /// The split's name in `capture.toml`: `train`, `test`, `unseen-kind`.
+    pub fn name(self) -> &'static str {
+        match self {
+            MotionSplit::Train => "train",
+            MotionSplit::Test => "test",
+            MotionSplit::UnseenKind => "unseen-kind",
+        }
+    }
+
+    /// The split named `name` ([`Self::name`]), if any.
+    pub fn from_name(name: &str) -> Option<MotionSplit> {
+        MotionSplit::ALL.into_iter().find(|s| s.name() == name)
+    }
+
+    /// Whether the split is held out from training (`test`, `unseen-kind`).
+    pub fn is_held_out(self) -> bool {
+        self != MotionSplit::Train
+    }
+}
+
 /// One motion of the capture: frames `first_frame .. first_frame + frame_count`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ManifestMotion {
     /// Motion name.
     pub name: String,
-    /// `train` or `test`.
+    /// `train`, `test` or `unseen-kind` ([`MotionSplit::name`]).
     pub split: String,
     /// Path of the `.motion` file.
     pub file: String,
@@ -97,9 +140,9 @@ pub struct ManifestMotion {
 }
 
 impl ManifestMotion {
-    /// Whether the motion is held out for testing (`split = "test"`).
-    pub fn is_test(&self) -> bool {
-        self.split == "test"
+    /// The motion's split; `train` for a name [`CaptureManifest::validate`] would refuse.
+    pub fn motion_split(&self) -> MotionSplit {
+        MotionSplit::from_name(&self.split).unwrap_or_default()
     }
 }
 
@@ -117,9 +160,12 @@ impl CaptureManifest {
         if let Some(x) = self
             .motions
             .iter()
-            .find(|x| x.split != "train" && x.split != "test")
+            .find(|x| MotionSplit::from_name(&x.split).is_none())
         {
-            return Err(bad(format!("motion {}: split `{}`", x.name, x.split)));
+            return Err(bad(format!(
+                "motion {}: split `{}` (expected train, test or unseen-kind)",
+                x.name, x.split
+            )));
         }
         let cams = self.train_cameras.iter().chain(&self.test_cameras);
         if let Some(c) = cams

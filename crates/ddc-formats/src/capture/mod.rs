@@ -34,6 +34,6 @@ pub use layout::{
     MASKS_DIR, VIEW_EXTENSIONS,
 };
 pub use manifest::{
-    parse_manifest, read_manifest, write_manifest, CaptureManifest, ManifestMotion, MANIFEST_FILE,
-    MANIFEST_FORMAT,
+    parse_manifest, read_manifest, write_manifest, CaptureManifest, ManifestMotion, MotionSplit,
+    MANIFEST_FILE, MANIFEST_FORMAT,
 };

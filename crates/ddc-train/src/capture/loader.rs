@@ -7,28 +7,28 @@ use super::resample::{resample_mask, resample_rgb, training_size};
 use super::rng::Rng;
 use ddc_core::{Camera, ErrorKind, InputError, Location, Motion};
 use ddc_formats::capture::{
-    guard_character, view_extension, view_path, CaptureManifest, Layout, PathGuard, CACHE_DIR,
-    MANIFEST_FILE,
+    guard_character, view_extension, view_path, CaptureManifest, Layout, MotionSplit, PathGuard,
+    CACHE_DIR, MANIFEST_FILE,
 };
 use ddc_render::{GrayImage, Image, Mask, RgbImage};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
-/// Which part of a capture to load.
+/// Which cameras of a capture to load.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Split {
-    /// The training motions / cameras (the default; all of them without a manifest).
+    /// The training cameras (the default; all of them without a manifest).
     #[default]
     Train,
-    /// The held-out motions / cameras: for evaluation code only.
+    /// The held-out cameras: for evaluation code only.
     Test,
 }
 
 /// How [`Capture::open`] loads a capture.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LoadOptions {
-    /// Which motions' frames ([`Split::Train`] unless evaluating).
-    pub frames: Split,
+    /// Which motions' frames ([`MotionSplit::Train`] unless evaluating).
+    pub frames: MotionSplit,
     /// Which cameras.
     pub cameras: Split,
     /// Longer image side at training resolution (`None`: native; never upsampled). Images,
@@ -44,7 +44,7 @@ pub struct LoadOptions {
 impl Default for LoadOptions {
     fn default() -> Self {
         LoadOptions {
-            frames: Split::Train,
+            frames: MotionSplit::Train,
             cameras: Split::Train,
             resolution: None,
             cache_dir: None,
@@ -96,8 +96,10 @@ pub struct FrameRef {
 pub struct MotionWindow {
     /// Index into [`Capture::frames`] of frame `t`.
     pub frame: usize,
-    /// Rows of the motion used for `t-2, t-1, t`.
-    pub rows: [usize; 3],
+    /// Indices into [`Capture::frames`] of `t-2, t-1, t`: within the motion, or reaching
+    /// into the previous motion of the split when its frames immediately precede (one
+    /// continuous performance); the first frame repeated where neither has them.
+    pub frames: [usize; 3],
     /// DOF values: `[3][D]`, oldest first.
     pub dofs: [Vec<f32>; 3],
 }
@@ -150,7 +152,9 @@ impl Capture {
         let guard = PathGuard::new(root)?;
         let layout = Layout::discover(root, &guard)?;
         let manifest = layout.manifest.clone();
-        if manifest.is_none() && (options.frames == Split::Test || options.cameras == Split::Test) {
+        if manifest.is_none()
+            && (options.frames != MotionSplit::Train || options.cameras == Split::Test)
+        {
             let msg =
                 "no capture.toml: every frame and camera is training data, there is no test split";
             return Err(CaptureError::layout(root, msg));
@@ -281,13 +285,43 @@ impl Capture {
 
     /// The motion window of frame `frame` (index into [`Self::frames`]).
     pub fn window(&self, frame: usize) -> Result<MotionWindow> {
-        let f = self.frames.get(frame).ok_or_else(|| {
-            CaptureError::Invalid(format!("frame {frame} of {}", self.frames.len()))
-        })?;
-        let m = &self.motions[f.motion].motion;
-        let rows = [f.row.saturating_sub(2), f.row.saturating_sub(1), f.row];
-        let dofs = rows.map(|r| m.frames[r].clone());
-        Ok(MotionWindow { frame, rows, dofs })
+        if frame >= self.frames.len() {
+            return Err(CaptureError::Invalid(format!(
+                "frame {frame} of {}",
+                self.frames.len()
+            )));
+        }
+        let mut frames = [frame; 3];
+        for k in (0..2).rev() {
+            let next = frames[k + 1];
+            if self.continues(next) {
+                frames[k] = next - 1;
+            } else {
+                frames[k] = next;
+            }
+        }
+        let dofs = frames.map(|i| {
+            let r = self.frames[i];
+            self.motions[r.motion].motion.frames[r.row].clone()
+        });
+        Ok(MotionWindow {
+            frame,
+            frames,
+            dofs,
+        })
+    }
+
+    /// Whether frame `i` (index into [`Self::frames`]) follows frame `i - 1` in time: the
+    /// same motion, or the first frame of a motion whose frame ids continue the previous
+    /// motion's (the studio's continuous performances).
+    pub fn continues(&self, i: usize) -> bool {
+        let (Some(a), Some(b)) = (
+            i.checked_sub(1).and_then(|j| self.frames.get(j)),
+            self.frames.get(i),
+        ) else {
+            return false;
+        };
+        a.motion == b.motion || (b.row == 0 && a.frame_id + 1 == b.frame_id)
     }
 
     /// Loads one view: image and mask decoded and area-downsampled to the training
@@ -494,14 +528,13 @@ fn common_size(
 
 fn read_motions(
     layout: &Layout,
-    split: Split,
+    split: MotionSplit,
     guard: &PathGuard,
 ) -> Result<(Vec<CaptureMotion>, Vec<FrameRef>)> {
-    let want_test = split == Split::Test;
     let mut motions = Vec::new();
     let mut frames = Vec::new();
-    for (k, (path, test)) in layout.motions.iter().enumerate() {
-        if *test != want_test {
+    for (k, (path, motion_split)) in layout.motions.iter().enumerate() {
+        if *motion_split != split {
             continue;
         }
         let motion = ddc_formats::skeletool::read_motion(&guard.check(path)?)?;

@@ -10,8 +10,9 @@
 //! Training never reads `groundTruth/`: every file access goes through [`PathGuard`], which
 //! refuses paths under it with `CaptureLayoutError::GroundTruth` (wrapped in
 //! [`CaptureError::Layout`]); this crate does not depend on
-//! the ground-truth format at all. Test frames and cameras are loaded only when
-//! [`LoadOptions`] asks for [`Split::Test`] (evaluation code).
+//! the ground-truth format at all. Held-out frames and cameras are loaded only when
+//! [`LoadOptions`] asks for [`MotionSplit::Test`] / [`MotionSplit::UnseenKind`] motions or
+//! [`Split::Test`] cameras (evaluation code).
 //!
 //! ```no_run
 //! use ddc_train::capture::{Capture, LoadOptions, Rng};
@@ -31,7 +32,8 @@ pub mod resample;
 pub mod rng;
 
 pub use ddc_formats::capture::{
-    CaptureManifest, Layout, ManifestMotion, PathGuard, GROUND_TRUTH_DIR, MANIFEST_FILE,
+    CaptureManifest, Layout, ManifestMotion, MotionSplit, PathGuard, GROUND_TRUTH_DIR,
+    MANIFEST_FILE,
 };
 pub use distance::CacheStats;
 pub use error::{CaptureError, Result};
