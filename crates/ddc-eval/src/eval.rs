@@ -137,7 +137,10 @@ pub fn evaluate(data: &Path, run: &RunDir, stride: usize) -> Result<Vec<EvalRow>
                     character.clone(),
                     NetSource::Weights(&w.egnet),
                     deltanet.map(NetSource::Weights),
-                    RuntimeOptions::default(),
+                    RuntimeOptions {
+                        normalise: run.config().inputs.normalise(),
+                        ..RuntimeOptions::default()
+                    },
                 )
                 .map(Mutex::new)
             })

@@ -120,7 +120,10 @@ fn trained_pose(run: &Path, data: Option<&Path>, motion: &Motion, frame: usize) 
             run.root().display()
         );
     };
-    let options = RuntimeOptions::default();
+    let options = RuntimeOptions {
+        normalise: run.config().inputs.normalise(),
+        ..RuntimeOptions::default()
+    };
     let first = frame.saturating_sub(options.frames_before);
     let window = (first..=frame)
         .map(|f| frame_dofs(&weights.character, motion, f))

@@ -76,15 +76,17 @@ pub enum PipelineError {
 }
 
 /// The network inputs used by every geometry stage: F = 2 frames before, the paper's
-/// normalisation (ẑ_t = 0, α̂_y,t = 0) and the default feature encoding of `ddc-motion`.
+/// normalisation (ẑ_t = 0, α̂_y,t = 0) with the run's translation frame, and the default
+/// feature encoding of `ddc-motion`.
 pub fn motion_inputs(
     character: &ddc_character::Character,
+    inputs: &crate::run::InputConfig,
 ) -> Result<ddc_motion::MotionInputs, PipelineError> {
     Ok(ddc_motion::MotionInputs::new(
         character,
         2,
         ddc_motion::FeatureConfig::default(),
-        ddc_motion::NormaliseConfig::default(),
+        inputs.normalise(),
     )?)
 }
 

@@ -86,7 +86,7 @@ pub fn train_delta(
     let capture = open_training_capture(data, run)?;
     let eg = finished_stage_eg(&capture, run)?;
     let lighting = fitted_lighting(run)?;
-    let inputs = motion_inputs(eg.character())?;
+    let inputs = motion_inputs(eg.character(), &config.inputs)?;
     let mut stage = load_stage_delta(&capture, run, &lighting)?;
     let spec = LoopSpec {
         name: "delta",

@@ -57,7 +57,7 @@ pub fn train_eg(
     let config = run.config().clone();
     let capture = open_training_capture(data, run)?;
     let mut stage = load_stage_eg(&capture, run)?;
-    let inputs = motion_inputs(stage.character())?;
+    let inputs = motion_inputs(stage.character(), &config.inputs)?;
     let spec = LoopSpec {
         name: "eg",
         iterations: config.egnet.iterations,

@@ -55,7 +55,7 @@ pub fn train_light(
     let config = run.config().clone();
     let capture = open_training_capture(data, run)?;
     let eg = finished_stage_eg(&capture, run)?;
-    let inputs = motion_inputs(eg.character())?;
+    let inputs = motion_inputs(eg.character(), &config.inputs)?;
     let mut stage = load_stage_light(&capture, run)?;
     let spec = LoopSpec {
         name: "light",

@@ -43,6 +43,9 @@ pub struct TrainConfig {
     pub seed: u64,
     /// Data loading.
     pub data: DataConfig,
+    /// How motion windows become network inputs (shared by every geometry stage and by the
+    /// runtime that poses the trained networks).
+    pub inputs: InputConfig,
     /// Checkpointing.
     pub checkpoints: CheckpointConfig,
     /// Stage 1: EGNet (silhouette + ARAP).
@@ -66,6 +69,27 @@ pub struct DataConfig {
     pub resolution: u32,
     /// Cameras sampled per step for the multi-view losses (paper: 40).
     pub cameras_per_step: usize,
+}
+
+/// The motion-window normalisation of the network inputs (`ddc_motion::Normaliser`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InputConfig {
+    /// `Heading` (every preset): the relative root translations of the window's earlier
+    /// frames in the current frame's heading, so the input does not depend on which way the
+    /// actor faces in the world; `World`: the paper's plain difference z_t' − z_t, in world
+    /// axes while the heading itself is removed.
+    pub translation_frame: ddc_motion::TranslationFrame,
+}
+
+impl InputConfig {
+    /// The normalisation of `ddc-motion` these inputs stand for.
+    pub fn normalise(&self) -> ddc_motion::NormaliseConfig {
+        ddc_motion::NormaliseConfig {
+            translation_frame: self.translation_frame,
+            ..ddc_motion::NormaliseConfig::default()
+        }
+    }
 }
 
 /// How often and how many checkpoints a stage keeps.
@@ -232,6 +256,9 @@ impl TrainConfig {
                 capture: String::new(),
                 resolution: res,
                 cameras_per_step: cams,
+            },
+            inputs: InputConfig {
+                translation_frame: ddc_motion::TranslationFrame::Heading,
             },
             checkpoints: CheckpointConfig { every, keep: 3 },
             egnet,

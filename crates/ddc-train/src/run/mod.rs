@@ -11,7 +11,7 @@ pub mod plot;
 
 pub use checkpoint::{checkpoint_path, list_checkpoints};
 pub use config::{
-    CheckpointConfig, DataConfig, DeltanetWeights, EgnetWeights, LightingWeights, Preset,
+    CheckpointConfig, DataConfig, DeltanetWeights, EgnetWeights, InputConfig, LightingWeights, Preset,
     StageConfig, TexnetWeights, TrainConfig, PAPER_LR,
 };
 pub use error::{Result, TrainError};
