@@ -44,6 +44,7 @@ struct LineStage {
     model: Line,
     optim: ModuleOptimizer,
     steps: u64,
+    lr: f64,
 }
 
 fn fresh() -> LineStage {
@@ -54,6 +55,7 @@ fn fresh() -> LineStage {
         },
         optim: AdamConfig::new().init(),
         steps: 0,
+        lr: LR,
     }
 }
 
@@ -72,6 +74,10 @@ fn read_bytes(path: &Path) -> Result<Bytes, StageError> {
 impl LoopStage for LineStage {
     fn steps(&self) -> u64 {
         self.steps
+    }
+
+    fn set_learning_rate(&mut self, lr: f64) {
+        self.lr = lr;
     }
 
     fn save(&self, dir: &Path) -> Result<(), StageError> {
@@ -134,7 +140,7 @@ fn step(stage: &mut LineStage, rng: &mut Rng, call: Call) -> Result<StepOutcome,
         return Err(StageError::Batch(format!("non-finite loss {total}; not updating")).into());
     }
     let grads = GradientsParams::from_grads(mse.backward(), &stage.model);
-    stage.model = stage.optim.step(LR, stage.model.clone(), grads);
+    stage.model = stage.optim.step(stage.lr, stage.model.clone(), grads);
     stage.steps += 1;
     Ok(StepOutcome {
         total,
@@ -147,7 +153,16 @@ fn spec(iterations: u64) -> LoopSpec {
         name: "line",
         iterations,
         lr: LR,
+        lr_final_fraction: 1.0,
         salt: name_salt("line"),
+    }
+}
+
+/// [`spec`] with the rate decayed to 0.1 LR over the stage.
+fn decayed(iterations: u64) -> LoopSpec {
+    LoopSpec {
+        lr_final_fraction: 0.1,
+        ..spec(iterations)
     }
 }
 
@@ -170,12 +185,22 @@ fn train(
     run: &RunDir,
     stage: &mut LineStage,
     iterations: u64,
+    call: impl FnMut(u64, u64) -> Call,
+) -> Result<ddc_train::pipeline::StageSummary, PipelineError> {
+    train_spec(run, stage, spec(iterations), call)
+}
+
+/// [`train`] on any schedule.
+fn train_spec(
+    run: &RunDir,
+    stage: &mut LineStage,
+    spec: LoopSpec,
     mut call: impl FnMut(u64, u64) -> Call,
 ) -> Result<ddc_train::pipeline::StageSummary, PipelineError> {
     let mut calls = std::collections::BTreeMap::<u64, u64>::new();
     run_loop(
         run,
-        spec(iterations),
+        spec,
         stage,
         |s, rng| {
             let step = s.steps() + 1;
@@ -277,6 +302,41 @@ fn resume_after_a_shorter_run_or_a_crash_is_bit_identical() {
     // The loss plot exists.
     let png = image::open(rc.plot_path("line")).unwrap();
     assert_eq!((png.width(), png.height()), (720, 420));
+}
+
+#[test]
+fn resume_after_a_crash_continues_the_lr_schedule() {
+    let (a, c) = (tempdir(), tempdir());
+    let ra = run_dir(a.path(), 4, 100);
+    let mut full = restored(&ra);
+    train_spec(&ra, &mut full, decayed(12), |_, _| Call::Train).unwrap();
+    let want = losses(&ra);
+    let rc = run_dir(c.path(), 4, 100);
+    let mut crashed = restored(&rc);
+    let crash = |step: u64, _: u64| if step == 7 { Call::Crash } else { Call::Train };
+    assert!(train_spec(&rc, &mut crashed, decayed(12), crash).is_err());
+    let mut rest = restored(&rc);
+    assert_eq!(rest.steps, 4);
+    train_spec(&rc, &mut rest, decayed(12), |_, _| Call::Train).unwrap();
+    assert_eq!(losses(&rc), want, "resumed losses");
+    assert_eq!(
+        params(&rest.model),
+        params(&full.model),
+        "resumed parameters"
+    );
+    let lrs: Vec<f64> = (rc.stage_metrics("line").unwrap().iter())
+        .map(|r| r.lr)
+        .collect();
+    let first: Vec<f64> = (ra.stage_metrics("line").unwrap().iter())
+        .map(|r| r.lr)
+        .collect();
+    assert_eq!(lrs, first, "the logged rates");
+    // A constant schedule gives other losses: the decay took effect.
+    let b = tempdir();
+    let rb = run_dir(b.path(), 4, 100);
+    let mut constant = restored(&rb);
+    train(&rb, &mut constant, 12, |_, _| Call::Train).unwrap();
+    assert_ne!(losses(&rb), want);
 }
 
 #[test]
@@ -404,7 +464,7 @@ fn metrics_lines_and_progress_name_the_stage_and_its_terms() {
     let mut reports: Vec<StageProgress> = Vec::new();
     run_loop(
         &ra,
-        spec(5),
+        decayed(5),
         &mut stage,
         |s, rng| step(s, rng, Call::Train),
         &mut |p| reports.push(p.clone()),
@@ -414,9 +474,14 @@ fn metrics_lines_and_progress_name_the_stage_and_its_terms() {
     assert_eq!(recs.len(), 5);
     for (i, (r, p)) in recs.iter().zip(&reports).enumerate() {
         let step = i as u64 + 1;
-        assert_eq!(
-            (r.stage.as_str(), r.step, r.lr, r.skipped),
-            ("line", step, LR, false)
+        assert_eq!((r.stage.as_str(), r.step, r.skipped), ("line", step, false));
+        // The logged rate is the step's on the half-cosine schedule: LR at the first step,
+        // 0.1 LR at the last.
+        let want = ddc_train::run::config::lr_at(LR, 0.1, step, 5);
+        assert!(
+            (r.lr - want).abs() < 1e-12,
+            "record {i}: lr {} want {want}",
+            r.lr
         );
         let loss = r.loss.unwrap();
         assert!(
@@ -432,6 +497,11 @@ fn metrics_lines_and_progress_name_the_stage_and_its_terms() {
         assert_eq!(p.terms, [("mse", p.loss)], "report {i}");
         assert!(p.iters_per_sec > 0.0, "report {i}");
     }
+    assert!((recs[0].lr - LR).abs() < 1e-12 && (recs[4].lr - 0.1 * LR).abs() < 1e-12);
+    assert!(
+        recs.windows(2).all(|w| w[1].lr < w[0].lr),
+        "the rate decays"
+    );
     assert_eq!(reports.len(), 5);
     assert_eq!(
         reports[4].eta,

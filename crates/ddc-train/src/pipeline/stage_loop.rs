@@ -76,6 +76,8 @@ pub trait LoopStage {
     fn steps(&self) -> u64;
     /// Writes the stage (modules, optimiser state, step count) into the folder `dir`.
     fn save(&self, dir: &Path) -> Result<(), StageError>;
+    /// Sets the learning rate of the next optimiser step.
+    fn set_learning_rate(&mut self, lr: f64);
 }
 
 impl LoopStage for StageEg {
@@ -84,6 +86,9 @@ impl LoopStage for StageEg {
     }
     fn save(&self, dir: &Path) -> Result<(), StageError> {
         StageEg::save(self, dir)
+    }
+    fn set_learning_rate(&mut self, lr: f64) {
+        StageEg::set_learning_rate(self, lr)
     }
 }
 
@@ -94,6 +99,9 @@ impl LoopStage for StageLight {
     fn save(&self, dir: &Path) -> Result<(), StageError> {
         StageLight::save(self, dir)
     }
+    fn set_learning_rate(&mut self, lr: f64) {
+        StageLight::set_learning_rate(self, lr)
+    }
 }
 
 impl LoopStage for StageDelta {
@@ -102,6 +110,9 @@ impl LoopStage for StageDelta {
     }
     fn save(&self, dir: &Path) -> Result<(), StageError> {
         StageDelta::save(self, dir)
+    }
+    fn set_learning_rate(&mut self, lr: f64) {
+        StageDelta::set_learning_rate(self, lr)
     }
 }
 
@@ -112,8 +123,10 @@ pub struct LoopSpec {
     pub name: &'static str,
     /// Steps of the stage.
     pub iterations: u64,
-    /// Learning rate (logged).
+    /// Learning rate of the first step.
     pub lr: f64,
+    /// The rate at the last step as a fraction of `lr` (half-cosine decay; 1: constant).
+    pub lr_final_fraction: f64,
     /// Mixed into the seed of every step (0 for `eg`, whose draws predate the other stages).
     pub salt: u64,
 }
@@ -218,6 +231,9 @@ pub fn run_loop_prefetched<S: LoopStage, D: Send>(
     };
     while stage.steps() < spec.iterations {
         let step = stage.steps() + 1;
+        // A function of the step alone, so a resumed stage continues the schedule.
+        let lr = crate::run::config::lr_at(spec.lr, spec.lr_final_fraction, step, spec.iterations);
+        stage.set_learning_rate(lr);
         let batch = match prefetched.take() {
             Some((s, d)) if s == step && retry == 0 => d,
             _ => {
@@ -266,7 +282,7 @@ pub fn run_loop_prefetched<S: LoopStage, D: Send>(
                         .iter()
                         .map(|&(k, v)| (k.to_string(), v.is_finite().then_some(v as f64)))
                         .collect(),
-                    lr: spec.lr,
+                    lr,
                     iters_per_sec: rate,
                     skipped: false,
                 }
@@ -291,7 +307,7 @@ pub fn run_loop_prefetched<S: LoopStage, D: Send>(
                     step,
                     loss: None,
                     losses: BTreeMap::new(),
-                    lr: spec.lr,
+                    lr,
                     iters_per_sec: 0.0,
                     skipped: true,
                 }

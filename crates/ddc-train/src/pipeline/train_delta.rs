@@ -92,6 +92,7 @@ pub fn train_delta(
         name: "delta",
         iterations: config.deltanet.iterations,
         lr: config.deltanet.lr,
+        lr_final_fraction: config.deltanet.lr_final_fraction,
         salt: name_salt("delta"),
     };
     let character = eg.character().clone();

@@ -62,6 +62,7 @@ pub fn train_eg(
         name: "eg",
         iterations: config.egnet.iterations,
         lr: config.egnet.lr,
+        lr_final_fraction: config.egnet.lr_final_fraction,
         salt: 0,
     };
     let character = stage.character().clone();

@@ -61,6 +61,7 @@ pub fn train_light(
         name: "light",
         iterations: config.lighting.iterations,
         lr: config.lighting.lr,
+        lr_final_fraction: config.lighting.lr_final_fraction,
         salt: name_salt("light"),
     };
     let character = eg.character().clone();

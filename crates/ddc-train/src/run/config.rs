@@ -112,8 +112,34 @@ pub struct StageConfig<W> {
     pub batch_size: usize,
     /// Adam learning rate (paper: 1e-4).
     pub lr: f64,
+    /// Learning-rate schedule: the rate follows a half cosine from `lr` at the first step to
+    /// `lr · lr_final_fraction` at the last; 1 keeps it constant (the paper's fixed rate).
+    /// In (0, 1].
+    #[serde(default = "constant_rate")]
+    pub lr_final_fraction: f64,
     /// Loss weights.
     pub weights: W,
+}
+
+fn constant_rate() -> f64 {
+    1.0
+}
+
+impl<W> StageConfig<W> {
+    /// The learning rate of step `step` (1-based) of the stage ([`Self::lr_final_fraction`]).
+    pub fn lr_at(&self, step: u64) -> f64 {
+        lr_at(self.lr, self.lr_final_fraction, step, self.iterations)
+    }
+}
+
+/// `lr` decayed by a half cosine to `lr · final_fraction` over steps `1 ..= iterations`.
+pub fn lr_at(lr: f64, final_fraction: f64, step: u64, iterations: u64) -> f64 {
+    if iterations <= 1 || final_fraction == 1.0 {
+        return lr;
+    }
+    let x = (step.clamp(1, iterations) - 1) as f64 / (iterations - 1) as f64;
+    let cos = 0.5 * (1.0 + (std::f64::consts::PI * x).cos());
+    lr * (final_fraction + (1.0 - final_fraction) * cos)
 }
 
 /// EGNet loss weights (paper: silhouette 100, ARAP 1500).
@@ -177,6 +203,7 @@ fn stage<W>(iterations: u64, batch_size: usize, lr: f64, weights: W) -> StageCon
         iterations,
         batch_size,
         lr,
+        lr_final_fraction: 1.0,
         weights,
     }
 }
@@ -339,6 +366,16 @@ impl TrainConfig {
                 w(&[self.texnet.weights.photometric]),
             ),
         ];
+        for (name, f) in [
+            ("egnet", self.egnet.lr_final_fraction),
+            ("lighting", self.lighting.lr_final_fraction),
+            ("deltanet", self.deltanet.lr_final_fraction),
+            ("texnet", self.texnet.lr_final_fraction),
+        ] {
+            if !(f.is_finite() && f > 0.0 && f <= 1.0) {
+                return bad(format!("{name}.lr_final_fraction = {f}: must be in (0, 1]"));
+            }
+        }
         for (name, it, batch, lr, weights_ok) in stages {
             if it == 0 || batch == 0 {
                 return bad(format!(

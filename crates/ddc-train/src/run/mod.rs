@@ -11,8 +11,8 @@ pub mod plot;
 
 pub use checkpoint::{checkpoint_path, list_checkpoints};
 pub use config::{
-    CheckpointConfig, DataConfig, DeltanetWeights, EgnetWeights, InputConfig, LightingWeights, Preset,
-    StageConfig, TexnetWeights, TrainConfig, PAPER_LR,
+    CheckpointConfig, DataConfig, DeltanetWeights, EgnetWeights, InputConfig, LightingWeights,
+    Preset, StageConfig, TexnetWeights, TrainConfig, PAPER_LR,
 };
 pub use error::{Result, TrainError};
 pub use folder::{RunDir, StepRecord};

@@ -219,6 +219,11 @@ impl StageDelta {
         &self.net
     }
 
+    /// Sets the Adam learning rate of the next steps (the run's schedule).
+    pub fn set_learning_rate(&mut self, lr: f64) {
+        self.config.learning_rate = lr;
+    }
+
     /// Steps taken.
     pub fn steps(&self) -> u64 {
         self.steps

@@ -229,6 +229,11 @@ impl StageEg {
         &self.character
     }
 
+    /// Sets the Adam learning rate of the next steps (the run's schedule).
+    pub fn set_learning_rate(&mut self, lr: f64) {
+        self.config.learning_rate = lr;
+    }
+
     /// Steps taken (also restored by [`Self::load`]).
     pub fn steps(&self) -> u64 {
         self.steps

@@ -141,6 +141,11 @@ impl StageLight {
             .collect())
     }
 
+    /// Sets the Adam learning rate of the next steps (the run's schedule).
+    pub fn set_learning_rate(&mut self, lr: f64) {
+        self.config.learning_rate = lr;
+    }
+
     /// Steps taken.
     pub fn steps(&self) -> u64 {
         self.steps
