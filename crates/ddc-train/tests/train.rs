@@ -14,7 +14,7 @@ use ddc_train::pipeline::stage_loop::{
     MAX_RETRIES,
 };
 use ddc_train::pipeline::PipelineError;
-use ddc_train::run::{list_checkpoints, Preset, RunDir, TrainConfig, TrainError};
+use ddc_train::run::{list_checkpoints, Preset, RunDir, Schedule, TrainConfig, TrainError};
 use ddc_train::stages::StageError;
 use std::path::Path;
 
@@ -564,6 +564,9 @@ fn config_presets_and_round_trip() {
         "[egnet]\nlr = -1.0",
         "[data]\nresolution = 0",
         "seed = [",
+        "schedule = \"forever\"",
+        "[egnet]\nlr_final_fraction = 0.0",
+        "[deltanet]\nlr_final_fraction = 1.5",
     ] {
         assert!(
             matches!(TrainConfig::from_toml_str(bad), Err(TrainError::Config(_))),
@@ -601,4 +604,39 @@ fn loss_plot_handles_empty_and_non_positive_series() {
     )];
     ddc_train::run::write_loss_plot(&p, "egnet", &s).unwrap();
     assert!(image::open(&p).is_ok());
+}
+
+#[test]
+fn long_schedule_multiplies_the_steps_and_decays_the_rate() {
+    let demo = TrainConfig::preset(Preset::Demo);
+    let long = TrainConfig::preset_schedule(Preset::Demo, Schedule::Long);
+    assert_eq!(long.schedule, Schedule::Long);
+    assert_eq!(long.egnet.iterations, 5 * demo.egnet.iterations);
+    assert_eq!(long.deltanet.iterations, 4 * demo.deltanet.iterations);
+    assert_eq!(long.lighting, demo.lighting);
+    assert_eq!(
+        (
+            long.egnet.lr_final_fraction,
+            long.deltanet.lr_final_fraction
+        ),
+        (0.1, 0.1)
+    );
+    assert_eq!(demo.egnet.lr_final_fraction, 1.0);
+    assert_eq!(long.egnet.lr_at(1), long.egnet.lr);
+    let last = long.egnet.lr_at(long.egnet.iterations);
+    assert!((last - 0.1 * long.egnet.lr).abs() < 1e-15, "{last}");
+    // The schedule is recorded and read back: a run's config.toml rebuilds the same config.
+    let text = long.to_toml_string().unwrap();
+    assert!(text.contains("schedule = \"long\""), "{text}");
+    assert_eq!(TrainConfig::from_toml_str(&text).unwrap(), long);
+    // A file without a schedule key takes the one asked for; one with a key keeps its own.
+    let c = TrainConfig::from_toml_str_on("seed = 2\n", Schedule::Long).unwrap();
+    assert_eq!((c.seed, c.egnet.iterations), (2, long.egnet.iterations));
+    let c = TrainConfig::from_toml_str_on("schedule = \"default\"\n", Schedule::Long).unwrap();
+    assert_eq!(c, demo);
+    // The paper's schedule is the paper's either way.
+    assert_eq!(
+        TrainConfig::preset_schedule(Preset::Paper, Schedule::Long).egnet,
+        TrainConfig::preset(Preset::Paper).egnet
+    );
 }

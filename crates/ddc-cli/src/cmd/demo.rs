@@ -53,7 +53,7 @@ pub fn run(args: &Args) -> Result<()> {
         report.frames,
         report.test_deviation.0 * 100.0
     );
-    let mut config = train::make_config(&args.preset, None, &capture)?;
+    let mut config = train::make_config(&args.preset, "default", None, &capture)?;
     config.seed = args.seed;
     let run = RunDir::create(&run_dir, &config)?;
     for stage in train::stages("all")? {

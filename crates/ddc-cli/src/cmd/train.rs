@@ -1,10 +1,10 @@
-//! `ddc train --data DIR --out RUN [--stage eg|light|delta|all] [--preset P] [--config FILE]
-//! [--resume]`
+//! `ddc train --data DIR --out RUN [--stage eg|light|delta|all] [--preset P]
+//! [--schedule default|long] [--config FILE] [--resume]`
 
 use crate::progress;
 use anyhow::{bail, Context, Result};
 use ddc_train::pipeline::{trainer, StageProgress, StageSummary, STAGES};
-use ddc_train::run::{Preset, RunDir, TrainConfig};
+use ddc_train::run::{Preset, RunDir, Schedule, TrainConfig};
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Args)]
@@ -22,6 +22,10 @@ pub struct Args {
     /// Preset defaults for the schedule: tiny, demo or paper.
     #[arg(long, default_value = "demo")]
     pub preset: String,
+    /// The preset's schedule: default, or long (EGNet 5× and DeltaNet 4× the steps, the
+    /// learning rate decayed to a tenth; tiny and demo).
+    #[arg(long, default_value = "default")]
+    pub schedule: String,
     /// A TOML config laid over the preset (see config.toml in any run folder).
     #[arg(long)]
     pub config: Option<PathBuf>,
@@ -39,16 +43,28 @@ pub fn parse_preset(name: &str) -> Result<Preset> {
     })
 }
 
-/// The run's config: from `--config` (over its own `preset` key), else the preset's defaults;
-/// the capture path recorded in it.
-pub fn make_config(preset: &str, config: Option<&Path>, data: &Path) -> Result<TrainConfig> {
+pub fn parse_schedule(name: &str) -> Result<Schedule> {
+    Schedule::from_name(name).with_context(|| format!("unknown schedule {name:?} (default, long)"))
+}
+
+/// The run's config: from `--config` (over its own `preset` and `schedule` keys; a
+/// `--schedule long` applies where the file names none), else the preset's defaults on
+/// `schedule`; the capture path recorded in it.
+pub fn make_config(
+    preset: &str,
+    schedule: &str,
+    config: Option<&Path>,
+    data: &Path,
+) -> Result<TrainConfig> {
+    let schedule = parse_schedule(schedule)?;
     let mut cfg = match config {
         Some(path) => {
             let text = std::fs::read_to_string(path)
                 .with_context(|| format!("reading {}", path.display()))?;
-            TrainConfig::from_toml_str(&text).with_context(|| format!("{}", path.display()))?
+            TrainConfig::from_toml_str_on(&text, schedule)
+                .with_context(|| format!("{}", path.display()))?
         }
-        None => TrainConfig::preset(parse_preset(preset)?),
+        None => TrainConfig::preset_schedule(parse_preset(preset)?, schedule),
     };
     cfg.data.capture = data.display().to_string();
     cfg.validate()?;
@@ -74,7 +90,12 @@ pub fn run(args: &Args) -> Result<()> {
         // The given config must be the run's (RunDir refuses a different one).
         RunDir::create(
             &args.out,
-            &make_config(&args.preset, args.config.as_deref(), &args.data)?,
+            &make_config(
+                &args.preset,
+                &args.schedule,
+                args.config.as_deref(),
+                &args.data,
+            )?,
         )?
     } else if resume {
         RunDir::open(&args.out)?
@@ -87,7 +108,12 @@ pub fn run(args: &Args) -> Result<()> {
         }
         RunDir::create(
             &args.out,
-            &make_config(&args.preset, args.config.as_deref(), &args.data)?,
+            &make_config(
+                &args.preset,
+                &args.schedule,
+                args.config.as_deref(),
+                &args.data,
+            )?,
         )?
     };
     for stage in stages {

@@ -33,12 +33,46 @@ pub enum Preset {
     Paper,
 }
 
+/// How long the preset trains: its `default` schedule or a `long` one (`ddc train
+/// --schedule long`): for tiny and demo, EGNet 5× and DeltaNet 4× the default steps with the
+/// learning rate decayed by a half cosine to a tenth (the lighting unchanged); for paper the
+/// paper's schedule either way.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Schedule {
+    /// The preset's own schedule.
+    #[default]
+    Default,
+    /// The long schedule.
+    Long,
+}
+
+impl Schedule {
+    /// `default` or `long`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Schedule::Default => "default",
+            Schedule::Long => "long",
+        }
+    }
+
+    /// The schedule named `name`, if any.
+    pub fn from_name(name: &str) -> Option<Schedule> {
+        [Schedule::Default, Schedule::Long]
+            .into_iter()
+            .find(|s| s.name() == name)
+    }
+}
+
 /// The whole run configuration.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TrainConfig {
     /// The preset the defaults came from.
     pub preset: Preset,
+    /// The preset's schedule the defaults came from.
+    #[serde(default)]
+    pub schedule: Schedule,
     /// Seed of every random draw of the run (stage RNGs derive from it).
     pub seed: u64,
     /// Data loading.
@@ -278,6 +312,7 @@ impl TrainConfig {
         };
         TrainConfig {
             preset,
+            schedule: Schedule::Default,
             seed: 0,
             data: DataConfig {
                 capture: String::new(),
@@ -295,9 +330,28 @@ impl TrainConfig {
         }
     }
 
-    /// Parses a config: the preset named by its `preset` key (default `demo`) with the
-    /// file's values laid over it, then [`Self::validate`]d.
+    /// The defaults of `preset` on `schedule` ([`Schedule`]).
+    pub fn preset_schedule(preset: Preset, schedule: Schedule) -> TrainConfig {
+        let mut c = TrainConfig::preset(preset);
+        c.schedule = schedule;
+        if schedule == Schedule::Long && preset != Preset::Paper {
+            c.egnet.iterations *= 5;
+            c.egnet.lr_final_fraction = 0.1;
+            c.deltanet.iterations *= 4;
+            c.deltanet.lr_final_fraction = 0.1;
+        }
+        c
+    }
+
+    /// Parses a config: the preset named by its `preset` key (default `demo`) on the schedule
+    /// its `schedule` key names (default `default`) with the file's values laid over it, then
+    /// [`Self::validate`]d.
     pub fn from_toml_str(text: &str) -> Result<TrainConfig> {
+        TrainConfig::from_toml_str_on(text, Schedule::Default)
+    }
+
+    /// [`Self::from_toml_str`] on `schedule` where the text has no `schedule` key.
+    pub fn from_toml_str_on(text: &str, schedule: Schedule) -> Result<TrainConfig> {
         let user: toml::Table =
             toml::from_str(text).map_err(|e| TrainError::Config(e.to_string()))?;
         let preset = match user.get("preset") {
@@ -307,7 +361,14 @@ impl TrainConfig {
                 .try_into()
                 .map_err(|e: toml::de::Error| TrainError::Config(e.to_string()))?,
         };
-        let mut base = toml::Table::try_from(TrainConfig::preset(preset))
+        let schedule = match user.get("schedule") {
+            None => schedule,
+            Some(v) => v
+                .clone()
+                .try_into()
+                .map_err(|e: toml::de::Error| TrainError::Config(e.to_string()))?,
+        };
+        let mut base = toml::Table::try_from(TrainConfig::preset_schedule(preset, schedule))
             .map_err(|e| TrainError::Config(e.to_string()))?;
         merge(&mut base, user);
         let cfg: TrainConfig = toml::Value::Table(base)

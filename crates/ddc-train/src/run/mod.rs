@@ -12,7 +12,7 @@ pub mod plot;
 pub use checkpoint::{checkpoint_path, list_checkpoints};
 pub use config::{
     CheckpointConfig, DataConfig, DeltanetWeights, EgnetWeights, InputConfig, LightingWeights,
-    Preset, StageConfig, TexnetWeights, TrainConfig, PAPER_LR,
+    Preset, Schedule, StageConfig, TexnetWeights, TrainConfig, PAPER_LR,
 };
 pub use error::{Result, TrainError};
 pub use folder::{RunDir, StepRecord};
