@@ -182,7 +182,7 @@ pub fn lr_at(lr: f64, final_fraction: f64, step: u64, iterations: u64) -> f64 {
 pub struct EgnetWeights {
     /// Silhouette term (paper 100).
     pub silhouette: f64,
-    /// ARAP term (paper 1500).
+    /// ARAP term (paper 1500, for millimetres at 350²; demo 2e4, see [`TrainConfig::preset`]).
     pub arap: f64,
 }
 
@@ -254,13 +254,29 @@ impl Preset {
 }
 
 impl TrainConfig {
-    /// The defaults of `preset`. Loss weights are the paper's in every preset; iterations
-    /// and batch sizes shrink for tiny and demo, whose learning rate is raised (1e-3) so the
-    /// shortened schedules still move the weights.
+    /// The defaults of `preset`. Loss weights are the paper's in every preset but demo's
+    /// ARAP weight (converted to this code's units and demo's resolution, see below);
+    /// iterations and batch sizes shrink for tiny and demo, whose learning rate is raised
+    /// (1e-3) so the shortened schedules still move the weights.
     pub fn preset(preset: Preset) -> TrainConfig {
+        // ARAP against silhouette, in this code's units. The paper's 1500 : 100 weighs an
+        // L1 ARAP residual in millimetres against squared pixel distances at 350² with 40
+        // cameras a step; here lengths are metres (ARAP ×1000 for the same shape), and the
+        // silhouette sum per unit of 3D error scales with about the cube of the resolution
+        // (squared distances × contour length) and with the cameras per step, so the same
+        // balance is w_arap ≈ 1500 · 1000 · (r / 350)³ · (C / 40): tiny (64², 6 cameras)
+        // 1.4e3, demo (128², 8 cameras) 1.5e4. Measured on the demo capture, seed 1, stage eg:
+        // ARAP 2e4 against 1500 moved the test-motion gap ratio 0.856 → 0.835 (train cameras)
+        // and 0.841 → 0.814 (held-out), and the body's point-to-surface error from 0.61 to
+        // 0.22 mm above skinning's. On tiny, 2e4 (ten times its derived value) fell below
+        // skinning, so tiny keeps 1500. `paper` keeps the paper's literal values.
         let eg = EgnetWeights {
             silhouette: 100.0,
             arap: 1500.0,
+        };
+        let eg_demo = EgnetWeights {
+            arap: 20_000.0,
+            ..eg.clone()
         };
         let li = LightingWeights { rgb: 1.0 };
         let de = DeltanetWeights {
@@ -298,7 +314,7 @@ impl TrainConfig {
             // 1681 against 1700 for a silhouette-only DeltaNet; without the penalty and at
             // lr 1e-3 DeltaNet moved vertices by 5–8 cm and lost 0.5 points).
             Preset::Demo => (
-                stage(2400, 2, 3e-4, eg),
+                stage(2400, 2, 3e-4, eg_demo),
                 stage(200, 4, lr, li),
                 stage(600, 2, 1e-4, cpu_delta(de.clone())),
                 stage(1000, 4, lr, tx),
