@@ -2,6 +2,10 @@
 
 use glam::{Mat3, Mat4, Vec3, Vec4Swizzles};
 
+/// Largest image side in pixels a calibration, a capture manifest or a training
+/// configuration may state (16384: a 16k × 16k RGBA image is already 1 GiB).
+pub const MAX_IMAGE_SIDE: u32 = 16_384;
+
 /// A calibrated camera. Pixel centres are at integer + 0.5 (pixel (0,0) covers [0,1)²).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Camera {

@@ -28,6 +28,9 @@ pub enum ErrorKind {
     InvalidValue,
     /// A well-formed feature this reader does not support (e.g. a glTF sparse accessor).
     Unsupported,
+    /// A size the file states or has is beyond what the reader accepts (file bytes, element
+    /// counts, clip frames, image pixels): refused before anything of that size is allocated.
+    TooLarge,
 }
 
 impl ErrorKind {
@@ -45,6 +48,7 @@ impl ErrorKind {
             ErrorKind::IndexOutOfRange => "index-out-of-range",
             ErrorKind::InvalidValue => "invalid-value",
             ErrorKind::Unsupported => "unsupported",
+            ErrorKind::TooLarge => "too-large",
         }
     }
 }

@@ -2,14 +2,15 @@
 //!
 //! Every other crate speaks these types: `ddc-formats` produces them from files (converting
 //! millimetres and degrees at the boundary), `ddc-character` poses them, `ddc-render` draws
-//! them. The types hold data only; the maths lives in the crates that own it, except two
-//! small utilities every crate shares: the atomic file writer ([`atomic`]) and the
-//! deterministic random generator ([`rng`]).
+//! them. The types hold data only; the maths lives in the crates that own it, except three
+//! small utilities every crate shares: the atomic file writer ([`atomic`]), the bounded file
+//! reader ([`input`]) and the deterministic random generator ([`rng`]).
 #![warn(missing_docs)]
 
 pub mod atomic;
 pub mod camera;
 pub mod error;
+pub mod input;
 pub mod mesh;
 pub mod motion;
 pub mod rng;

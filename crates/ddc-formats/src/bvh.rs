@@ -59,6 +59,11 @@ pub(crate) fn bone_safe_name(name: &str) -> String {
 /// Deepest joint nesting accepted (the parser recurses per level).
 const MAX_DEPTH: usize = 1000;
 
+/// Shortest `Frame Time` accepted, seconds (100 000 frames per second).
+pub const MIN_FRAME_TIME: f32 = 1e-5;
+/// Longest `Frame Time` accepted, seconds.
+pub const MAX_FRAME_TIME: f32 = 3600.0;
+
 /// One channel of a node.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Channel {
@@ -120,6 +125,27 @@ impl<'a> Tokens<'a> {
         let (line, t) = self.next(field)?;
         parse_num(self.file, line, field, t)
     }
+
+    /// Three numbers times `scale` metres per unit; [`ErrorKind::NonFinite`] when the product
+    /// overflows `f32`.
+    fn offset(&mut self, field: &str, scale: f32) -> Result<Vec3, InputError> {
+        let v = Vec3::new(
+            self.number(field)?,
+            self.number(field)?,
+            self.number(field)?,
+        ) * scale;
+        if v.is_finite() {
+            return Ok(v);
+        }
+        let line = self.toks[self.pos - 1].0;
+        Err(InputError::at_line(
+            ErrorKind::NonFinite,
+            self.file,
+            line,
+            field,
+            format!("offset {v} m after scaling by {scale} m per unit"),
+        ))
+    }
 }
 
 fn syntax(file: &Path, line: usize, field: &str, msg: impl Into<String>) -> InputError {
@@ -174,15 +200,16 @@ impl Builder {
         self.skel.joints.len() - 1
     }
 
-    /// Reads `{ OFFSET … CHANNELS … (JOINT …)* (End Site {…})? }` of node `name`.
+    /// Reads `{ OFFSET … CHANNELS … (JOINT …)* (End Site {…})? }` of node `name`, `depth`
+    /// levels below its root.
     fn node(
         &mut self,
         t: &mut Tokens,
         name: &str,
         parent_node: Option<usize>,
+        depth: usize,
     ) -> Result<(), InputError> {
         let node = self.node_names.len();
-        let depth = std::iter::successors(parent_node, |&p| self.node_parents[p]).count();
         if depth > MAX_DEPTH {
             let line = t.toks.get(t.pos).map_or(t.last_line, |x| x.0);
             return Err(syntax(
@@ -199,11 +226,7 @@ impl Builder {
         let base = bone_safe_name(name);
         t.expect("{", "node")?;
         t.expect("OFFSET", "OFFSET")?;
-        let offset = Vec3::new(
-            t.number("OFFSET")?,
-            t.number("OFFSET")?,
-            t.number("OFFSET")?,
-        ) * self.scale;
+        let offset = t.offset("OFFSET", self.scale)?;
         let (cl, kw) = t.next("CHANNELS")?;
         let mut channels = Vec::new();
         if kw == "CHANNELS" {
@@ -285,17 +308,13 @@ impl Builder {
                 "}" => return Ok(()),
                 "JOINT" => {
                     let (_, child) = t.next("JOINT")?;
-                    self.node(t, child, Some(node))?;
+                    self.node(t, child, Some(node), depth + 1)?;
                 }
                 "End" => {
                     t.expect("Site", "End Site")?;
                     t.expect("{", "End Site")?;
                     t.expect("OFFSET", "End Site OFFSET")?;
-                    let off = Vec3::new(
-                        t.number("End Site OFFSET")?,
-                        t.number("End Site OFFSET")?,
-                        t.number("End Site OFFSET")?,
-                    ) * self.scale;
+                    let off = t.offset("End Site OFFSET", self.scale)?;
                     t.expect("}", "End Site")?;
                     let j = self.push_joint(
                         format!("{base}End_site"),
@@ -339,7 +358,7 @@ impl Builder {
 /// `InvalidValue`.
 pub fn read_bvh(path: impl AsRef<Path>, unit_scale_m_per_unit: f32) -> Result<BvhClip, InputError> {
     let path = path.as_ref();
-    let bytes = std::fs::read(path).map_err(|e| InputError::io(path, &e))?;
+    let bytes = ddc_core::input::read_bounded(path, ddc_core::input::MAX_TEXT_BYTES)?;
     let text = String::from_utf8_lossy(&bytes);
     parse_bvh(path, &text, unit_scale_m_per_unit)
 }
@@ -399,7 +418,7 @@ pub fn parse_bvh(
     while t.pos < t.toks.len() {
         t.expect("ROOT", "ROOT")?;
         let (_, name) = t.next("ROOT")?;
-        b.node(&mut t, name, None)?;
+        b.node(&mut t, name, None, 0)?;
     }
     if b.node_names.is_empty() {
         return Err(InputError::at_line(
@@ -470,13 +489,17 @@ fn motion_header(
     })?;
     let dt = get(ml + 2, "Frame Time:")?;
     let frame_time = parse_num(path, ml + 3, "Frame Time:", &dt)?;
-    if frame_time <= 0.0 {
+    if !(MIN_FRAME_TIME..=MAX_FRAME_TIME).contains(&frame_time) {
         return Err(InputError::at_line(
             ErrorKind::InvalidValue,
             path,
             ml + 3,
             "Frame Time:",
-            format!("{frame_time} is not a positive duration"),
+            format!(
+                "{frame_time} s is outside {MIN_FRAME_TIME}–{MAX_FRAME_TIME} s \
+                 (at most {} frames per second)",
+                1.0 / MIN_FRAME_TIME
+            ),
         ));
     }
     Ok((frames, frame_time, ml + 3))
@@ -521,11 +544,21 @@ fn read_frames(
         let mut row = Vec::with_capacity(nd);
         for (d, v) in vals.iter().enumerate() {
             let x = parse_num(path, i, "frame values", v)?;
-            row.push(if b.dof_is_rotation[d] {
+            let x = if b.dof_is_rotation[d] {
                 x.to_radians()
             } else {
                 x * b.scale
-            });
+            };
+            if !x.is_finite() {
+                return Err(InputError::at_line(
+                    ErrorKind::NonFinite,
+                    path,
+                    i,
+                    "frame values",
+                    format!("`{v}` overflows f32 in metres or radians"),
+                ));
+            }
+            row.push(x);
         }
         out.push(row);
     }

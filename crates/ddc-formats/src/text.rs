@@ -11,15 +11,12 @@ use ddc_core::error::Result;
 use ddc_core::{ErrorKind, InputError};
 use std::path::Path;
 
-/// Reads `path` as UTF-8 text. A missing file gives [`ErrorKind::MissingFile`], invalid UTF-8
-/// gives [`ErrorKind::Syntax`] at the line holding the first bad byte.
+/// Reads `path` as UTF-8 text, at most [`ddc_core::input::MAX_TEXT_BYTES`]. A missing file
+/// gives [`ErrorKind::MissingFile`], a device, FIFO or folder [`ErrorKind::Io`], a larger
+/// file [`ErrorKind::TooLarge`] (before anything is read), invalid UTF-8
+/// [`ErrorKind::Syntax`] at the line holding the first bad byte.
 pub fn read_text(path: &Path) -> Result<String> {
-    let bytes = std::fs::read(path).map_err(|e| InputError::io(path, &e))?;
-    String::from_utf8(bytes).map_err(|e| {
-        let good = &e.as_bytes()[..e.utf8_error().valid_up_to()];
-        let line = 1 + good.iter().filter(|&&b| b == b'\n').count();
-        InputError::at_line(ErrorKind::Syntax, path, line, "text", "invalid UTF-8")
-    })
+    ddc_core::input::read_text_bounded(path, ddc_core::input::MAX_TEXT_BYTES)
 }
 
 /// True when `line` equals `expected` ignoring case and runs of whitespace (headers such as

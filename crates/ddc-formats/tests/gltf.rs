@@ -495,8 +495,9 @@ fn malformed_gltf_gives_typed_errors() {
     std::fs::write(&glb, b"glTF\x02\x00\x00\x00\xff\xff").unwrap();
     let e = import(&glb).unwrap_err();
     println!("truncated GLB: {e}");
-    assert!(
-        matches!(e.kind, ErrorKind::BadHeader | ErrorKind::Syntax),
+    assert_eq!(
+        (e.kind, e.location.clone()),
+        (ErrorKind::Truncated, Location::Byte(0)),
         "{e}"
     );
 }

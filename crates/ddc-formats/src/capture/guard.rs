@@ -65,24 +65,24 @@ impl PathGuard {
         Ok(abs)
     }
 
-    /// Reads a whole file after [`Self::check`].
+    /// Reads a whole regular file after [`Self::check`], at most
+    /// [`ddc_core::input::MAX_BINARY_BYTES`] (see [`ddc_core::input::read_bounded`]).
     pub fn read(&self, path: &Path) -> Result<Vec<u8>> {
         let p = self.check(path)?;
-        std::fs::read(&p).map_err(|e| CaptureLayoutError::Input(ddc_core::InputError::io(&p, &e)))
+        Ok(ddc_core::input::read_bounded(
+            &p,
+            ddc_core::input::MAX_BINARY_BYTES,
+        )?)
     }
 
-    /// Reads a UTF-8 text file after [`Self::check`].
+    /// Reads a UTF-8 text file after [`Self::check`], at most
+    /// [`ddc_core::input::MAX_TEXT_BYTES`].
     pub fn read_text(&self, path: &Path) -> Result<String> {
-        let bytes = self.read(path)?;
-        String::from_utf8(bytes).map_err(|_| {
-            CaptureLayoutError::Input(ddc_core::InputError::new(
-                ddc_core::ErrorKind::Syntax,
-                path,
-                ddc_core::Location::File,
-                "text",
-                "not UTF-8",
-            ))
-        })
+        let p = self.check(path)?;
+        Ok(ddc_core::input::read_text_bounded(
+            &p,
+            ddc_core::input::MAX_TEXT_BYTES,
+        )?)
     }
 
     /// The paths let through so far (absolute, lexically normalised), in order; the first

@@ -4,10 +4,16 @@
 //! combinations hit `unreachable!`), so accessors are decoded here instead: every failure is an
 //! [`InputError`] at [`Location::Accessor`].
 
+use super::load::Loaded;
 use ddc_core::{ErrorKind, InputError, Location};
 use gltf::accessor::{DataType, Dimensions};
 use gltf::Accessor;
 use std::path::Path;
+
+/// Most accessor values decoded from one file, over all accessors and every time one is
+/// read (2²⁵ values, 256 MiB as `f64`): a document may name one accessor from thousands of
+/// primitives or channels, and each is decoded anew.
+pub const MAX_DECODED_VALUES: usize = 1 << 25;
 
 /// Decoded accessor: `count × comps` values, normalised integers mapped to [0,1] / [-1,1].
 pub(crate) struct Decoded {
@@ -58,7 +64,7 @@ fn size_of(t: DataType) -> usize {
 /// is `dims`. `field` names the attribute in errors.
 pub(crate) fn decode(
     file: &Path,
-    buffers: &[gltf::buffer::Data],
+    buffers: &Loaded,
     acc: &Accessor,
     types: &[DataType],
     dims: Dimensions,
@@ -86,6 +92,7 @@ pub(crate) fn decode(
         ));
     };
     let buf = buffers
+        .buffers
         .get(view.buffer().index())
         .map(|d| &d.0[..])
         .ok_or_else(|| err(ErrorKind::Truncated, "buffer not loaded".into()))?;
@@ -119,6 +126,15 @@ pub(crate) fn decode(
             ))
         }
     }
+    buffers.charge(count * comps).map_err(|total| {
+        err(
+            ErrorKind::TooLarge,
+            format!(
+                "{count} elements bring the values decoded from this file to {total}, more than \
+                 the {MAX_DECODED_VALUES} accepted"
+            ),
+        )
+    })?;
     let data = &buf[view.offset()..view.offset() + view.length()];
     let norm = acc.normalized();
     let mut values = Vec::with_capacity(count * comps);

@@ -6,6 +6,7 @@
 //! the last key the last. Morph-target weight channels are ignored (no morph targets here).
 
 use super::access::{acc_err, decode, ROTATION_TYPES};
+use super::load::Loaded;
 use super::Trs64;
 use ddc_core::{ErrorKind, InputError};
 use glam::{DQuat, DVec3};
@@ -32,12 +33,14 @@ pub(crate) struct Track {
     pub values: Vec<[f64; 4]>,
     /// Output accessor, for errors raised later (e.g. animated scale).
     pub output_accessor: usize,
+    /// Input (key time) accessor, for errors raised later (e.g. a clip too long).
+    pub input_accessor: usize,
 }
 
 /// Decodes the node TRS channels of `anim`.
 pub(crate) fn read_tracks(
     file: &Path,
-    buffers: &[gltf::buffer::Data],
+    buffers: &Loaded,
     anim: &gltf::Animation,
 ) -> Result<Vec<Track>, InputError> {
     let mut tracks = Vec::new();
@@ -119,6 +122,7 @@ pub(crate) fn read_tracks(
             times,
             values,
             output_accessor: output.index(),
+            input_accessor: input.index(),
         });
     }
     Ok(tracks)
@@ -201,24 +205,66 @@ fn lerp4(a: [f64; 4], b: [f64; 4], s: f64) -> [f64; 4] {
     std::array::from_fn(|c| a[c] + (b[c] - a[c]) * s)
 }
 
-/// Sample times of a clip: from its first to its last key at `fps` (the file's own rate when
-/// `fps` is `None` and its keys lie on a regular grid of 10–240 fps, else
-/// [`super::DEFAULT_FPS`]). Returns `(fps, times)`.
-pub(crate) fn sample_times(tracks: &[Track], fps: Option<f32>) -> (f32, Vec<f64>) {
-    let all: Vec<f64> = tracks
-        .iter()
-        .flat_map(|t| t.times.iter().copied())
-        .collect();
-    let lo = all.iter().copied().fold(f64::INFINITY, f64::min);
-    let hi = all.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    if !lo.is_finite() {
-        return (fps.unwrap_or(super::DEFAULT_FPS), vec![0.0]);
+/// Most frames one clip is sampled at (an hour at 25 fps is 90 000).
+pub const MAX_CLIP_FRAMES: usize = 100_000;
+
+/// Most node poses (frames × nodes) sampled over all clips of one file: each is kept in
+/// `f64` and `f32` (about 120 bytes), so 2²² of them are about 500 MB.
+pub const MAX_CLIP_SAMPLES: usize = 1 << 22;
+
+/// Sample times of clip `clip`: from its first to its last key at `fps` (the file's own rate
+/// when `fps` is `None` and its keys lie on a regular grid of 10–240 fps, else
+/// [`super::DEFAULT_FPS`]). Returns `(fps, times)`. [`ErrorKind::TooLarge`] (before anything
+/// is allocated) when the clip needs more than [`MAX_CLIP_FRAMES`] frames or its `nodes`
+/// poses per frame would bring `samples`, the poses of the clips before it, past
+/// [`MAX_CLIP_SAMPLES`].
+pub(crate) fn sample_times(
+    file: &Path,
+    clip: usize,
+    tracks: &[Track],
+    fps: Option<f32>,
+    nodes: usize,
+    samples: &mut usize,
+) -> Result<(f32, Vec<f64>), InputError> {
+    let all = || tracks.iter().flat_map(|t| t.times.iter().copied());
+    let lo = all().fold(f64::INFINITY, f64::min);
+    let hi = all().fold(f64::NEG_INFINITY, f64::max);
+    let fps = if lo.is_finite() {
+        fps.map(f64::from)
+            .unwrap_or_else(|| native_fps(tracks).unwrap_or(super::DEFAULT_FPS as f64))
+    } else {
+        f64::from(fps.unwrap_or(super::DEFAULT_FPS))
+    };
+    let frames = if lo.is_finite() {
+        ((hi - lo) * fps + 1e-6).floor() + 1.0
+    } else {
+        1.0
+    };
+    let total = frames * nodes.max(1) as f64 + *samples as f64;
+    if !(frames <= MAX_CLIP_FRAMES as f64 && total <= MAX_CLIP_SAMPLES as f64) {
+        let (acc, longest) = tracks
+            .iter()
+            .map(|t| (t.input_accessor, t.times[t.times.len() - 1]))
+            .fold((0, f64::NEG_INFINITY), |a, b| if b.1 > a.1 { b } else { a });
+        let msg = format!(
+            "clip {clip}: keys from {lo} s to {hi} s at {fps} fps are {frames} frames of {nodes} \
+             nodes; at most {MAX_CLIP_FRAMES} frames and {MAX_CLIP_SAMPLES} node poses over all \
+             clips are sampled (the last key, {longest} s, is in this accessor)"
+        );
+        return Err(acc_err(
+            ErrorKind::TooLarge,
+            file,
+            acc,
+            "animation input",
+            msg,
+        ));
     }
-    let fps = fps
-        .map(f64::from)
-        .unwrap_or_else(|| native_fps(tracks).unwrap_or(super::DEFAULT_FPS as f64));
-    let n = ((hi - lo) * fps + 1e-6).floor() as usize + 1;
-    (fps as f32, (0..n).map(|k| lo + k as f64 / fps).collect())
+    let n = frames as usize;
+    *samples += n * nodes.max(1);
+    if !lo.is_finite() {
+        return Ok((fps as f32, vec![0.0]));
+    }
+    Ok((fps as f32, (0..n).map(|k| lo + k as f64 / fps).collect()))
 }
 
 /// The rate of a regular key grid shared by all tracks, if one exists within 10–240 fps.
@@ -262,6 +308,7 @@ mod tests {
             times,
             values,
             output_accessor: 0,
+            input_accessor: 0,
         }
     }
 

@@ -1,12 +1,13 @@
 //! The skinned mesh: primitives merged, seams welded, skinned to the rest pose.
 
 use super::access::{acc_err, decode, Decoded, FLOAT_OR_NORM};
+use super::load::Loaded;
 use ddc_core::{ErrorKind, InputError, Location, Mesh};
 use glam::{DMat3, DMat4, DVec3, Vec2, Vec3};
 use gltf::accessor::{DataType, Dimensions};
 use gltf::mesh::{Mode, Semantic};
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// Most influences kept per vertex (the Skin type's documented bound).
 const MAX_INFLUENCES: usize = 6;
@@ -34,7 +35,7 @@ struct Primitive {
 
 fn optional(
     file: &Path,
-    buffers: &[gltf::buffer::Data],
+    buffers: &Loaded,
     prim: &gltf::Primitive,
     sem: Semantic,
     types: &[DataType],
@@ -60,7 +61,7 @@ fn optional(
 
 fn read_influences(
     file: &Path,
-    buffers: &[gltf::buffer::Data],
+    buffers: &Loaded,
     prim: &gltf::Primitive,
     n: usize,
     joint_count: usize,
@@ -184,7 +185,7 @@ fn read_influences(
 
 fn read_primitive(
     file: &Path,
-    buffers: &[gltf::buffer::Data],
+    buffers: &Loaded,
     prim: &gltf::Primitive,
     joint_count: usize,
 ) -> Result<Primitive, InputError> {
@@ -303,7 +304,7 @@ fn weld_key(p: &[f64]) -> [u64; 3] {
 /// skins them with `skin_mats[j] = G_j · IBM_j` at the rest pose.
 pub(crate) fn read_mesh(
     file: &Path,
-    buffers: &[gltf::buffer::Data],
+    buffers: &Loaded,
     mesh: &gltf::Mesh,
     skin_mats: &[DMat4],
 ) -> Result<SkinnedMesh, InputError> {
@@ -404,57 +405,4 @@ pub(crate) fn read_mesh(
         source_vertices: source,
         texture_image,
     })
-}
-
-/// The decoded image as RGBA8 (16-bit channels keep their high byte, floats are clamped).
-pub(crate) fn to_rgba(data: &gltf::image::Data) -> Option<image::RgbaImage> {
-    use gltf::image::Format;
-    let px = &data.pixels;
-    let (n, bytes) = match data.format {
-        Format::R8 => (1, 1),
-        Format::R8G8 => (2, 1),
-        Format::R8G8B8 => (3, 1),
-        Format::R8G8B8A8 => (4, 1),
-        Format::R16 => (1, 2),
-        Format::R16G16 => (2, 2),
-        Format::R16G16B16 => (3, 2),
-        Format::R16G16B16A16 => (4, 2),
-        Format::R32G32B32FLOAT => (3, 4),
-        Format::R32G32B32A32FLOAT => (4, 4),
-    };
-    let count = (data.width as usize) * (data.height as usize);
-    if px.len() < count * n * bytes {
-        return None;
-    }
-    let chan = |i: usize, c: usize| -> u8 {
-        let o = (i * n + c) * bytes;
-        match bytes {
-            1 => px[o],
-            2 => u16::from_le_bytes([px[o], px[o + 1]]).to_be_bytes()[0],
-            _ => (f32::from_le_bytes([px[o], px[o + 1], px[o + 2], px[o + 3]]).clamp(0.0, 1.0)
-                * 255.0)
-                .round() as u8,
-        }
-    };
-    let mut out = Vec::with_capacity(count * 4);
-    for i in 0..count {
-        let rgba = match n {
-            1 => [chan(i, 0), chan(i, 0), chan(i, 0), 255],
-            2 => [chan(i, 0), chan(i, 0), chan(i, 0), chan(i, 1)],
-            3 => [chan(i, 0), chan(i, 1), chan(i, 2), 255],
-            _ => [chan(i, 0), chan(i, 1), chan(i, 2), chan(i, 3)],
-        };
-        out.extend_from_slice(&rgba);
-    }
-    image::RgbaImage::from_raw(data.width, data.height, out)
-}
-
-/// The file an external image URI names, resolved against the glTF's folder.
-pub(crate) fn image_path(file: &Path, img: &gltf::Image) -> Option<PathBuf> {
-    match img.source() {
-        gltf::image::Source::Uri { uri, .. } if !uri.starts_with("data:") => {
-            Some(file.parent().unwrap_or(Path::new(".")).join(uri))
-        }
-        _ => None,
-    }
 }

@@ -45,8 +45,13 @@
 mod access;
 mod anim;
 mod euler;
+mod load;
 mod mesh;
 mod rig;
+
+pub use access::MAX_DECODED_VALUES;
+pub use anim::{MAX_CLIP_FRAMES, MAX_CLIP_SAMPLES};
+pub use load::{MAX_BUFFER_BYTES, MAX_IMAGE_BYTES, MAX_IMAGE_FILE_BYTES};
 
 use ddc_core::{ErrorKind, InputError, Location, Mesh, Motion, Skeleton, Skin};
 use glam::{DMat4, DQuat, DVec3, Mat4, Quat, Vec3};
@@ -54,6 +59,9 @@ use std::path::Path;
 
 /// Sampling rate of clips whose keys are not on a regular grid (frames per second).
 pub const DEFAULT_FPS: f32 = 30.0;
+
+/// Highest sampling rate [`ImportOptions::fps`] may ask for (frames per second).
+pub const MAX_FPS: f32 = 1000.0;
 
 /// Import settings.
 #[derive(Debug, Clone, Default)]
@@ -195,6 +203,12 @@ pub fn import_with(
     if let Err(e) = std::fs::metadata(path) {
         return Err(InputError::io(path, &e));
     }
+    if let Some(fps) = options.fps {
+        if !(fps.is_finite() && fps > 0.0 && fps <= MAX_FPS) {
+            let msg = format!("sampling rate {fps} outside (0, {MAX_FPS}] frames per second");
+            return Err(file_err(ErrorKind::InvalidValue, path, "fps", msg));
+        }
+    }
     // The gltf crate trusts parts of its input (e.g. image mime types); contain any panic.
     std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| import_inner(path, options)))
         .unwrap_or_else(|_| {
@@ -332,8 +346,9 @@ pub fn node_globals(nodes: &[GltfNode], locals: &[Trs]) -> Vec<Mat4> {
 }
 
 fn import_inner(path: &Path, options: &ImportOptions) -> Result<GltfCharacter, InputError> {
-    let (doc, buffers, images) = gltf::import(path).map_err(|e| map_gltf_error(path, e))?;
-    let scene = scene_of(path, &doc)?;
+    let loaded = load::load(path)?;
+    let (doc, buffers) = (&loaded.doc, &loaded);
+    let scene = scene_of(path, doc)?;
     let Some(mesh_node) = doc
         .nodes()
         .find(|n| n.mesh().is_some() && n.skin().is_some())
@@ -366,7 +381,7 @@ fn import_inner(path: &Path, options: &ImportOptions) -> Result<GltfCharacter, I
         Some(acc) => {
             let d = access::decode(
                 path,
-                &buffers,
+                buffers,
                 &acc,
                 &[gltf::accessor::DataType::F32],
                 gltf::accessor::Dimensions::Mat4,
@@ -397,9 +412,12 @@ fn import_inner(path: &Path, options: &ImportOptions) -> Result<GltfCharacter, I
         }
     }
     let (mut clip_meta, mut clip_frames, mut skipped) = (Vec::new(), Vec::new(), Vec::new());
+    // Node poses sampled so far over all clips (bounded by `anim::MAX_CLIP_SAMPLES`).
+    let mut samples = 0usize;
     for (ai, anim) in doc.animations().enumerate() {
-        let tracks = anim::read_tracks(path, &buffers, &anim)?;
-        let (fps, times) = anim::sample_times(&tracks, options.fps);
+        let tracks = anim::read_tracks(path, buffers, &anim)?;
+        let nodes = scene.parents.len();
+        let (fps, times) = anim::sample_times(path, ai, &tracks, options.fps, nodes, &mut samples)?;
         let frames: Vec<Vec<Trs64>> = times
             .iter()
             .map(|&t| {
@@ -452,14 +470,16 @@ fn import_inner(path: &Path, options: &ImportOptions) -> Result<GltfCharacter, I
                 .fold(0.0, f64::max)
         })
         .fold(0.0, f64::max) as f32;
-    let sm = mesh::read_mesh(path, &buffers, &gmesh, &skin_mats)?;
+    let sm = mesh::read_mesh(path, buffers, &gmesh, &skin_mats)?;
     let mut mesh = sm.mesh;
-    let texture = sm.texture_image.and_then(|i| {
-        if let Some(img) = doc.images().nth(i) {
-            mesh.texture_path = mesh::image_path(path, &img);
+    let texture = match sm.texture_image {
+        Some(i) => {
+            let (image, file) = load::texture(path, &loaded, i)?;
+            mesh.texture_path = file;
+            Some(image)
         }
-        images.get(i).and_then(mesh::to_rgba)
-    });
+        None => None,
+    };
     let dof_names: Vec<String> = rig.skeleton.dofs.iter().map(|d| d.name.clone()).collect();
     let nd = dof_names.len();
     let clips = clip_meta

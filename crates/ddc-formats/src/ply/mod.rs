@@ -34,9 +34,12 @@ pub enum PlyEncoding {
 /// [`ErrorKind::Unsupported`] (big-endian), [`ErrorKind::Syntax`] (unknown property type, bad
 /// number), [`ErrorKind::Truncated`] (body shorter than declared), [`ErrorKind::CountMismatch`]
 /// (ASCII element line with extra tokens, face with fewer than three corners, texcoord list not
-/// two per corner), [`ErrorKind::IndexOutOfRange`] (face index), [`ErrorKind::NonFinite`].
+/// two per corner), [`ErrorKind::IndexOutOfRange`] (face index), [`ErrorKind::NonFinite`];
+/// nothing is reserved from the header's element counts (a header declaring billions of
+/// vertices ends in [`ErrorKind::Truncated`] where the body ends), and a device, FIFO or file
+/// over [`ddc_core::input::MAX_BINARY_BYTES`] is refused unread.
 pub fn read_ply(path: &Path) -> Result<Mesh> {
-    let data = std::fs::read(path).map_err(|e| InputError::io(path, &e))?;
+    let data = ddc_core::input::read_bounded(path, ddc_core::input::MAX_BINARY_BYTES)?;
     let (header_len, header) = header::split_header(path, &data)?;
     let text = std::str::from_utf8(header).map_err(|_| {
         InputError::at_line(ErrorKind::Syntax, path, 1, "header", "header is not ASCII")

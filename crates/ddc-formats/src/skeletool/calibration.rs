@@ -6,6 +6,7 @@
 
 use super::{fmt_f32, write_lines};
 use crate::text::{m_to_mm, Line, LineReader};
+use ddc_core::camera::MAX_IMAGE_SIDE;
 use ddc_core::error::Result;
 use ddc_core::glam::{Mat3, Mat4, Vec3};
 use ddc_core::{Camera, ErrorKind, InputError};
@@ -20,8 +21,9 @@ const HEADER: &str = "Skeletool Camera Calibration File V1.0";
 /// are required. Errors: [`ErrorKind::BadHeader`] (header, or a keyword before the first
 /// `name`), [`ErrorKind::CountMismatch`] (a matrix without 16 values, `size`/`sensor` without
 /// two), [`ErrorKind::Truncated`] (a camera missing a required line; reported at its `name`
-/// line), [`ErrorKind::InvalidValue`] (zero image size, extrinsic whose last row is not
-/// `0 0 0 1` or whose rotation is not orthonormal), [`ErrorKind::Unsupported`] (animated or
+/// line), [`ErrorKind::InvalidValue`] (an image side outside 1–[`MAX_IMAGE_SIDE`] pixels, a
+/// focal length that is not positive, an extrinsic whose last row is not `0 0 0 1` or whose
+/// rotation is not orthonormal), [`ErrorKind::Unsupported`] (animated or
 /// fisheye cameras), [`ErrorKind::Syntax`] / [`ErrorKind::NonFinite`].
 pub fn read_calibration(path: &Path) -> Result<Vec<Camera>> {
     let text = crate::text::read_text(path)?;
@@ -52,16 +54,15 @@ pub fn read_calibration(path: &Path) -> Result<Vec<Camera>> {
             "size" => {
                 l.expect_len(3, "size")?;
                 let (w, h) = (l.usize(1, "size")?, l.usize(2, "size")?);
-                match (u32::try_from(w), u32::try_from(h)) {
-                    (Ok(w), Ok(h)) if w > 0 && h > 0 => (p.cam.width, p.cam.height) = (w, h),
-                    _ => {
-                        return Err(l.error(
-                            ErrorKind::InvalidValue,
-                            "size",
-                            format!("image size {w}×{h}"),
-                        ))
-                    }
+                let side = 1..=MAX_IMAGE_SIDE as usize;
+                if !(side.contains(&w) && side.contains(&h)) {
+                    return Err(l.error(
+                        ErrorKind::InvalidValue,
+                        "size",
+                        format!("image size {w}×{h}: each side must be 1–{MAX_IMAGE_SIDE} pixels"),
+                    ));
                 }
+                (p.cam.width, p.cam.height) = (w as u32, h as u32);
                 p.has_size = true;
             }
             "animated" => {
@@ -76,6 +77,16 @@ pub fn read_calibration(path: &Path) -> Result<Vec<Camera>> {
             }
             "intrinsic" => {
                 let m = matrix(&l, "intrinsic")?;
+                if !(m[0] > 0.0 && m[5] > 0.0) {
+                    return Err(l.error(
+                        ErrorKind::InvalidValue,
+                        "intrinsic",
+                        format!(
+                            "focal lengths fx = {}, fy = {} must be positive",
+                            m[0], m[5]
+                        ),
+                    ));
+                }
                 // Row-major: row r is m[4r..4r+4]; glam takes columns.
                 p.cam.intrinsic = Mat3::from_cols(
                     Vec3::new(m[0], m[4], m[8]),

@@ -11,7 +11,7 @@ use crate::text::{m_to_mm, Line, LineReader};
 use ddc_core::error::Result;
 use ddc_core::glam::Vec3;
 use ddc_core::{Dof, ErrorKind, InputError, Joint, JointKind, Marker, ScalingJoint, Skeleton};
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -127,11 +127,13 @@ pub fn parse_skeleton(file: &Path, text: &str) -> Result<Skeleton> {
     }
 
     let n = section_count(&mut r, &["dofs:"], "dofs")?;
+    // DOF names seen so far (a linear scan per DOF made a file of many DOFs quadratic).
+    let mut dof_names: HashSet<String> = HashSet::new();
     for i in 0..n {
         let l = entry_line(&mut r, "dofs", n, i, |l| is_section(l) || is_limit(l))?;
         let prev = sk.dofs.last().map(|d| d.name.clone());
         let dof = parse_dof(&mut r, &l, prev.as_deref(), &names, &sk.joints, &axis_len)?;
-        if sk.dofs.iter().any(|d| d.name == dof.name) {
+        if !dof_names.insert(dof.name.clone()) {
             return Err(l.error(
                 ErrorKind::InvalidValue,
                 "dof.name",

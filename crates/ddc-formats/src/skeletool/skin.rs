@@ -4,6 +4,7 @@ use super::{fmt_f32, write_lines};
 use crate::text::LineReader;
 use ddc_core::error::Result;
 use ddc_core::{ErrorKind, InputError, Location, Skeleton, Skin};
+use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -131,17 +132,19 @@ pub(crate) fn resolve_bones_at(
     file: &Path,
     at: Location,
 ) -> Result<Vec<usize>> {
+    // The last joint of each name prefix, built once (a scan of all joints per bone made a
+    // skin of many bones on a skeleton of many joints quadratic).
+    let mut last: HashMap<&str, usize> = HashMap::with_capacity(skeleton.joints.len());
+    for (i, j) in skeleton.joints.iter().enumerate() {
+        last.insert(j.name.split('_').next().unwrap_or(""), i);
+    }
     skin.bones
         .iter()
         .map(|bone| {
-            skeleton
-                .joints
-                .iter()
-                .rposition(|j| j.name.split('_').next() == Some(bone.as_str()))
-                .ok_or_else(|| {
-                    let msg = format!("bone `{bone}` matches no joint name before `_`");
-                    InputError::new(ErrorKind::UnknownName, file, at.clone(), "bones", msg)
-                })
+            last.get(bone.as_str()).copied().ok_or_else(|| {
+                let msg = format!("bone `{bone}` matches no joint name before `_`");
+                InputError::new(ErrorKind::UnknownName, file, at.clone(), "bones", msg)
+            })
         })
         .collect()
 }
