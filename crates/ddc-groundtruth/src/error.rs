@@ -14,6 +14,13 @@ pub enum DecodeError {
     /// The first 8 bytes are not [`crate::MAGIC`].
     #[error("bad magic (not a ground-truth mesh file)")]
     Magic,
+    /// The header states frames of zero vertices: nothing to read, and a count of empty
+    /// frames no length check bounds.
+    #[error("header says {frames} frames of 0 vertices")]
+    NoVertices {
+        /// Frame count F of the header.
+        frames: usize,
+    },
     /// The length disagrees with the header's frame and vertex counts.
     #[error("header says {frames} frames × {vertices} vertices, but the file has {len} bytes")]
     Size {
@@ -66,6 +73,20 @@ pub enum GroundTruthError {
         /// What is wrong.
         message: String,
     },
+    /// A mesh file's frames are not the ones the manifest gives its motion.
+    #[error("{path}: frames {got_first}..{got_first}+{got_count}, the manifest says {expected_first}..{expected_first}+{expected_count}")]
+    Frames {
+        /// The mesh file.
+        path: PathBuf,
+        /// The manifest's first global frame index.
+        expected_first: usize,
+        /// The manifest's frame count.
+        expected_count: usize,
+        /// The file's first global frame index.
+        got_first: usize,
+        /// The file's frame count.
+        got_count: usize,
+    },
     /// A mesh file's vertex count disagrees with the manifest's.
     #[error("{path}: {got} vertices per frame, the manifest says {expected}")]
     Vertices {
@@ -87,11 +108,20 @@ pub enum GroundTruthError {
 }
 
 impl GroundTruthError {
-    /// A [`GroundTruthError::Io`] naming `path`.
-    pub(crate) fn io(path: &Path, e: &std::io::Error) -> Self {
+    /// A [`GroundTruthError::Io`] from the bounded reader's error (its path and its message
+    /// once, not the whole error text inside another).
+    pub(crate) fn input(e: ddc_core::InputError) -> Self {
         GroundTruthError::Io {
+            path: e.file,
+            message: format!("{}: {}", e.kind.as_str(), e.message),
+        }
+    }
+
+    /// A [`GroundTruthError::Write`] from the atomic writer's error, naming `path` once.
+    pub(crate) fn write(path: &Path, e: ddc_core::InputError) -> Self {
+        GroundTruthError::Write {
             path: path.to_path_buf(),
-            message: e.to_string(),
+            message: e.message,
         }
     }
 }

@@ -163,18 +163,112 @@ pub fn parse_manifest(text: &str, path: &Path) -> Result<GroundTruthManifest> {
             format!("`{}`, expected `{MANIFEST_FORMAT}`", m.format),
         ));
     }
-    if let Some((i, x)) = (m.motions.iter().enumerate()).find(|(_, x)| x.file.is_empty()) {
-        return Err(field(
-            format!("motions[{i}].file"),
-            format!("motion {}: empty path", x.name),
-        ));
-    }
+    m.validate().map_err(|(f, message)| field(f, message))?;
     Ok(m)
+}
+
+/// Largest template vertex count a manifest may state.
+pub const MAX_VERTICES: usize = 100_000_000;
+
+impl GroundTruthManifest {
+    /// Checks the values the evaluation indexes with: `vertices` in 1–[`MAX_VERTICES`];
+    /// garment and pinned vertices below `vertices`; every motion with a `train`/`test`
+    /// split, a non-empty file and `first_frame + frame_count` representable; every lighting
+    /// row with 27 finite SH coefficients and finite gains, no camera lit twice; finite cloth
+    /// and capsule values. `Err((field, message))`.
+    pub fn validate(&self) -> std::result::Result<(), (String, String)> {
+        let err = |f: String, m: String| Err((f, m));
+        if !(1..=MAX_VERTICES).contains(&self.vertices) {
+            return err(
+                "vertices".into(),
+                format!("{} is outside 1–{MAX_VERTICES}", self.vertices),
+            );
+        }
+        for (name, list) in [
+            ("garment_vertices", &self.garment_vertices),
+            ("pinned_vertices", &self.pinned_vertices),
+        ] {
+            if let Some((i, v)) = list
+                .iter()
+                .enumerate()
+                .find(|(_, &v)| v as usize >= self.vertices)
+            {
+                return err(
+                    format!("{name}[{i}]"),
+                    format!("vertex {v} is outside 0–{}", self.vertices - 1),
+                );
+            }
+        }
+        for (i, x) in self.motions.iter().enumerate() {
+            if x.file.is_empty() {
+                return err(
+                    format!("motions[{i}].file"),
+                    format!("motion {}: empty path", x.name),
+                );
+            }
+            if x.split != "train" && x.split != "test" {
+                return err(
+                    format!("motions[{i}].split"),
+                    format!(
+                        "motion {}: `{}`, expected `train` or `test`",
+                        x.name, x.split
+                    ),
+                );
+            }
+            if x.first_frame.checked_add(x.frame_count).is_none() {
+                return err(
+                    format!("motions[{i}].frame_count"),
+                    format!("motion {}: first_frame + frame_count overflows", x.name),
+                );
+            }
+        }
+        let mut lit = std::collections::HashSet::new();
+        for (i, l) in self.lighting.iter().enumerate() {
+            if !lit.insert(l.camera) {
+                return err(
+                    format!("lighting[{i}].camera"),
+                    format!("camera {} is lit twice", l.camera),
+                );
+            }
+            if l.sh.len() != 27 {
+                return err(
+                    format!("lighting[{i}].sh"),
+                    format!("{} coefficients, expected 27", l.sh.len()),
+                );
+            }
+            let values = l.sh.iter().chain(&l.white_balance).chain(&l.key_dir);
+            if !values
+                .chain([&l.specular, &l.shininess])
+                .all(|v| v.is_finite())
+            {
+                return err(format!("lighting[{i}]"), "a value is not finite".into());
+            }
+        }
+        let c = &self.cloth;
+        let cloth = [
+            c.gravity,
+            c.drag,
+            c.stretch_compliance,
+            c.bend_compliance,
+            c.collision_margin,
+            c.friction,
+        ];
+        if !cloth.iter().all(|v| v.is_finite()) {
+            return err("cloth".into(), "a value is not finite".into());
+        }
+        for (i, k) in self.capsules.iter().enumerate() {
+            if !k.a.iter().chain(&k.b).chain([&k.r]).all(|v| v.is_finite()) {
+                return err(format!("capsules[{i}]"), "a value is not finite".into());
+            }
+        }
+        Ok(())
+    }
 }
 
 /// Reads and checks `ground_truth.toml`.
 pub fn read_manifest(path: &Path) -> Result<GroundTruthManifest> {
-    let text = std::fs::read_to_string(path).map_err(|e| GroundTruthError::io(path, &e))?;
+    let text = ddc_core::input::read_text_bounded(path, ddc_core::input::MAX_TEXT_BYTES)
+        .map_err(GroundTruthError::input)?;
     parse_manifest(&text, path)
 }
 
@@ -187,5 +281,5 @@ pub fn write_manifest(path: &Path, manifest: &GroundTruthManifest) -> Result<()>
     };
     let text = toml::to_string(manifest).map_err(|e| write(e.to_string()))?;
     ddc_core::atomic::write_atomic(path, |w| w.write_all(text.as_bytes()))
-        .map_err(|e| write(e.to_string()))
+        .map_err(|e| GroundTruthError::write(path, e))
 }

@@ -62,7 +62,10 @@ impl GroundTruthFile {
     }
 }
 
-/// Decodes bytes written by [`encode`].
+/// Decodes bytes written by [`encode`]: [`DecodeError::Truncated`] below the header,
+/// [`DecodeError::Magic`], [`DecodeError::NoVertices`] for frames of zero vertices,
+/// [`DecodeError::Size`] when the length is not the header's `24 + F·N·12` bytes (checked
+/// before anything is allocated).
 pub fn decode(bytes: &[u8]) -> std::result::Result<GroundTruthFile, DecodeError> {
     if bytes.len() < HEADER {
         return Err(DecodeError::Truncated { len: bytes.len() });
@@ -72,6 +75,10 @@ pub fn decode(bytes: &[u8]) -> std::result::Result<GroundTruthFile, DecodeError>
     }
     let u = |o: usize| u32::from_le_bytes([bytes[o], bytes[o + 1], bytes[o + 2], bytes[o + 3]]);
     let (f, n, first) = (u(8) as usize, u(12) as usize, u(16));
+    if n == 0 && f > 0 {
+        // `vec![Vec::new(); f]` for F up to 2³² would be 100 GB of empty frames.
+        return Err(DecodeError::NoVertices { frames: f });
+    }
     let need = f
         .checked_mul(n)
         .and_then(|x| x.checked_mul(12))
@@ -103,7 +110,8 @@ pub fn decode(bytes: &[u8]) -> std::result::Result<GroundTruthFile, DecodeError>
 
 /// Reads a ground-truth mesh file.
 pub fn read_mesh(path: &Path) -> Result<GroundTruthFile> {
-    let bytes = std::fs::read(path).map_err(|e| GroundTruthError::io(path, &e))?;
+    let bytes = ddc_core::input::read_bounded(path, ddc_core::input::MAX_BINARY_BYTES)
+        .map_err(GroundTruthError::input)?;
     decode(&bytes).map_err(|source| GroundTruthError::Mesh {
         path: path.to_path_buf(),
         source,
@@ -114,12 +122,8 @@ pub fn read_mesh(path: &Path) -> Result<GroundTruthFile> {
 /// (temporary file, then rename): the bytes of [`encode`].
 pub fn write_mesh(path: &Path, frames: &[Vec<Vec3>], first: u32) -> Result<()> {
     let bytes = encode(frames, first);
-    ddc_core::atomic::write_atomic(path, |w| w.write_all(&bytes)).map_err(|e| {
-        GroundTruthError::Write {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        }
-    })
+    ddc_core::atomic::write_atomic(path, |w| w.write_all(&bytes))
+        .map_err(|e| GroundTruthError::write(path, e))
 }
 
 #[cfg(test)]
@@ -159,5 +163,22 @@ mod tests {
         let mut huge = b.clone();
         huge[8..12].copy_from_slice(&u32::MAX.to_le_bytes());
         assert!(matches!(decode(&huge), Err(DecodeError::Size { .. })));
+    }
+
+    /// Before the fix a header of 2³² − 1 frames of 0 vertices matched its 24-byte length and
+    /// the decoder built 4 billion empty frames (about 100 GB) before failing.
+    #[test]
+    fn regression_gtmesh_zero_vertices_billions_of_frames() {
+        let mut b = encode(&[], 0);
+        b[8..12].copy_from_slice(&u32::MAX.to_le_bytes());
+        let t = std::time::Instant::now();
+        assert_eq!(
+            decode(&b),
+            Err(DecodeError::NoVertices {
+                frames: u32::MAX as usize
+            })
+        );
+        assert!(t.elapsed().as_secs_f64() < 0.5, "took {:?}", t.elapsed());
+        assert_eq!(decode(&encode(&[], 3)).map(|d| d.frames.len()), Ok(0));
     }
 }

@@ -20,8 +20,8 @@ pub struct GroundTruth {
 impl GroundTruth {
     /// Reads the ground truth of the named motions of the capture at `root`; `None` when the
     /// capture has no `groundTruth/ground_truth.toml` (real captures). Motions the manifest
-    /// does not list are left out; a mesh file whose vertex count is not the manifest's is an
-    /// error.
+    /// does not list are left out; a mesh file whose vertex count or frames are not the
+    /// manifest's is an error.
     pub fn load(root: &Path, motions: &[&str]) -> Result<Option<GroundTruth>> {
         let path = root.join(GROUND_TRUTH_DIR).join(MANIFEST_FILE);
         if !path.is_file() {
@@ -40,6 +40,16 @@ impl GroundTruth {
                     path: file,
                     expected: manifest.vertices,
                     got: g.vertices,
+                });
+            }
+            let got_first = g.first_frame as usize;
+            if got_first != m.first_frame || g.frames.len() != m.frame_count {
+                return Err(GroundTruthError::Frames {
+                    path: file,
+                    expected_first: m.first_frame,
+                    expected_count: m.frame_count,
+                    got_first,
+                    got_count: g.frames.len(),
                 });
             }
             out.motions.insert(m.name.clone(), g);

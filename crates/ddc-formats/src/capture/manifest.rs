@@ -28,6 +28,7 @@
 
 use super::error::{CaptureLayoutError, Result};
 use super::guard::PathGuard;
+use ddc_core::camera::MAX_IMAGE_SIDE;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -103,35 +104,127 @@ impl ManifestMotion {
     }
 }
 
+/// Highest frame rate a manifest may state.
+pub const MAX_FPS: f32 = 1000.0;
+
+/// Most cameras a manifest may list (training and held out together).
+pub const MAX_CAMERAS: usize = 4096;
+
+/// Most frames a capture may have over all its motions.
+pub const MAX_FRAMES: usize = 100_000_000;
+
 impl CaptureManifest {
-    /// Checks what the loader relies on: the format, every motion's split, disjoint and
-    /// non-empty training cameras. `path` names the file in the error.
+    /// Checks every value the loader relies on, each error naming the field and the allowed
+    /// range: the format; `fps` in (0, [`MAX_FPS`]]; `image_width` and `image_height` in
+    /// 1–[`MAX_IMAGE_SIDE`]; `frames` at most [`MAX_FRAMES`]; camera indices below
+    /// [`MAX_CAMERAS`], none listed twice or in both lists, at least one training camera;
+    /// non-empty paths; at least one motion, each with a `train`/`test` split, at least one
+    /// frame, and its frames inside `0..frames`. `path` names the file in the error.
     pub fn validate(&self, path: &Path) -> Result<()> {
-        let bad = |message: String| CaptureLayoutError::manifest(path, message);
+        let bad = |field: &str, message: String| {
+            CaptureLayoutError::manifest(path, format!("field `{field}`: {message}"))
+        };
         if self.format != MANIFEST_FORMAT {
-            return Err(bad(format!(
-                "format `{}`, expected `{MANIFEST_FORMAT}`",
-                self.format
-            )));
+            return Err(bad(
+                "format",
+                format!("`{}`, expected `{MANIFEST_FORMAT}`", self.format),
+            ));
         }
-        if let Some(x) = self
-            .motions
-            .iter()
-            .find(|x| x.split != "train" && x.split != "test")
-        {
-            return Err(bad(format!("motion {}: split `{}`", x.name, x.split)));
+        if !(self.fps.is_finite() && self.fps > 0.0 && self.fps <= MAX_FPS) {
+            return Err(bad(
+                "fps",
+                format!("{} is outside (0, {MAX_FPS}] frames per second", self.fps),
+            ));
         }
-        let cams = self.train_cameras.iter().chain(&self.test_cameras);
-        if let Some(c) = cams
-            .clone()
-            .find(|&&c| self.test_cameras.contains(&c) && self.train_cameras.contains(&c))
-        {
-            return Err(bad(format!(
-                "camera {c} is both a training and a test camera"
-            )));
+        for (field, v) in [
+            ("image_width", self.image_width),
+            ("image_height", self.image_height),
+        ] {
+            if !(1..=MAX_IMAGE_SIDE).contains(&v) {
+                return Err(bad(
+                    field,
+                    format!("{v} is outside 1–{MAX_IMAGE_SIDE} pixels"),
+                ));
+            }
+        }
+        if self.frames > MAX_FRAMES {
+            return Err(bad(
+                "frames",
+                format!("{} is more than {MAX_FRAMES}", self.frames),
+            ));
+        }
+        for (field, v) in [
+            ("character", &self.character),
+            ("calibration", &self.calibration),
+            ("images", &self.images),
+            ("masks", &self.masks),
+        ] {
+            if v.trim().is_empty() {
+                return Err(bad(field, "empty path".into()));
+            }
+        }
+        let mut seen = std::collections::HashSet::new();
+        for (field, list) in [
+            ("train_cameras", &self.train_cameras),
+            ("test_cameras", &self.test_cameras),
+        ] {
+            for &c in list {
+                if c >= MAX_CAMERAS {
+                    return Err(bad(
+                        field,
+                        format!("camera {c} is outside 0–{}", MAX_CAMERAS - 1),
+                    ));
+                }
+                if !seen.insert(c) {
+                    return Err(bad(
+                        field,
+                        format!(
+                            "camera {c} is listed twice (or is both a training and a test camera)"
+                        ),
+                    ));
+                }
+            }
         }
         if self.train_cameras.is_empty() {
-            return Err(bad("no training cameras".into()));
+            return Err(bad("train_cameras", "no training cameras".into()));
+        }
+        if self.motions.is_empty() {
+            return Err(bad("motions", "no motions".into()));
+        }
+        for (i, x) in self.motions.iter().enumerate() {
+            let field = |f: &str| format!("motions[{i}].{f}");
+            if x.split != "train" && x.split != "test" {
+                return Err(bad(
+                    &field("split"),
+                    format!(
+                        "motion {}: `{}`, expected `train` or `test`",
+                        x.name, x.split
+                    ),
+                ));
+            }
+            if x.file.trim().is_empty() {
+                return Err(bad(
+                    &field("file"),
+                    format!("motion {}: empty path", x.name),
+                ));
+            }
+            if x.frame_count == 0 {
+                return Err(bad(
+                    &field("frame_count"),
+                    format!("motion {}: 0 frames, at least 1", x.name),
+                ));
+            }
+            let end = x.first_frame.checked_add(x.frame_count);
+            if end.is_none_or(|e| e > self.frames) {
+                return Err(bad(
+                    &field("first_frame"),
+                    format!(
+                        "motion {}: frames {}..{}+{} are not inside the capture's {} frames \
+                         (`frames`)",
+                        x.name, x.first_frame, x.first_frame, x.frame_count, self.frames
+                    ),
+                ));
+            }
         }
         Ok(())
     }

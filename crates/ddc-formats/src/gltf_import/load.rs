@@ -21,6 +21,7 @@ use ddc_core::input::{read_bounded, MAX_BINARY_BYTES};
 use ddc_core::{ErrorKind, InputError, Location};
 use std::cell::Cell;
 use std::io::Read;
+use std::ops::Range;
 use std::path::{Component, Path, PathBuf};
 
 /// All buffers of one file together, bytes.
@@ -56,15 +57,21 @@ impl Loaded {
 /// Reads `path` (`.gltf` or `.glb`), checks and parses it, and loads its buffers.
 pub(crate) fn load(path: &Path) -> Result<Loaded, InputError> {
     let bytes = read_bounded(path, MAX_BINARY_BYTES)?;
-    let bytes = match bytes.get(..4) {
-        Some(b"glTF") => &bytes[..check_glb(path, &bytes)?],
-        _ => &bytes[..],
+    let (json, bin) = match bytes.get(..4) {
+        Some(b"glTF") => {
+            let (json, bin) = check_glb(path, &bytes)?;
+            (&bytes[json], bin.map(|b| bytes[b].to_vec()))
+        }
+        _ => (&bytes[..], None),
     };
-    let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| super::map_gltf_error(path, e))?;
-    let mut blob = gltf.blob;
+    let root: gltf::json::Root = gltf::json::deserialize::from_slice(json)
+        .map_err(|e| file_err(ErrorKind::Syntax, path, "glTF JSON", e.to_string()))?;
+    precheck(path, &root)?;
+    let doc = gltf::Document::from_json(root).map_err(|e| super::map_gltf_error(path, e))?;
+    let mut blob = bin;
     let mut total = 0u64;
     let mut buffers = Vec::new();
-    for buffer in gltf.document.buffers() {
+    for buffer in doc.buffers() {
         let i = buffer.index();
         let field = format!("buffer {i}");
         let want = buffer.length();
@@ -98,10 +105,63 @@ pub(crate) fn load(path: &Path) -> Result<Loaded, InputError> {
         buffers.push(gltf::buffer::Data(data));
     }
     Ok(Loaded {
-        doc: gltf.document,
+        doc,
         buffers,
         decoded: Cell::new(0),
     })
+}
+
+/// Checks what the `gltf` crate's validation leaves out but its document API unwraps or
+/// indexes (each a panic on a malformed file): the accessors a mesh primitive's attributes and
+/// morph targets name (indexed by a validation hook before validation reports them), an
+/// animation channel's target node and path, an image's `mimeType` beside its `bufferView`
+/// and its `uri` without one.
+fn precheck(path: &Path, root: &gltf::json::Root) -> Result<(), InputError> {
+    use gltf::json::validation::Checked;
+    let bad = |field: String, msg: String| file_err(ErrorKind::InvalidValue, path, &field, msg);
+    let accessors = root.accessors.len();
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, prim) in mesh.primitives.iter().enumerate() {
+            let field = |what: &str| format!("meshes[{m}].primitives[{p}].{what}");
+            let targets = prim
+                .targets
+                .iter()
+                .flatten()
+                .flat_map(|t| [t.positions, t.normals, t.tangents].into_iter().flatten());
+            let indices = prim.attributes.values().copied().chain(targets);
+            if let Some(a) = indices.map(|a| a.value()).find(|&a| a >= accessors) {
+                let msg = format!("accessor {a}, the file has {accessors}");
+                return Err(bad(field("attributes"), msg));
+            }
+        }
+    }
+    for (a, anim) in root.animations.iter().enumerate() {
+        for (c, ch) in anim.channels.iter().enumerate() {
+            let field = format!("animations[{a}].channels[{c}].target");
+            if ch.target.node.value() >= root.nodes.len() {
+                let msg = format!(
+                    "node {}, the file has {}",
+                    ch.target.node.value(),
+                    root.nodes.len()
+                );
+                return Err(bad(field, msg));
+            }
+            if matches!(ch.target.path, Checked::Invalid) {
+                return Err(bad(field, "unknown `path`".into()));
+            }
+        }
+    }
+    for (i, img) in root.images.iter().enumerate() {
+        let ok = match img.buffer_view {
+            Some(_) => img.mime_type.is_some(),
+            None => img.uri.is_some(),
+        };
+        if !ok {
+            let msg = "needs a `uri`, or a `bufferView` with a `mimeType`";
+            return Err(bad(format!("images[{i}]"), msg.into()));
+        }
+    }
+    Ok(())
 }
 
 fn u32_at(b: &[u8], at: usize) -> u32 {
@@ -113,8 +173,13 @@ fn byte_err(path: &Path, kind: ErrorKind, at: usize, field: &str, msg: String) -
 }
 
 /// Checks a GLB's 12-byte header and its chunk headers against the file's `bytes`; returns
-/// the length the header states (the bytes after it are ignored, as the specification says).
-pub(crate) fn check_glb(path: &Path, bytes: &[u8]) -> Result<usize, InputError> {
+/// the byte ranges of the JSON chunk's and (when there is one) the BIN chunk's data. Bytes
+/// past the length the header states, and chunks after the BIN chunk, are ignored (as the
+/// specification says of unknown chunks).
+pub(crate) fn check_glb(
+    path: &Path,
+    bytes: &[u8],
+) -> Result<(Range<usize>, Option<Range<usize>>), InputError> {
     let len = bytes.len();
     if len < 12 {
         let msg = format!("{len} bytes, shorter than the 12-byte GLB header");
@@ -142,6 +207,7 @@ pub(crate) fn check_glb(path: &Path, bytes: &[u8]) -> Result<usize, InputError> 
     }
     let mut at = 12;
     let mut chunk = 0;
+    let mut ranges = Vec::with_capacity(2);
     while at < total {
         let field = if chunk == 0 {
             "JSON chunk"
@@ -170,14 +236,15 @@ pub(crate) fn check_glb(path: &Path, bytes: &[u8]) -> Result<usize, InputError> 
             );
             return Err(byte_err(path, ErrorKind::Truncated, at, field, msg));
         }
+        ranges.push(at + 8..at + 8 + length);
         at += 8 + length;
         chunk += 1;
         if chunk == 2 {
-            // Chunks after the BIN chunk are not read (the `gltf` crate ignores them too).
             break;
         }
     }
-    Ok(total)
+    let mut ranges = ranges.into_iter();
+    Ok((ranges.next().unwrap_or(20..20), ranges.next()))
 }
 
 /// The bytes of a `data:` URI (`data:[<media type>];base64,<data>`), `None` for any other URI.

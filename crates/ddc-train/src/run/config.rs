@@ -268,65 +268,127 @@ impl TrainConfig {
         toml::to_string(self).map_err(|e| TrainError::Config(e.to_string()))
     }
 
-    /// Rejects unusable values: zero iterations, batch or cameras, non-positive or
-    /// non-finite learning rates and weights, `checkpoints.every` or `keep` zero.
+    /// Reads a config file (at most [`ddc_core::input::MAX_TEXT_BYTES`], a regular file) with
+    /// [`Self::from_toml_str`]; every error names the file.
+    pub fn read_file(path: &std::path::Path) -> Result<TrainConfig> {
+        let text = ddc_core::input::read_text_bounded(path, ddc_core::input::MAX_TEXT_BYTES)
+            .map_err(|e| {
+                TrainError::Config(format!(
+                    "{}: {}: {}",
+                    path.display(),
+                    e.kind.as_str(),
+                    e.message
+                ))
+            })?;
+        TrainConfig::from_toml_str(&text).map_err(|e| match e {
+            TrainError::Config(m) => TrainError::Config(format!("{}: {m}", path.display())),
+            other => other,
+        })
+    }
+
+    /// Rejects every value outside its range, naming the key and the range (see
+    /// [`LIMITS`]): iterations, batch sizes, cameras per step, resolution, checkpoint
+    /// interval and count; learning rates in (0, [`MAX_LR`]]; loss weights finite in
+    /// [0, [`MAX_WEIGHT`]]. A value that would make a run hang or allocate without bound is
+    /// refused here, before anything runs.
     pub fn validate(&self) -> Result<()> {
-        let bad = |m: String| Err(TrainError::Config(m));
-        if self.data.resolution == 0 || self.data.cameras_per_step == 0 {
-            return bad("data.resolution and data.cameras_per_step must be positive".into());
-        }
-        if self.checkpoints.every == 0 || self.checkpoints.keep == 0 {
-            return bad("checkpoints.every and checkpoints.keep must be positive".into());
-        }
-        let w = |v: &[f64]| v.iter().all(|x| x.is_finite() && *x >= 0.0);
-        let stages: [(&str, u64, usize, f64, bool); 4] = [
-            (
-                "egnet",
-                self.egnet.iterations,
-                self.egnet.batch_size,
-                self.egnet.lr,
-                w(&[self.egnet.weights.silhouette, self.egnet.weights.arap]),
-            ),
-            (
-                "lighting",
-                self.lighting.iterations,
-                self.lighting.batch_size,
-                self.lighting.lr,
-                w(&[self.lighting.weights.rgb]),
-            ),
-            (
-                "deltanet",
-                self.deltanet.iterations,
-                self.deltanet.batch_size,
-                self.deltanet.lr,
-                {
-                    let d = &self.deltanet.weights;
-                    w(&[d.chroma, d.silhouette, d.laplacian, d.displacement])
-                },
-            ),
-            (
-                "texnet",
-                self.texnet.iterations,
-                self.texnet.batch_size,
-                self.texnet.lr,
-                w(&[self.texnet.weights.photometric]),
-            ),
+        let ints: [(&str, u64); 12] = [
+            ("data.resolution", u64::from(self.data.resolution)),
+            ("data.cameras_per_step", self.data.cameras_per_step as u64),
+            ("checkpoints.every", self.checkpoints.every),
+            ("checkpoints.keep", self.checkpoints.keep as u64),
+            ("egnet.iterations", self.egnet.iterations),
+            ("egnet.batch_size", self.egnet.batch_size as u64),
+            ("lighting.iterations", self.lighting.iterations),
+            ("lighting.batch_size", self.lighting.batch_size as u64),
+            ("deltanet.iterations", self.deltanet.iterations),
+            ("deltanet.batch_size", self.deltanet.batch_size as u64),
+            ("texnet.iterations", self.texnet.iterations),
+            ("texnet.batch_size", self.texnet.batch_size as u64),
         ];
-        for (name, it, batch, lr, weights_ok) in stages {
-            if it == 0 || batch == 0 {
-                return bad(format!(
-                    "{name}: iterations and batch_size must be positive"
+        for (key, v) in ints {
+            let (lo, hi) = limit(key);
+            if !(lo..=hi).contains(&v) {
+                return Err(out_of_range(key, &v.to_string(), &format!("{lo}–{hi}")));
+            }
+        }
+        let lrs = [
+            ("egnet.lr", self.egnet.lr),
+            ("lighting.lr", self.lighting.lr),
+            ("deltanet.lr", self.deltanet.lr),
+            ("texnet.lr", self.texnet.lr),
+        ];
+        for (key, v) in lrs {
+            if !(v.is_finite() && v > 0.0 && v <= MAX_LR) {
+                return Err(out_of_range(key, &v.to_string(), &format!("(0, {MAX_LR}]")));
+            }
+        }
+        let (e, l, d, t) = (
+            &self.egnet.weights,
+            &self.lighting.weights,
+            &self.deltanet.weights,
+            &self.texnet.weights,
+        );
+        let weights = [
+            ("egnet.weights.silhouette", e.silhouette),
+            ("egnet.weights.arap", e.arap),
+            ("lighting.weights.rgb", l.rgb),
+            ("deltanet.weights.chroma", d.chroma),
+            ("deltanet.weights.silhouette", d.silhouette),
+            ("deltanet.weights.laplacian", d.laplacian),
+            ("deltanet.weights.displacement", d.displacement),
+            ("texnet.weights.photometric", t.photometric),
+        ];
+        for (key, v) in weights {
+            if !(v.is_finite() && (0.0..=MAX_WEIGHT).contains(&v)) {
+                return Err(out_of_range(
+                    key,
+                    &v.to_string(),
+                    &format!("0–{MAX_WEIGHT:e}"),
                 ));
-            }
-            if !(lr.is_finite() && lr > 0.0) {
-                return bad(format!("{name}: lr must be positive and finite"));
-            }
-            if !weights_ok {
-                return bad(format!("{name}: weights must be finite and non-negative"));
             }
         }
         Ok(())
     }
+}
+
+/// Allowed ranges `(key, lowest, highest)` of the integer settings, inclusive.
+pub const LIMITS: [(&str, u64, u64); 6] = [
+    // 8 pixels is the smallest silhouette worth a distance transform; 4096 is 8× the
+    // paper's 512 (a 4096² float image per camera is 64 MiB).
+    ("data.resolution", 8, 4096),
+    // The paper samples 40 of up to ~120 cameras.
+    ("data.cameras_per_step", 1, 1024),
+    ("checkpoints.every", 1, MAX_ITERATIONS),
+    ("checkpoints.keep", 1, 1000),
+    ("iterations", 1, MAX_ITERATIONS),
+    // The paper's largest batch is 40 frames.
+    ("batch_size", 1, 1024),
+];
+
+/// Most optimiser steps of one stage (the paper's longest, TexNet, is 720k).
+pub const MAX_ITERATIONS: u64 = 1_000_000_000;
+
+/// Largest learning rate accepted (Adam at 1 diverges at once; the paper uses 1e-4).
+pub const MAX_LR: f64 = 1.0;
+
+/// Largest loss weight accepted (the paper's largest is the Laplacian's 1e5).
+pub const MAX_WEIGHT: f64 = 1e12;
+
+/// The `(lowest, highest)` of `key` in [`LIMITS`] (a stage's `iterations` / `batch_size`
+/// by its last component).
+fn limit(key: &str) -> (u64, u64) {
+    let last = key.rsplit('.').next().unwrap_or(key);
+    LIMITS
+        .iter()
+        .find(|(k, _, _)| *k == key || (*k == last && matches!(last, "iterations" | "batch_size")))
+        .map_or((0, u64::MAX), |&(_, lo, hi)| (lo, hi))
+}
+
+fn out_of_range(key: &str, value: &str, range: &str) -> TrainError {
+    TrainError::Config(format!(
+        "`{key}` = {value} is outside the allowed range {range}"
+    ))
 }
 
 /// Lays `over` onto `base`, recursing into tables (so `[egnet.weights] arap = 1` keeps the
