@@ -23,6 +23,11 @@ pub const MAX_BINARY_BYTES: u64 = 1 << 32;
 /// exist; [`ErrorKind::Io`] when it cannot be opened or read, or is not a regular file;
 /// [`ErrorKind::TooLarge`] when it holds more than `limit` bytes.
 pub fn read_bounded(path: &Path, limit: u64) -> Result<Vec<u8>, InputError> {
+    // Checked before opening too: opening a FIFO for reading blocks until a writer comes.
+    let meta = std::fs::metadata(path).map_err(|e| InputError::io(path, &e))?;
+    if !meta.is_file() {
+        return Err(not_regular(path, &meta));
+    }
     let file = std::fs::File::open(path).map_err(|e| InputError::io(path, &e))?;
     let meta = file.metadata().map_err(|e| InputError::io(path, &e))?;
     if !meta.is_file() {

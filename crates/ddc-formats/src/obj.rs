@@ -112,9 +112,16 @@ pub fn read_obj_scaled(path: &Path, unit_scale: f32) -> Result<Mesh> {
             "mtllib" => {
                 let name = l.text.trim_start()["mtllib".len()..].trim();
                 let mtl = path.parent().unwrap_or(Path::new("")).join(name);
-                if !mtl.is_file() {
-                    let msg = format!("material file {} does not exist", mtl.display());
-                    return Err(l.error(ErrorKind::MissingFile, "mtllib", msg));
+                match std::fs::metadata(&mtl) {
+                    Ok(m) if m.is_file() => {}
+                    Ok(_) => {
+                        let msg = format!("material file {} is not a regular file", mtl.display());
+                        return Err(l.error(ErrorKind::Io, "mtllib", msg));
+                    }
+                    Err(_) => {
+                        let msg = format!("material file {} does not exist", mtl.display());
+                        return Err(l.error(ErrorKind::MissingFile, "mtllib", msg));
+                    }
                 }
                 if mesh.texture_path.is_none() {
                     mesh.texture_path = read_mtl_texture(&mtl)?;

@@ -11,9 +11,10 @@ use gltf::Accessor;
 use std::path::Path;
 
 /// Most accessor values decoded from one file, over all accessors and every time one is
-/// read (2²⁵ values, 256 MiB as `f64`): a document may name one accessor from thousands of
+/// read (2²⁴ values, 128 MiB as `f64`; a 100k-vertex skinned mesh is about 2 M, a 65-node
+/// clip of 10k keys about 8 M): a document may name one accessor from thousands of
 /// primitives or channels, and each is decoded anew.
-pub const MAX_DECODED_VALUES: usize = 1 << 25;
+pub const MAX_DECODED_VALUES: usize = 1 << 24;
 
 /// Decoded accessor: `count × comps` values, normalised integers mapped to [0,1] / [-1,1].
 pub(crate) struct Decoded {

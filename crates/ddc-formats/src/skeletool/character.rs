@@ -58,7 +58,8 @@ pub struct CharacterPaths {
 /// metres), skin (bones resolved to joints), optional rest pose, optional `segmentation.txt`.
 ///
 /// Errors: [`ErrorKind::BadHeader`]; [`ErrorKind::MissingFile`] at the line naming a file that
-/// does not exist (field: its keyword); [`ErrorKind::Truncated`] when `skeleton`, `mesh` or
+/// does not exist, [`ErrorKind::Io`] there for one that is not a regular file (a device, a
+/// folder) (field: its keyword); [`ErrorKind::Truncated`] when `skeleton`, `mesh` or
 /// `skin` is not named, or the pose file holds no frame; [`ErrorKind::InvalidValue`] for a
 /// keyword given twice;
 /// [`ErrorKind::UnknownName`] in the `.skin` for a bone no joint matches;
@@ -96,9 +97,16 @@ pub fn read_character(path: &Path) -> Result<CharacterFiles> {
                 format!("`{key}` given twice"),
             ));
         }
-        if !full.is_file() {
-            let msg = format!("{} does not exist", full.display());
-            return Err(p.error(ErrorKind::MissingFile, KEYS[slot], msg));
+        match std::fs::metadata(&full) {
+            Ok(m) if m.is_file() => {}
+            Ok(_) => {
+                let msg = format!("{} is not a regular file", full.display());
+                return Err(p.error(ErrorKind::Io, KEYS[slot], msg));
+            }
+            Err(_) => {
+                let msg = format!("{} does not exist", full.display());
+                return Err(p.error(ErrorKind::MissingFile, KEYS[slot], msg));
+            }
         }
         found[slot] = Some(full);
     }
@@ -113,7 +121,8 @@ pub fn read_character(path: &Path) -> Result<CharacterFiles> {
         mesh: need(mesh, "mesh")?,
         skin: need(skin, "skin")?,
         pose,
-        segmentation: Some(dir.join(SEGMENTATION_FILE)).filter(|p| p.is_file()),
+        // Present when anything of that name exists: a device or folder there is an error.
+        segmentation: Some(dir.join(SEGMENTATION_FILE)).filter(|p| p.exists()),
     };
 
     let skeleton = read_skeleton(&paths.skeleton)?;
