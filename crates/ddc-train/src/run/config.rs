@@ -268,17 +268,15 @@ impl TrainConfig {
         toml::to_string(self).map_err(|e| TrainError::Config(e.to_string()))
     }
 
-    /// Reads a config file (at most [`ddc_core::input::MAX_TEXT_BYTES`], a regular file) with
-    /// [`Self::from_toml_str`]; every error names the file.
+    /// Reads a config file (a regular file of at most [`ddc_core::input::MAX_TEXT_BYTES`])
+    /// with [`Self::from_toml_str`]; every error names the file: [`TrainError::Io`] when it
+    /// cannot be read (missing, a device, too large, not UTF-8), [`TrainError::Config`]
+    /// starting with its path otherwise.
     pub fn read_file(path: &std::path::Path) -> Result<TrainConfig> {
         let text = ddc_core::input::read_text_bounded(path, ddc_core::input::MAX_TEXT_BYTES)
-            .map_err(|e| {
-                TrainError::Config(format!(
-                    "{}: {}: {}",
-                    path.display(),
-                    e.kind.as_str(),
-                    e.message
-                ))
+            .map_err(|e| TrainError::Io {
+                path: path.to_path_buf(),
+                message: format!("{}: {}", e.kind.as_str(), e.message),
             })?;
         TrainConfig::from_toml_str(&text).map_err(|e| match e {
             TrainError::Config(m) => TrainError::Config(format!("{}: {m}", path.display())),
@@ -402,4 +400,147 @@ fn merge(base: &mut toml::Table, over: toml::Table) {
             }
         }
     }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The message of the config error `text` gives; panics when it parses.
+    #[track_caller]
+    fn error_of(text: &str) -> String {
+        match TrainConfig::from_toml_str(text) {
+            Err(TrainError::Config(m)) => m,
+            other => panic!("{text:?} gave {other:?}"),
+        }
+    }
+
+    #[track_caller]
+    fn names(text: &str, key: &str, range: &str) {
+        let m = error_of(text);
+        println!("{text:?}: {m}");
+        assert!(m.contains(&format!("`{key}`")), "{text:?}: {m}");
+        assert!(m.contains(range), "{text:?}: {m}");
+    }
+
+    #[test]
+    fn integer_settings_outside_their_ranges_name_key_and_range() {
+        let cases = [
+            ("[data]\nresolution = 0", "data.resolution", "8–4096"),
+            ("[data]\nresolution = 100000", "data.resolution", "8–4096"),
+            (
+                "[data]\ncameras_per_step = 0",
+                "data.cameras_per_step",
+                "1–1024",
+            ),
+            (
+                "[data]\ncameras_per_step = 1000000000",
+                "data.cameras_per_step",
+                "1–1024",
+            ),
+            (
+                "[checkpoints]\nevery = 0",
+                "checkpoints.every",
+                "1–1000000000",
+            ),
+            ("[checkpoints]\nkeep = 0", "checkpoints.keep", "1–1000"),
+            (
+                "[egnet]\niterations = 0",
+                "egnet.iterations",
+                "1–1000000000",
+            ),
+            (
+                "[lighting]\niterations = 9000000000000",
+                "lighting.iterations",
+                "1–1000000000",
+            ),
+            (
+                "[deltanet]\nbatch_size = 0",
+                "deltanet.batch_size",
+                "1–1024",
+            ),
+            (
+                "[texnet]\nbatch_size = 1000000",
+                "texnet.batch_size",
+                "1–1024",
+            ),
+        ];
+        for (text, key, range) in cases {
+            names(text, key, range);
+        }
+    }
+
+    #[test]
+    fn learning_rates_and_weights_outside_their_ranges() {
+        for v in ["0.0", "-1e-4", "nan", "inf", "10.0"] {
+            names(&format!("[egnet]\nlr = {v}"), "egnet.lr", "(0, 1]");
+        }
+        for v in ["-1.0", "inf", "nan", "1e13"] {
+            names(
+                &format!("[deltanet.weights]\nlaplacian = {v}"),
+                "deltanet.weights.laplacian",
+                "0–1e12",
+            );
+        }
+    }
+
+    #[test]
+    fn wrong_types_and_unknown_keys_name_the_key() {
+        for (text, key) in [
+            ("[data]\nresolution = -1", "resolution"),
+            ("[data]\nresolution = \"big\"", "resolution"),
+            ("[egnet]\nitrations = 3", "itrations"),
+            ("seed = -4", "seed"),
+        ] {
+            let m = error_of(text);
+            println!("{text:?}: {m}");
+            assert!(m.contains(key), "{text:?}: {m}");
+        }
+    }
+
+    #[test]
+    fn every_preset_is_inside_every_range() {
+        for p in [Preset::Tiny, Preset::Demo, Preset::Paper] {
+            TrainConfig::preset(p).validate().unwrap();
+        }
+    }
+
+    #[test]
+    fn read_file_names_the_file() {
+        let dir = std::env::temp_dir().join(format!("ddc-config-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("config.toml");
+        std::fs::write(&p, "preset = \"tiny\"\n[egnet]\nbatch_size = 0\n").unwrap();
+        let name = p.display().to_string();
+        match TrainConfig::read_file(&p) {
+            Err(TrainError::Config(m)) => assert!(m.starts_with(&name), "{m}"),
+            other => panic!("{other:?}"),
+        }
+        for path in [dir.join("none.toml"), PathBuf::from("/dev/zero")] {
+            let t = std::time::Instant::now();
+            match TrainConfig::read_file(&path) {
+                Err(e @ TrainError::Io { .. }) => {
+                    println!("{e}");
+                    assert!(
+                        e.to_string().starts_with(&path.display().to_string()),
+                        "{e}"
+                    );
+                }
+                other => panic!("{other:?}"),
+            }
+            assert!(t.elapsed().as_secs_f64() < 1.0);
+        }
+        std::fs::write(&p, "preset = \"tiny\"\nseed = [\n").unwrap();
+        let m = format!("{:?}", TrainConfig::read_file(&p));
+        assert!(m.contains(&name) && m.contains("line 2"), "{m}");
+        std::fs::write(&p, "preset = \"tiny\"\n").unwrap();
+        assert_eq!(
+            TrainConfig::read_file(&p).unwrap(),
+            TrainConfig::preset(Preset::Tiny)
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    use std::path::PathBuf;
 }

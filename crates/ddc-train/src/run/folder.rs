@@ -68,8 +68,7 @@ impl RunDir {
     /// Opens an existing run folder (reads its `config.toml`).
     pub fn open(root: &Path) -> Result<RunDir> {
         let path = root.join(CONFIG_FILE);
-        let text = std::fs::read_to_string(&path).map_err(|e| TrainError::io(&path, e))?;
-        let config = TrainConfig::from_toml_str(&text)?;
+        let config = TrainConfig::read_file(&path)?;
         Ok(RunDir {
             root: root.to_path_buf(),
             config,
