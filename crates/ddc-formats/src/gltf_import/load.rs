@@ -99,7 +99,7 @@ pub(crate) fn load(path: &Path) -> Result<Loaded, InputError> {
             let msg = format!("byteLength {want}, but its data has {} bytes", data.len());
             return Err(file_err(ErrorKind::Truncated, path, &field, msg));
         }
-        while data.len() % 4 != 0 {
+        while !data.len().is_multiple_of(4) {
             data.push(0);
         }
         buffers.push(gltf::buffer::Data(data));
@@ -412,7 +412,7 @@ pub(crate) fn texture(
     let by_name = file
         .as_ref()
         .and_then(|f| f.extension())
-        .and_then(|e| image::ImageFormat::from_extension(e));
+        .and_then(image::ImageFormat::from_extension);
     let format = match mime {
         Some("image/png") => Some(image::ImageFormat::Png),
         Some("image/jpeg") => Some(image::ImageFormat::Jpeg),

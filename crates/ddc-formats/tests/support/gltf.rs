@@ -23,7 +23,7 @@ pub struct Bin {
 impl Bin {
     /// Appends a buffer view over `bytes`; returns its index.
     pub fn view(&mut self, bytes: &[u8]) -> usize {
-        while self.bytes.len() % 4 != 0 {
+        while !self.bytes.len().is_multiple_of(4) {
             self.bytes.push(0);
         }
         let off = self.bytes.len();
@@ -159,11 +159,11 @@ pub fn tiny_gltf_json(image_uri: &str) -> String {
 /// A GLB container around `json` and `bin` (each chunk padded to four bytes).
 pub fn glb(json: &[u8], bin: &[u8]) -> Vec<u8> {
     let mut j = json.to_vec();
-    while j.len() % 4 != 0 {
+    while !j.len().is_multiple_of(4) {
         j.push(b' ');
     }
     let mut b = bin.to_vec();
-    while b.len() % 4 != 0 {
+    while !b.len().is_multiple_of(4) {
         b.push(0);
     }
     let total = 12 + 8 + j.len() + 8 + b.len();
