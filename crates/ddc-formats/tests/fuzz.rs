@@ -3,8 +3,9 @@
 //! `segmentation.txt` and `.character` (with each file it names), OBJ (with its `.mtl`),
 //! PLY (ASCII and binary), BVH, glTF/GLB, and `capture.toml`.
 //!
-//! Each test runs a short pass (what CI runs, about a second per reader on an idle core);
-//! the long figures come from one reader at a time on one thread:
+//! Each test runs a short pass of 20 000 executions (what CI runs: 1–10 s per reader, about
+//! 30 s of CPU for all of them); the long figures come from one reader at a time on one
+//! thread:
 //!
 //! ```text
 //! DDC_FUZZ_EXECS=1000000 cargo test --release -p ddc-formats --test fuzz -- \
@@ -27,7 +28,7 @@ use std::path::{Path, PathBuf};
 use support::fuzz;
 
 /// Executions per reader of the short pass.
-const SHORT: usize = 5_000;
+const SHORT: usize = 20_000;
 
 fn data(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))

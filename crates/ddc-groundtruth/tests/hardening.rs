@@ -235,7 +235,7 @@ fn fuzz_gtmesh() {
             Err(e) => Err(format!("unexpected error: {e}")),
         }
     };
-    fuzz::check("gtmesh", &corpus, false, 5_000, &t);
+    fuzz::check("gtmesh", &corpus, false, 20_000, &t);
 }
 
 #[test]
@@ -255,5 +255,5 @@ fn fuzz_ground_truth_manifest() {
                 Err(e) => Err(format!("unexpected error: {e}")),
             }
         };
-    fuzz::check("ground_truth_manifest", &corpus, true, 5_000, &t);
+    fuzz::check("ground_truth_manifest", &corpus, true, 20_000, &t);
 }
