@@ -182,7 +182,8 @@ pub fn lr_at(lr: f64, final_fraction: f64, step: u64, iterations: u64) -> f64 {
 pub struct EgnetWeights {
     /// Silhouette term (paper 100).
     pub silhouette: f64,
-    /// ARAP term (paper 1500, for millimetres at 350²; demo 2e4, see [`TrainConfig::preset`]).
+    /// ARAP term (paper 1500, for millimetres at 350²; see [`TrainConfig::preset`] for the
+    /// conversion).
     pub arap: f64,
 }
 
@@ -254,10 +255,10 @@ impl Preset {
 }
 
 impl TrainConfig {
-    /// The defaults of `preset`. Loss weights are the paper's in every preset but demo's
-    /// ARAP weight (converted to this code's units and demo's resolution, see below);
-    /// iterations and batch sizes shrink for tiny and demo, whose learning rate is raised
-    /// (1e-3) so the shortened schedules still move the weights.
+    /// The defaults of `preset`. Loss weights are the paper's in every preset (see below for
+    /// what the ARAP weight is in this code's units); iterations and batch sizes shrink for
+    /// tiny and demo, whose learning rate is raised (1e-3) so the shortened schedules still
+    /// move the weights.
     pub fn preset(preset: Preset) -> TrainConfig {
         // ARAP against silhouette, in this code's units. The paper's 1500 : 100 weighs an
         // L1 ARAP residual in millimetres against squared pixel distances at 350² with 40
@@ -265,18 +266,16 @@ impl TrainConfig {
         // silhouette sum per unit of 3D error scales with about the cube of the resolution
         // (squared distances × contour length) and with the cameras per step, so the same
         // balance is w_arap ≈ 1500 · 1000 · (r / 350)³ · (C / 40): tiny (64², 6 cameras)
-        // 1.4e3, demo (128², 8 cameras) 1.5e4. Measured on the demo capture, seed 1, stage eg:
-        // ARAP 2e4 against 1500 moved the test-motion gap ratio 0.856 → 0.835 (train cameras)
-        // and 0.841 → 0.814 (held-out), and the body's point-to-surface error from 0.61 to
-        // 0.22 mm above skinning's. On tiny, 2e4 (ten times its derived value) fell below
-        // skinning, so tiny keeps 1500. `paper` keeps the paper's literal values.
+        // 1.4e3, demo (128², 8 cameras) 1.5e4. Measured on the demo capture, seed 1, stage eg
+        // alone: ARAP 2e4 against 1500 moved the test-motion gap ratio 0.856 → 0.835 (train
+        // cameras) and 0.841 → 0.814 (held-out), and the body's point-to-surface error from
+        // 0.61 to 0.22 mm above skinning's; the presets keep 1500 until a whole demo (light,
+        // delta, the acceptance figures) has been measured with it (`[egnet.weights] arap`
+        // sets it). On tiny, 2e4 (ten times its derived value) fell below skinning.
+        // `paper` keeps the paper's literal values.
         let eg = EgnetWeights {
             silhouette: 100.0,
             arap: 1500.0,
-        };
-        let eg_demo = EgnetWeights {
-            arap: 20_000.0,
-            ..eg.clone()
         };
         let li = LightingWeights { rgb: 1.0 };
         let de = DeltanetWeights {
@@ -314,7 +313,7 @@ impl TrainConfig {
             // 1681 against 1700 for a silhouette-only DeltaNet; without the penalty and at
             // lr 1e-3 DeltaNet moved vertices by 5–8 cm and lost 0.5 points).
             Preset::Demo => (
-                stage(2400, 2, 3e-4, eg_demo),
+                stage(2400, 2, 3e-4, eg),
                 stage(200, 4, lr, li),
                 stage(600, 2, 1e-4, cpu_delta(de.clone())),
                 stage(1000, 4, lr, tx),
@@ -399,75 +398,135 @@ impl TrainConfig {
         toml::to_string(self).map_err(|e| TrainError::Config(e.to_string()))
     }
 
-    /// Rejects unusable values: zero iterations, batch or cameras, non-positive or
-    /// non-finite learning rates and weights, `checkpoints.every` or `keep` zero.
+    /// Reads a config file (a regular file of at most [`ddc_core::input::MAX_TEXT_BYTES`])
+    /// with [`Self::from_toml_str`]; every error names the file: [`TrainError::Io`] when it
+    /// cannot be read (missing, a device, too large, not UTF-8), [`TrainError::Config`]
+    /// starting with its path otherwise.
+    pub fn read_file(path: &std::path::Path) -> Result<TrainConfig> {
+        let text = ddc_core::input::read_text_bounded(path, ddc_core::input::MAX_TEXT_BYTES)
+            .map_err(|e| TrainError::Io {
+                path: path.to_path_buf(),
+                message: format!("{}: {}", e.kind.as_str(), e.message),
+            })?;
+        TrainConfig::from_toml_str(&text).map_err(|e| match e {
+            TrainError::Config(m) => TrainError::Config(format!("{}: {m}", path.display())),
+            other => other,
+        })
+    }
+
+    /// Rejects every value outside its range, naming the key and the range (see
+    /// [`LIMITS`]): iterations, batch sizes, cameras per step, resolution, checkpoint
+    /// interval and count; learning rates in (0, [`MAX_LR`]]; loss weights finite in
+    /// [0, [`MAX_WEIGHT`]]. A value that would make a run hang or allocate without bound is
+    /// refused here, before anything runs.
     pub fn validate(&self) -> Result<()> {
-        let bad = |m: String| Err(TrainError::Config(m));
-        if self.data.resolution == 0 || self.data.cameras_per_step == 0 {
-            return bad("data.resolution and data.cameras_per_step must be positive".into());
-        }
-        if self.checkpoints.every == 0 || self.checkpoints.keep == 0 {
-            return bad("checkpoints.every and checkpoints.keep must be positive".into());
-        }
-        let w = |v: &[f64]| v.iter().all(|x| x.is_finite() && *x >= 0.0);
-        let stages: [(&str, u64, usize, f64, bool); 4] = [
-            (
-                "egnet",
-                self.egnet.iterations,
-                self.egnet.batch_size,
-                self.egnet.lr,
-                w(&[self.egnet.weights.silhouette, self.egnet.weights.arap]),
-            ),
-            (
-                "lighting",
-                self.lighting.iterations,
-                self.lighting.batch_size,
-                self.lighting.lr,
-                w(&[self.lighting.weights.rgb]),
-            ),
-            (
-                "deltanet",
-                self.deltanet.iterations,
-                self.deltanet.batch_size,
-                self.deltanet.lr,
-                {
-                    let d = &self.deltanet.weights;
-                    w(&[d.chroma, d.silhouette, d.laplacian, d.displacement])
-                },
-            ),
-            (
-                "texnet",
-                self.texnet.iterations,
-                self.texnet.batch_size,
-                self.texnet.lr,
-                w(&[self.texnet.weights.photometric]),
-            ),
+        let ints: [(&str, u64); 12] = [
+            ("data.resolution", u64::from(self.data.resolution)),
+            ("data.cameras_per_step", self.data.cameras_per_step as u64),
+            ("checkpoints.every", self.checkpoints.every),
+            ("checkpoints.keep", self.checkpoints.keep as u64),
+            ("egnet.iterations", self.egnet.iterations),
+            ("egnet.batch_size", self.egnet.batch_size as u64),
+            ("lighting.iterations", self.lighting.iterations),
+            ("lighting.batch_size", self.lighting.batch_size as u64),
+            ("deltanet.iterations", self.deltanet.iterations),
+            ("deltanet.batch_size", self.deltanet.batch_size as u64),
+            ("texnet.iterations", self.texnet.iterations),
+            ("texnet.batch_size", self.texnet.batch_size as u64),
         ];
-        for (name, f) in [
-            ("egnet", self.egnet.lr_final_fraction),
-            ("lighting", self.lighting.lr_final_fraction),
-            ("deltanet", self.deltanet.lr_final_fraction),
-            ("texnet", self.texnet.lr_final_fraction),
+        for (key, v) in ints {
+            let (lo, hi) = limit(key);
+            if !(lo..=hi).contains(&v) {
+                return Err(out_of_range(key, &v.to_string(), &format!("{lo}–{hi}")));
+            }
+        }
+        for (key, f) in [
+            ("egnet.lr_final_fraction", self.egnet.lr_final_fraction),
+            ("lighting.lr_final_fraction", self.lighting.lr_final_fraction),
+            ("deltanet.lr_final_fraction", self.deltanet.lr_final_fraction),
+            ("texnet.lr_final_fraction", self.texnet.lr_final_fraction),
         ] {
             if !(f.is_finite() && f > 0.0 && f <= 1.0) {
-                return bad(format!("{name}.lr_final_fraction = {f}: must be in (0, 1]"));
+                return Err(out_of_range(key, &f.to_string(), "(0, 1]"));
             }
         }
-        for (name, it, batch, lr, weights_ok) in stages {
-            if it == 0 || batch == 0 {
-                return bad(format!(
-                    "{name}: iterations and batch_size must be positive"
+        let lrs = [
+            ("egnet.lr", self.egnet.lr),
+            ("lighting.lr", self.lighting.lr),
+            ("deltanet.lr", self.deltanet.lr),
+            ("texnet.lr", self.texnet.lr),
+        ];
+        for (key, v) in lrs {
+            if !(v.is_finite() && v > 0.0 && v <= MAX_LR) {
+                return Err(out_of_range(key, &v.to_string(), &format!("(0, {MAX_LR}]")));
+            }
+        }
+        let (e, l, d, t) = (
+            &self.egnet.weights,
+            &self.lighting.weights,
+            &self.deltanet.weights,
+            &self.texnet.weights,
+        );
+        let weights = [
+            ("egnet.weights.silhouette", e.silhouette),
+            ("egnet.weights.arap", e.arap),
+            ("lighting.weights.rgb", l.rgb),
+            ("deltanet.weights.chroma", d.chroma),
+            ("deltanet.weights.silhouette", d.silhouette),
+            ("deltanet.weights.laplacian", d.laplacian),
+            ("deltanet.weights.displacement", d.displacement),
+            ("texnet.weights.photometric", t.photometric),
+        ];
+        for (key, v) in weights {
+            if !(v.is_finite() && (0.0..=MAX_WEIGHT).contains(&v)) {
+                return Err(out_of_range(
+                    key,
+                    &v.to_string(),
+                    &format!("0–{MAX_WEIGHT:e}"),
                 ));
-            }
-            if !(lr.is_finite() && lr > 0.0) {
-                return bad(format!("{name}: lr must be positive and finite"));
-            }
-            if !weights_ok {
-                return bad(format!("{name}: weights must be finite and non-negative"));
             }
         }
         Ok(())
     }
+}
+
+/// Allowed ranges `(key, lowest, highest)` of the integer settings, inclusive.
+pub const LIMITS: [(&str, u64, u64); 6] = [
+    // 8 pixels is the smallest silhouette worth a distance transform; 4096 is 8× the
+    // paper's 512 (a 4096² float image per camera is 64 MiB).
+    ("data.resolution", 8, 4096),
+    // The paper samples 40 of up to ~120 cameras.
+    ("data.cameras_per_step", 1, 1024),
+    ("checkpoints.every", 1, MAX_ITERATIONS),
+    ("checkpoints.keep", 1, 1000),
+    ("iterations", 1, MAX_ITERATIONS),
+    // The paper's largest batch is 40 frames.
+    ("batch_size", 1, 1024),
+];
+
+/// Most optimiser steps of one stage (the paper's longest, TexNet, is 720k).
+pub const MAX_ITERATIONS: u64 = 1_000_000_000;
+
+/// Largest learning rate accepted (Adam at 1 diverges at once; the paper uses 1e-4).
+pub const MAX_LR: f64 = 1.0;
+
+/// Largest loss weight accepted (the paper's largest is the Laplacian's 1e5).
+pub const MAX_WEIGHT: f64 = 1e12;
+
+/// The `(lowest, highest)` of `key` in [`LIMITS`] (a stage's `iterations` / `batch_size`
+/// by its last component).
+fn limit(key: &str) -> (u64, u64) {
+    let last = key.rsplit('.').next().unwrap_or(key);
+    LIMITS
+        .iter()
+        .find(|(k, _, _)| *k == key || (*k == last && matches!(last, "iterations" | "batch_size")))
+        .map_or((0, u64::MAX), |&(_, lo, hi)| (lo, hi))
+}
+
+fn out_of_range(key: &str, value: &str, range: &str) -> TrainError {
+    TrainError::Config(format!(
+        "`{key}` = {value} is outside the allowed range {range}"
+    ))
 }
 
 /// Lays `over` onto `base`, recursing into tables (so `[egnet.weights] arap = 1` keeps the
@@ -481,4 +540,147 @@ fn merge(base: &mut toml::Table, over: toml::Table) {
             }
         }
     }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The message of the config error `text` gives; panics when it parses.
+    #[track_caller]
+    fn error_of(text: &str) -> String {
+        match TrainConfig::from_toml_str(text) {
+            Err(TrainError::Config(m)) => m,
+            other => panic!("{text:?} gave {other:?}"),
+        }
+    }
+
+    #[track_caller]
+    fn names(text: &str, key: &str, range: &str) {
+        let m = error_of(text);
+        println!("{text:?}: {m}");
+        assert!(m.contains(&format!("`{key}`")), "{text:?}: {m}");
+        assert!(m.contains(range), "{text:?}: {m}");
+    }
+
+    #[test]
+    fn integer_settings_outside_their_ranges_name_key_and_range() {
+        let cases = [
+            ("[data]\nresolution = 0", "data.resolution", "8–4096"),
+            ("[data]\nresolution = 100000", "data.resolution", "8–4096"),
+            (
+                "[data]\ncameras_per_step = 0",
+                "data.cameras_per_step",
+                "1–1024",
+            ),
+            (
+                "[data]\ncameras_per_step = 1000000000",
+                "data.cameras_per_step",
+                "1–1024",
+            ),
+            (
+                "[checkpoints]\nevery = 0",
+                "checkpoints.every",
+                "1–1000000000",
+            ),
+            ("[checkpoints]\nkeep = 0", "checkpoints.keep", "1–1000"),
+            (
+                "[egnet]\niterations = 0",
+                "egnet.iterations",
+                "1–1000000000",
+            ),
+            (
+                "[lighting]\niterations = 9000000000000",
+                "lighting.iterations",
+                "1–1000000000",
+            ),
+            (
+                "[deltanet]\nbatch_size = 0",
+                "deltanet.batch_size",
+                "1–1024",
+            ),
+            (
+                "[texnet]\nbatch_size = 1000000",
+                "texnet.batch_size",
+                "1–1024",
+            ),
+        ];
+        for (text, key, range) in cases {
+            names(text, key, range);
+        }
+    }
+
+    #[test]
+    fn learning_rates_and_weights_outside_their_ranges() {
+        for v in ["0.0", "-1e-4", "nan", "inf", "10.0"] {
+            names(&format!("[egnet]\nlr = {v}"), "egnet.lr", "(0, 1]");
+        }
+        for v in ["-1.0", "inf", "nan", "1e13"] {
+            names(
+                &format!("[deltanet.weights]\nlaplacian = {v}"),
+                "deltanet.weights.laplacian",
+                "0–1e12",
+            );
+        }
+    }
+
+    #[test]
+    fn wrong_types_and_unknown_keys_name_the_key() {
+        for (text, key) in [
+            ("[data]\nresolution = -1", "resolution"),
+            ("[data]\nresolution = \"big\"", "resolution"),
+            ("[egnet]\nitrations = 3", "itrations"),
+            ("seed = -4", "seed"),
+        ] {
+            let m = error_of(text);
+            println!("{text:?}: {m}");
+            assert!(m.contains(key), "{text:?}: {m}");
+        }
+    }
+
+    #[test]
+    fn every_preset_is_inside_every_range() {
+        for p in [Preset::Tiny, Preset::Demo, Preset::Paper] {
+            TrainConfig::preset(p).validate().unwrap();
+        }
+    }
+
+    #[test]
+    fn read_file_names_the_file() {
+        let dir = std::env::temp_dir().join(format!("ddc-config-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("config.toml");
+        std::fs::write(&p, "preset = \"tiny\"\n[egnet]\nbatch_size = 0\n").unwrap();
+        let name = p.display().to_string();
+        match TrainConfig::read_file(&p) {
+            Err(TrainError::Config(m)) => assert!(m.starts_with(&name), "{m}"),
+            other => panic!("{other:?}"),
+        }
+        for path in [dir.join("none.toml"), PathBuf::from("/dev/zero")] {
+            let t = std::time::Instant::now();
+            match TrainConfig::read_file(&path) {
+                Err(e @ TrainError::Io { .. }) => {
+                    println!("{e}");
+                    assert!(
+                        e.to_string().starts_with(&path.display().to_string()),
+                        "{e}"
+                    );
+                }
+                other => panic!("{other:?}"),
+            }
+            assert!(t.elapsed().as_secs_f64() < 1.0);
+        }
+        std::fs::write(&p, "preset = \"tiny\"\nseed = [\n").unwrap();
+        let m = format!("{:?}", TrainConfig::read_file(&p));
+        assert!(m.contains(&name) && m.contains("line 2"), "{m}");
+        std::fs::write(&p, "preset = \"tiny\"\n").unwrap();
+        assert_eq!(
+            TrainConfig::read_file(&p).unwrap(),
+            TrainConfig::preset(Preset::Tiny)
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    use std::path::PathBuf;
 }
