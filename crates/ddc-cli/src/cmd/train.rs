@@ -86,17 +86,17 @@ pub fn run(args: &Args) -> Result<()> {
     let stages = stages(&args.stage)?;
     // A later stage builds on the earlier ones of the same run folder.
     let resume = args.resume || (stages[0] != "eg" && args.out.join("config.toml").exists());
+    let config = || {
+        make_config(
+            &args.preset,
+            &args.schedule,
+            args.config.as_deref(),
+            &args.data,
+        )
+    };
     let run = if resume && args.config.is_some() {
         // The given config must be the run's (RunDir refuses a different one).
-        RunDir::create(
-            &args.out,
-            &make_config(
-                &args.preset,
-                &args.schedule,
-                args.config.as_deref(),
-                &args.data,
-            )?,
-        )?
+        RunDir::create(&args.out, &config()?)?
     } else if resume {
         RunDir::open(&args.out)?
     } else {
@@ -106,15 +106,7 @@ pub fn run(args: &Args) -> Result<()> {
                 args.out.display()
             );
         }
-        RunDir::create(
-            &args.out,
-            &make_config(
-                &args.preset,
-                &args.schedule,
-                args.config.as_deref(),
-                &args.data,
-            )?,
-        )?
+        RunDir::create(&args.out, &config()?)?
     };
     for stage in stages {
         train_stage(&args.data, &run, stage)?;
