@@ -1001,3 +1001,19 @@ fn regression_manifest_that_is_a_device() {
     }
     assert!(t.elapsed() < Duration::from_secs(1));
 }
+
+/// Discovery checked `capture.toml` with `is_file`: a device there was taken for "no
+/// manifest" and the folder silently discovered DynaCap-style instead.
+#[test]
+fn regression_capture_toml_that_is_a_device_is_not_skipped() {
+    let dir = tempfile::tempdir().unwrap();
+    symlink("/dev/zero", &dir.path().join("capture.toml"));
+    let guard = PathGuard::new(dir.path()).unwrap();
+    match ddc_formats::capture::Layout::discover(dir.path(), &guard) {
+        Err(CaptureLayoutError::Input(e)) => {
+            assert_eq!(e.kind, ErrorKind::Io, "{e}");
+            assert!(e.file.ends_with("capture.toml"), "{e}");
+        }
+        other => panic!("{other:?}"),
+    }
+}

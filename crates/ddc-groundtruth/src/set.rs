@@ -24,7 +24,8 @@ impl GroundTruth {
     /// manifest's is an error.
     pub fn load(root: &Path, motions: &[&str]) -> Result<Option<GroundTruth>> {
         let path = root.join(GROUND_TRUTH_DIR).join(MANIFEST_FILE);
-        if !path.is_file() {
+        // Anything of that name is the manifest (a device or folder there is an error).
+        if path.symlink_metadata().is_err() {
             return Ok(None);
         }
         let manifest = read_manifest(&path)?;

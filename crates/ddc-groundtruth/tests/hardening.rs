@@ -192,6 +192,20 @@ fn regression_ground_truth_files_that_are_devices() {
     assert!(t.elapsed().as_secs_f64() < 1.0, "took {:?}", t.elapsed());
 }
 
+/// `GroundTruth::load` checked the manifest with `is_file`: a device there was taken for "no
+/// ground truth" and the evaluation silently left the geometry errors out.
+#[test]
+fn regression_ground_truth_manifest_device_is_not_taken_for_absent() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir(dir.path().join("groundTruth")).unwrap();
+    let m = dir.path().join("groundTruth").join(MANIFEST_FILE);
+    std::os::unix::fs::symlink("/dev/zero", &m).unwrap();
+    assert!(matches!(
+        GroundTruth::load(dir.path(), &["walk"]),
+        Err(GroundTruthError::Io { path, .. }) if path == m
+    ));
+}
+
 /// Before the fix a failed write said the path twice (the writer's error text, path
 /// included, inside an error naming the path).
 #[test]

@@ -56,7 +56,9 @@ impl Layout {
     /// every other `.motion` file there a training motion; `groundTruth/` is never listed).
     pub fn discover(root: &Path, guard: &PathGuard) -> Result<Layout> {
         let mpath = root.join(MANIFEST_FILE);
-        if mpath.is_file() {
+        // Anything of that name is the manifest: a device or folder there is an error, not
+        // a silent fall back to discovery.
+        if mpath.symlink_metadata().is_ok() {
             let m = read_manifest(&mpath, guard)?;
             let at = |s: &str| root.join(s);
             let motions = m

@@ -41,6 +41,20 @@
 //! accepted on nodes without joints below them (`Unsupported` otherwise); a clip that scales a
 //! converted node by more than 0.1 % is skipped and reported in
 //! [`GltfCharacter::skipped_clips`]. Morph targets are ignored.
+//!
+//! # Limits
+//! Every length is bounded before anything of that size is allocated (`load`): the file is
+//! a regular file of at most 4 GiB; a GLB's header and chunk lengths must lie inside the
+//! file (else `Truncated` at the [`Location::Byte`] of the length); buffers come from the
+//! BIN chunk, base64 `data:` URIs, or regular files inside the asset's folder (no other URI
+//! scheme, no absolute path, no `..`, no symlink out of the folder, no device), each holding
+//! its `byteLength`, [`MAX_BUFFER_BYTES`] together; only the base-colour image the template
+//! uses is decoded, with the decoder limited to 16384 pixels a side and [`MAX_IMAGE_BYTES`];
+//! accessors decode at most [`MAX_DECODED_VALUES`] values in all; clips sample at most
+//! [`MAX_CLIP_FRAMES`] frames each and [`MAX_CLIP_SAMPLES`] node poses together. What the
+//! `gltf` crate's validation lets through but its document API would panic on (primitive
+//! attributes naming missing accessors, channel targets, images without `mimeType`/`uri`) is
+//! checked first. Each refusal is an [`InputError`] (`TooLarge` for the limits).
 
 mod access;
 mod anim;
