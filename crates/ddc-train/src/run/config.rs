@@ -442,8 +442,14 @@ impl TrainConfig {
         }
         for (key, f) in [
             ("egnet.lr_final_fraction", self.egnet.lr_final_fraction),
-            ("lighting.lr_final_fraction", self.lighting.lr_final_fraction),
-            ("deltanet.lr_final_fraction", self.deltanet.lr_final_fraction),
+            (
+                "lighting.lr_final_fraction",
+                self.lighting.lr_final_fraction,
+            ),
+            (
+                "deltanet.lr_final_fraction",
+                self.deltanet.lr_final_fraction,
+            ),
             ("texnet.lr_final_fraction", self.texnet.lr_final_fraction),
         ] {
             if !(f.is_finite() && f > 0.0 && f <= 1.0) {
