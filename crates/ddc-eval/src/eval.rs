@@ -1,4 +1,5 @@
-//! Evaluation of the geometry on the four splits (train/test motion × train/test camera),
+//! Evaluation of the geometry on the splits (train/test/unseen-kind motion × train/test
+//! camera; a capture without unseen-kind motions has four),
 //! every `stride`-th frame, all cameras of the split:
 //!
 //! - **AMVIoU** in percent: the mean over frames and cameras of the IoU of the rendered model
