@@ -1,8 +1,8 @@
 //! Evaluation of a trained run on a capture: per method (`truth`, `skinning`, `eg`,
 //! `eg+delta`, `static`) and split (train/test/unseen-kind motion × train/test camera) the
-//! AMVIoU and its gap ratio, the static-texture MSE / SSIM and, where the capture has ground truth, the
-//! vertex error, the symmetric point-to-surface distance and the acceleration error, each with
-//! a garment / body split ([`evaluate`], see [`eval`] for the definitions).
+//! AMVIoU and its gap ratio, the static-texture MSE / SSIM and, where the capture has ground
+//! truth, the vertex error, the symmetric point-to-surface distance and the acceleration
+//! error, each with a garment / body split ([`evaluate`], see [`eval`] for the definitions).
 //!
 //! | module | what |
 //! | --- | --- |
