@@ -4,7 +4,7 @@ use ddc_formats::capture::MotionSplit;
 use ddc_studio::cloth::ClothParams;
 use ddc_studio::dynamics::{mean_p95, simulate};
 use ddc_studio::motions::{generate, library, MotionKind, MotionSpec, Turning};
-use ddc_studio::performance::{simulate_take, take, PRE_ROLL_SECONDS};
+use ddc_studio::performance::{self, simulate_take, take, PRE_ROLL_SECONDS};
 use ddc_studio::rig::{build_rig, global_transforms, lbs};
 use ddc_studio::*;
 use ddc_testkit::{assert_mat4_close, assert_vec3s_close, Tol};
@@ -145,16 +145,26 @@ fn garment_deviation_grows_with_speed() {
     assert!(devs.windows(2).all(|w| w[1] > w[0]), "{devs:?}");
 }
 
+/// The studio's character of `preset` and `seed`, the library motions of `split` as the
+/// studio makes them, and their take.
+fn library_take(
+    preset: Preset,
+    seed: u64,
+    split: MotionSplit,
+) -> (Character, Vec<NamedMotion>, performance::Take) {
+    let ch = procedural_character(preset, seed);
+    let motions: Vec<NamedMotion> = library_motions(preset, &build_rig(), seed)
+        .into_iter()
+        .filter(|m| m.split == split)
+        .collect();
+    let t = take(&motions, &ch.skeleton, &ch.rest_dofs);
+    (ch, motions, t)
+}
+
 #[test]
 fn demo_test_motions_deviate_from_skinning() {
-    let ch = procedural_character(Preset::Demo, 1);
-    let rig = build_rig();
+    let (ch, _, t) = library_take(Preset::Demo, 1, MotionSplit::Test);
     let garment = ch.garment();
-    let tests: Vec<NamedMotion> = library_motions(Preset::Demo, &rig, 1)
-        .into_iter()
-        .filter(|m| m.split == MotionSplit::Test)
-        .collect();
-    let t = take(&tests, &ch.skeleton, &ch.rest_dofs);
     let mut all = Vec::new();
     for (m, gt) in t
         .motions
@@ -189,14 +199,8 @@ fn a_take_never_restarts_the_cloth() {
     // The tiny training take: every motion boundary is as smooth for the garment as the
     // frames inside the motions (no reset to rest, no jump), and the first filmed frame
     // already moves (the pre-roll ran from rest before it).
-    let ch = procedural_character(Preset::Tiny, 3);
-    let rig = build_rig();
+    let (ch, train, t) = library_take(Preset::Tiny, 3, MotionSplit::Train);
     let garment = ch.garment();
-    let train: Vec<NamedMotion> = library_motions(Preset::Tiny, &rig, 3)
-        .into_iter()
-        .filter(|m| m.split == MotionSplit::Train)
-        .collect();
-    let t = take(&train, &ch.skeleton, &ch.rest_dofs);
     assert_eq!(t.pre_roll.len(), (PRE_ROLL_SECONDS * 25.0) as usize);
     // The pre-roll is the first motion's curve from the template pose (only the root stands
     // elsewhere), where the cloth starts at rest.
