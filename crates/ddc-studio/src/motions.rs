@@ -239,7 +239,8 @@ impl Pose<'_> {
     }
 }
 
-fn smooth(x: f32) -> f32 {
+/// Smoothstep of `x` clamped to [0, 1]: the ramps of the curves and the blends of a take.
+pub(crate) fn smooth(x: f32) -> f32 {
     let x = x.clamp(0.0, 1.0);
     x * x * (3.0 - 2.0 * x)
 }

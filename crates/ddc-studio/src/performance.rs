@@ -11,7 +11,7 @@ use crate::character::Character;
 use crate::cloth::ClothParams;
 use crate::dataset::NamedMotion;
 use crate::dynamics::{simulate, GroundTruth};
-use crate::motions::FPS;
+use crate::motions::{smooth, FPS};
 use ddc_core::{JointKind, Motion, Skeleton};
 use std::f32::consts::TAU;
 
@@ -65,11 +65,6 @@ pub fn angle_dofs(skeleton: &Skeleton) -> Vec<bool> {
                 })
         })
         .collect()
-}
-
-fn smooth(x: f32) -> f32 {
-    let x = x.clamp(0.0, 1.0);
-    x * x * (3.0 - 2.0 * x)
 }
 
 fn lerp(a: &[f32], b: &[f32], w: f32) -> Vec<f32> {
