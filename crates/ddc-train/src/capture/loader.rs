@@ -294,11 +294,7 @@ impl Capture {
         let mut frames = [frame; 3];
         for k in (0..2).rev() {
             let next = frames[k + 1];
-            if self.continues(next) {
-                frames[k] = next - 1;
-            } else {
-                frames[k] = next;
-            }
+            frames[k] = if self.continues(next) { next - 1 } else { next };
         }
         let dofs = frames.map(|i| {
             let r = self.frames[i];
