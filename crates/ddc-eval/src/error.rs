@@ -28,6 +28,20 @@ pub enum EvalError {
     /// The runtime rejected the trained networks or a frame.
     #[error(transparent)]
     Runtime(#[from] ddc_runtime::RuntimeError),
+    /// A network of the window oracle rejected its configuration or input.
+    #[error(transparent)]
+    Net(#[from] ddc_learn::nets::NetError),
+    /// The tensor character of the window oracle rejected its input.
+    #[error(transparent)]
+    Model(#[from] ddc_learn::model::ModelError),
+    /// A file of the evaluation could not be written.
+    #[error("{path}: {message}")]
+    Io {
+        /// The file or folder.
+        path: String,
+        /// What went wrong.
+        message: String,
+    },
     /// The capture is not what the evaluation can work with.
     #[error("{0}")]
     Invalid(String),

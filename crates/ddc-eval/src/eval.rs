@@ -29,6 +29,7 @@
 use crate::accel::{accel_frames, AccelErrors};
 use crate::error::EvalError;
 use crate::geometry_error::{GarmentMask, GeometryError};
+use crate::oracle::{Oracle, OracleRuns};
 use crate::p2s::{P2sErrors, SampledSurface, P2S_SAMPLES};
 use crate::rows::{fill_gap_ratios, EvalRow, EvalSplit, Lighting, Method};
 use crate::texture::{float_texture, split_lighting, texture_error};
@@ -114,6 +115,17 @@ struct Trained {
 
 /// Evaluates every method the run has checkpoints for on every split the capture has.
 pub fn evaluate(data: &Path, run: &RunDir, stride: usize) -> Result<Vec<EvalRow>, EvalError> {
+    evaluate_with(data, run, stride, None)
+}
+
+/// [`evaluate`], with the rows `graph-fit` and `window-oracle` of `oracle` where given
+/// ([`crate::oracle`]).
+pub fn evaluate_with(
+    data: &Path,
+    run: &RunDir,
+    stride: usize,
+    oracle: Option<&Oracle>,
+) -> Result<Vec<EvalRow>, EvalError> {
     let stride = stride.max(1);
     let train = open_training_capture(data, run)?;
     let lighting = latest_lighting(run)?;
@@ -149,6 +161,7 @@ pub fn evaluate(data: &Path, run: &RunDir, stride: usize) -> Result<Vec<EvalRow>
         has_delta: deltanet.is_some(),
         lighting,
     };
+    let oracle = oracle.map(|o| OracleRuns::new(o, &character)).transpose()?;
     let character = &character;
     let garment = GarmentMask::of_character(character)?;
     let texture = character.texture.as_ref().map(float_texture);
@@ -188,6 +201,7 @@ pub fn evaluate(data: &Path, run: &RunDir, stride: usize) -> Result<Vec<EvalRow>
             ground_truth: ground_truth[m].as_ref().and_then(Option::as_ref),
             garment: garment.as_ref(),
             measure_geometry: geometry[m].is_none(),
+            oracle: oracle.as_ref(),
         };
         // Frames in parallel, a block at a time, merged in frame order.
         let frames: Vec<usize> = (0..capture.frames().len()).step_by(stride).collect();
@@ -232,7 +246,7 @@ pub fn evaluate(data: &Path, run: &RunDir, stride: usize) -> Result<Vec<EvalRow>
 }
 
 /// The posed geometry `[N]` of each method that has its own, in a fixed method order.
-type Geometries = Vec<(Method, Vec<Vec3>)>;
+pub(crate) type Geometries = Vec<(Method, Vec<Vec3>)>;
 
 /// What evaluating the frames of one split needs.
 struct SplitContext<'a> {
@@ -246,12 +260,15 @@ struct SplitContext<'a> {
     /// Whether this split measures the geometry errors (the first camera split of a motion
     /// split).
     measure_geometry: bool,
+    /// The `graph-fit` and `window-oracle` methods, where asked for.
+    oracle: Option<&'a OracleRuns<'a>>,
 }
 
 impl SplitContext<'_> {
-    /// The geometry of every posed method at row `row` of `motion` (`[T][D]`); the window of
-    /// the row (first-frame padding) as training builds it.
-    fn geometry(&self, f: usize, motion: &[Vec<f32>], row: usize) -> Result<Geometries, EvalError> {
+    /// The geometry of every posed method at frame `r`; the window of its row (first-frame
+    /// padding) as training builds it.
+    fn geometry(&self, f: usize, r: &FrameRef) -> Result<Geometries, EvalError> {
+        let (motion, row) = (&self.capture.motions()[r.motion].motion.frames, r.row);
         let dofs = motion.get(row).ok_or_else(|| {
             EvalError::Invalid(format!("frame {f}: motion row {row} of {}", motion.len()))
         })?;
@@ -271,6 +288,10 @@ impl SplitContext<'_> {
             } else {
                 out.push((Method::Eg, fine));
             }
+        }
+        if let Some(oracle) = self.oracle {
+            let name = &self.capture.motions()[r.motion].name;
+            oracle.push(name, r.frame_id, self.truth(r)?, motion, row, &mut out)?;
         }
         Ok(out)
     }
@@ -298,8 +319,7 @@ impl SplitContext<'_> {
     fn frame(&self, f: usize, sums: &mut [Sums]) -> Result<(), EvalError> {
         let character = self.character;
         let r = self.capture.frames()[f];
-        let motion = &self.capture.motions()[r.motion].motion.frames;
-        let geometry = self.geometry(f, motion, r.row)?;
+        let geometry = self.geometry(f, &r)?;
         let truth = self.truth(&r)?;
         if let (true, Some(truth)) = (self.measure_geometry, truth) {
             self.geometry_errors(f, &geometry, truth, sums)?;
@@ -373,10 +393,15 @@ impl SplitContext<'_> {
         else {
             return Ok(());
         };
-        let motion = &self.capture.motions()[before.motion].motion.frames;
-        let prev = self.geometry(f, motion, before.row)?;
-        let next = self.geometry(f, motion, after.row)?;
+        let prev = self.geometry(f, &before)?;
+        let next = self.geometry(f, &after)?;
         for ((p, x), n) in prev.iter().zip(geometry).zip(&next) {
+            if p.0 != x.0 || n.0 != x.0 {
+                return Err(EvalError::Invalid(format!(
+                    "frame {f}: methods {:?}, {:?}, {:?} of consecutive frames differ",
+                    p.0, x.0, n.0
+                )));
+            }
             sums[x.0.index()].accel.push(
                 [&p.1, &x.1, &n.1],
                 [truth_before, truth, truth_after],

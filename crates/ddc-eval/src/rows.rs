@@ -22,6 +22,12 @@ pub enum Method {
     EgDelta,
     /// The static texture on the `eg` geometry with identity lighting (texture metrics only).
     Static,
+    /// The embedded graph fitted by least squares to each ground-truth mesh, then DQS: the
+    /// best the coarse character can represent (`ddc eval --oracle`, [`crate::graph_fit`]).
+    GraphFit,
+    /// EGNet trained supervised on the training motions' graph fits: the best a window model
+    /// of EGNet's size predicts (`ddc eval --oracle`, [`crate::oracle`]).
+    WindowOracle,
 }
 
 /// The lighting a method's geometry is shaded with for the texture metrics.
@@ -35,15 +41,18 @@ pub enum Lighting {
 
 impl Method {
     /// All methods, in table order.
-    pub const ALL: [Method; 5] = [
+    pub const ALL: [Method; 7] = [
         Method::Truth,
         Method::Skinning,
         Method::Eg,
         Method::EgDelta,
         Method::Static,
+        Method::GraphFit,
+        Method::WindowOracle,
     ];
 
-    /// The method's name in the table: `truth`, `skinning`, `eg`, `eg+delta`, `static`.
+    /// The method's name in the table: `truth`, `skinning`, `eg`, `eg+delta`, `static`,
+    /// `graph-fit`, `window-oracle`.
     pub fn name(self) -> &'static str {
         match self {
             Method::Truth => "truth",
@@ -51,6 +60,8 @@ impl Method {
             Method::Eg => "eg",
             Method::EgDelta => "eg+delta",
             Method::Static => "static",
+            Method::GraphFit => "graph-fit",
+            Method::WindowOracle => "window-oracle",
         }
     }
 
@@ -74,6 +85,8 @@ impl Method {
                 (Method::Static, Lighting::Identity),
             ],
             Method::EgDelta => &[(Method::EgDelta, Lighting::Fitted)],
+            Method::GraphFit => &[(Method::GraphFit, Lighting::Fitted)],
+            Method::WindowOracle => &[(Method::WindowOracle, Lighting::Fitted)],
         }
     }
 
@@ -195,7 +208,18 @@ mod tests {
             assert_eq!(m.index(), i, "{m:?}");
         }
         let names: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
-        assert_eq!(names, ["truth", "skinning", "eg", "eg+delta", "static"]);
+        assert_eq!(
+            names,
+            [
+                "truth",
+                "skinning",
+                "eg",
+                "eg+delta",
+                "static",
+                "graph-fit",
+                "window-oracle"
+            ]
+        );
         // Every row is shaded by at most one geometry.
         for m in Method::ALL {
             let from: Vec<Method> = Method::ALL

@@ -1,9 +1,14 @@
 //! `ddc eval --run RUN --data DIR [--every N] [--json]`: per method and split, AMVIoU (%) and
 //! its gap ratio, static-texture MSE / SSIM, and the vertex, point-to-surface and acceleration
-//! errors against ground truth (mm; mm per frame² for the acceleration).
+//! errors against ground truth (mm; mm per frame² for the acceleration). `--oracle` adds the
+//! diagnostics `graph-fit` and `window-oracle` (`ddc_eval::oracle`).
 
+use crate::progress;
 use anyhow::Result;
-use ddc_eval::{evaluate as evaluate_run, ErrorStats, EvalRow, GeometryError};
+use ddc_eval::{
+    evaluate_with, ErrorStats, EvalRow, GeometryError, Oracle, OracleOptions, OracleProgress,
+    OracleSummary,
+};
 use ddc_train::run::RunDir;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
@@ -24,17 +29,103 @@ pub struct Args {
     /// garment: {mean, p95}, body: {mean, p95}} (null where a value does not apply).
     #[arg(long)]
     pub json: bool,
+    /// Also the diagnostics `graph-fit` (the embedded graph fitted to each ground-truth mesh)
+    /// and `window-oracle` (EGNet trained supervised on the training motions' fits); needs
+    /// the capture's groundTruth/. Writes the oracle's EGNet to RUN/eval/window-oracle/.
+    #[arg(long)]
+    pub oracle: bool,
+    /// Training steps of the window oracle (default: its fixed schedule).
+    #[arg(long, requires = "oracle")]
+    pub oracle_steps: Option<u64>,
 }
 
 pub fn run(args: &Args) -> Result<()> {
-    let rows = evaluate(&args.run, &args.data, args.every)?;
-    print_rows(&rows, args.json);
+    if !args.oracle {
+        let rows = evaluate(&args.run, &args.data, args.every)?;
+        print_rows(&rows, args.json);
+        return Ok(());
+    }
+    let run = RunDir::open(&args.run)?;
+    let mut options = OracleOptions::default();
+    if let Some(steps) = args.oracle_steps {
+        options.steps = steps;
+    }
+    let oracle = build_oracle(&args.data, &run, &options)?;
+    let dir = oracle.save(&run)?;
+    let s = oracle.summary();
+    eprintln!(
+        "oracle: {} frames fitted in {:.1} s (mean RMS {:.2} mm on the training motions); \
+         window oracle {} steps on {} frames in {:.1} s, RMS {:.2} mm at the end (last tenth / \
+         tenth before: {:.3}); EGNet in {}",
+        s.fitted_frames,
+        s.fit_seconds,
+        s.fit_rms_mm,
+        s.options.steps,
+        s.train_frames,
+        s.train_seconds,
+        s.curve.last().map_or(f64::NAN, |c| c.1),
+        s.plateau_ratio,
+        dir.display()
+    );
+    let rows = evaluate_with(&args.data, &run, args.every, Some(&oracle))?;
+    if args.json {
+        let mut v = rows_json(&rows);
+        v["oracle"] = summary_json(s);
+        println!("{v}");
+    } else {
+        print_rows(&rows, false);
+    }
     Ok(())
 }
 
 pub fn evaluate(run: &Path, data: &Path, every: usize) -> Result<Vec<EvalRow>> {
     let run = RunDir::open(run)?;
-    Ok(evaluate_run(data, &run, every)?)
+    Ok(evaluate_with(data, &run, every, None)?)
+}
+
+/// Fits the graph to the capture's ground truth and trains the window oracle, with progress
+/// bars (frames fitted; steps, RMS and ETA).
+pub fn build_oracle(data: &Path, run: &RunDir, options: &OracleOptions) -> Result<Oracle> {
+    let fit_bar = progress::bar("graph-fit", 0);
+    let train_bar = progress::bar("oracle", options.steps);
+    let mut on_progress = |p: &OracleProgress| match p.phase {
+        "graph-fit" => {
+            fit_bar.set_length(p.total);
+            fit_bar.set_position(p.done);
+        }
+        _ => {
+            if !fit_bar.is_finished() {
+                fit_bar.finish();
+                train_bar.reset_eta();
+            }
+            train_bar.set_position(p.done);
+            if let Some(r) = p.rms_mm {
+                train_bar.set_message(format!("rms {r:.2} mm"));
+            }
+        }
+    };
+    let oracle = Oracle::build(data, run, options, &mut on_progress)?;
+    fit_bar.finish();
+    train_bar.finish();
+    Ok(oracle)
+}
+
+/// The oracle's summary as JSON: fits, schedule, times, loss curve, plateau ratio.
+pub fn summary_json(s: &OracleSummary) -> Value {
+    let o = &s.options;
+    json!({
+        "fitted_frames": s.fitted_frames,
+        "fit_seconds": s.fit_seconds,
+        "fit_rms_mm": s.fit_rms_mm,
+        "train_frames": s.train_frames,
+        "steps": o.steps,
+        "batch_size": o.batch_size,
+        "learning_rate": o.learning_rate,
+        "final_learning_rate": o.final_learning_rate,
+        "train_seconds": s.train_seconds,
+        "curve": s.curve.iter().map(|(step, rms)| json!({"step": step, "rms_mm": rms})).collect::<Vec<_>>(),
+        "plateau_ratio": s.plateau_ratio,
+    })
 }
 
 /// `{mean, p95}`, or null.
@@ -83,8 +174,10 @@ pub fn print_rows(rows: &[EvalRow], as_json: bool) {
         return;
     }
     let f = |v: Option<f64>, p: usize| v.map_or("-".to_string(), |x| format!("{x:.p$}"));
+    // Wide enough for every method name in the table (`window-oracle` with --oracle).
+    let w = rows.iter().map(|r| r.method.name().len()).max().unwrap_or(0).max(9);
     println!(
-        "{:<9} {:<26} {:>8} {:>5} {:>7} {:>6} {:>6} {:>6} {:>6} {:>9} {:>5}",
+        "{:<w$} {:<26} {:>8} {:>5} {:>7} {:>6} {:>6} {:>6} {:>6} {:>9} {:>5}",
         "method",
         "split",
         "AMVIoU %",
@@ -99,7 +192,7 @@ pub fn print_rows(rows: &[EvalRow], as_json: bool) {
     );
     for r in rows {
         println!(
-            "{:<9} {:<26} {:>8} {:>5} {:>7} {:>6} {:>6} {:>6} {:>6} {:>9} {:>5}",
+            "{:<w$} {:<26} {:>8} {:>5} {:>7} {:>6} {:>6} {:>6} {:>6} {:>9} {:>5}",
             r.method.name(),
             r.split.name(),
             f(r.amviou, 2),
