@@ -193,6 +193,44 @@ fn train_all_stages_then_eval_json_has_delta_rows_and_vertex_errors() {
             assert_eq!(r["mse"].is_number(), method != "skinning", "{r}");
         }
     }
+    assert!(
+        rows.iter()
+            .all(|r| r["method"] != "graph-fit" && r["method"] != "window-oracle"),
+        "the diagnostics only with --oracle: {v}"
+    );
+
+    // --oracle adds graph-fit and window-oracle rows with every key, and the oracle's summary.
+    let (ok, stdout, stderr) = ddc(&[
+        "eval",
+        "--run",
+        run_s,
+        "--data",
+        cap_s,
+        "--every",
+        "6",
+        "--json",
+        "--oracle",
+        "--oracle-steps",
+        "10",
+    ]);
+    assert!(ok, "ddc eval --oracle failed: {stderr}");
+    let v: Value = serde_json::from_str(stdout.trim()).unwrap();
+    let rows = v["rows"].as_array().unwrap();
+    check_eval_rows_shape(rows);
+    for method in ["graph-fit", "window-oracle"] {
+        let of: Vec<&Value> = rows.iter().filter(|r| r["method"] == method).collect();
+        assert_eq!(of.len(), 4, "{method}: one row per split in {v}");
+        for r in of {
+            assert!(r["amviou"].is_number() && r["mse"].is_number(), "{r}");
+        }
+    }
+    let o = &v["oracle"];
+    assert_eq!(o["steps"], 10, "{o}");
+    assert!(o["train_seconds"].as_f64().unwrap() > 0.0, "{o}");
+    assert!(o["test_window_rms_mm"].as_f64().unwrap() > 0.0, "{o}");
+    assert!(o["fold_max_abs"].as_f64().unwrap() < 1e-4, "{o}");
+    assert!(run.join("eval/window-oracle/egnet.safetensors").is_file());
+    assert!(stderr.contains("oracle: "), "{stderr}");
 }
 
 /// Checks the documented shape of every row of `ddc eval --json`: the keys, `psnr` null,

@@ -30,6 +30,11 @@ fn evaluation_rows_against_ground_truth() {
     let rows = evaluate(&data, &run, 4).unwrap();
     for method in Method::ALL {
         let of: Vec<_> = rows.iter().filter(|r| r.method == method).collect();
+        if matches!(method, Method::GraphFit | Method::WindowOracle) {
+            // Only with an oracle (`evaluate_with`, tests/oracle.rs).
+            assert!(of.is_empty(), "{method:?}: {of:?}");
+            continue;
+        }
         assert_eq!(of.len(), 4, "{method:?}: one row per split");
         for r in of {
             let errors = [r.vertex_err_mm, r.p2s_mm, r.accel_err_mm];

@@ -5,7 +5,9 @@
 
 use ddc_character::{Deformation, Skinning};
 use ddc_core::glam::Vec3;
-use ddc_eval::{evaluate_with, EvalRow, GraphFitOptions, GraphFitter, Method, Oracle, OracleOptions};
+use ddc_eval::{
+    evaluate_with, EvalRow, GraphFitOptions, GraphFitter, Method, Oracle, OracleOptions,
+};
 use ddc_train::capture::Split;
 use ddc_train::pipeline::{open_training_capture, trainer, StageProgress};
 use ddc_train::run::{Preset, RunDir, TrainConfig};
@@ -73,18 +75,42 @@ fn graph_fit_bounds_the_window_oracle_on_test_motions() {
     }
 
     let options = OracleOptions {
-        steps: 60,
+        steps: 200,
         ..OracleOptions::default()
     };
     let mut calls = 0;
     let oracle = Oracle::build(&data, &run, &options, &mut |_| calls += 1).unwrap();
     let s = oracle.summary();
     assert!(calls as u64 >= options.steps, "{calls} progress calls");
-    assert!(s.train_frames > 0 && s.fitted_frames > s.train_frames, "{s:?}");
+    assert!(
+        s.train_frames > 0 && s.fitted_frames > s.train_frames,
+        "{s:?}"
+    );
     assert!(s.fit_rms_mm.is_finite() && s.fit_rms_mm < 20.0, "{s:?}");
-    // The loss went down over the (short) schedule.
-    let (first, last) = (s.curve[0].1, s.curve.last().unwrap().1);
-    assert!(last < first, "window oracle RMS {first} → {last} mm");
+    // The loss went down over the (short) schedule: the last quarter of the curve below the
+    // first.
+    let quarter = |c: &[(u64, f64)]| c.iter().map(|x| x.1).sum::<f64>() / c.len() as f64;
+    let (first, last) = (quarter(&s.curve[..5]), quarter(&s.curve[15..]));
+    assert!(
+        last < first,
+        "window oracle RMS {first} → {last} mm: {:?}",
+        s.curve
+    );
+    // The exported network (standardisation folded into its first layer) computes what was
+    // trained.
+    assert!(
+        s.fold_max_abs < 1e-4,
+        "folding changed the output by {}",
+        s.fold_max_abs
+    );
+    let (train_rms, test_rms) = (
+        s.train_window_rms_mm.unwrap(),
+        s.test_window_rms_mm.unwrap(),
+    );
+    assert!(
+        train_rms.is_finite() && test_rms.is_finite() && train_rms < first,
+        "window oracle RMS to the fits: train {train_rms}, test {test_rms}, first steps {first}"
+    );
 
     let rows = evaluate_with(&data, &run, 6, Some(&oracle)).unwrap();
     for motions in [Split::Train, Split::Test] {
@@ -102,7 +128,10 @@ fn graph_fit_bounds_the_window_oracle_on_test_motions() {
             }
             // The fit represents the ground truth better than skinning.
             let (fv, sv) = (fit.vertex_err_mm.unwrap(), skin.vertex_err_mm.unwrap());
-            assert!(fv.mean < sv.mean, "{motions:?}: fit {fv:?}, skinning {sv:?}");
+            assert!(
+                fv.mean < sv.mean,
+                "{motions:?}: fit {fv:?}, skinning {sv:?}"
+            );
             assert!(
                 fit.amviou >= skin.amviou,
                 "{motions:?}/{cameras:?}: graph-fit {:?}, skinning {:?}",

@@ -53,17 +53,20 @@ pub fn run(args: &Args) -> Result<()> {
     let oracle = build_oracle(&args.data, &run, &options)?;
     let dir = oracle.save(&run)?;
     let s = oracle.summary();
+    let mm = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.2}"));
     eprintln!(
         "oracle: {} frames fitted in {:.1} s (mean RMS {:.2} mm on the training motions); \
-         window oracle {} steps on {} frames in {:.1} s, RMS {:.2} mm at the end (last tenth / \
-         tenth before: {:.3}); EGNet in {}",
+         window oracle {} steps on {} frames in {:.1} s, RMS to the fits {} mm on the training \
+         motions, {} mm on the test motions (loss of the last tenth of the steps / the tenth \
+         before: {:.3}); its EGNet in {}",
         s.fitted_frames,
         s.fit_seconds,
         s.fit_rms_mm,
         s.options.steps,
         s.train_frames,
         s.train_seconds,
-        s.curve.last().map_or(f64::NAN, |c| c.1),
+        mm(s.train_window_rms_mm),
+        mm(s.test_window_rms_mm),
         s.plateau_ratio,
         dir.display()
     );
@@ -123,8 +126,15 @@ pub fn summary_json(s: &OracleSummary) -> Value {
         "learning_rate": o.learning_rate,
         "final_learning_rate": o.final_learning_rate,
         "train_seconds": s.train_seconds,
-        "curve": s.curve.iter().map(|(step, rms)| json!({"step": step, "rms_mm": rms})).collect::<Vec<_>>(),
+        "curve": s
+            .curve
+            .iter()
+            .map(|(step, rms)| json!({"step": step, "rms_mm": rms}))
+            .collect::<Vec<_>>(),
         "plateau_ratio": s.plateau_ratio,
+        "fold_max_abs": s.fold_max_abs,
+        "train_window_rms_mm": s.train_window_rms_mm,
+        "test_window_rms_mm": s.test_window_rms_mm,
     })
 }
 
@@ -175,7 +185,12 @@ pub fn print_rows(rows: &[EvalRow], as_json: bool) {
     }
     let f = |v: Option<f64>, p: usize| v.map_or("-".to_string(), |x| format!("{x:.p$}"));
     // Wide enough for every method name in the table (`window-oracle` with --oracle).
-    let w = rows.iter().map(|r| r.method.name().len()).max().unwrap_or(0).max(9);
+    let w = rows
+        .iter()
+        .map(|r| r.method.name().len())
+        .max()
+        .unwrap_or(0)
+        .max(9);
     println!(
         "{:<w$} {:<26} {:>8} {:>5} {:>7} {:>6} {:>6} {:>6} {:>6} {:>9} {:>5}",
         "method",

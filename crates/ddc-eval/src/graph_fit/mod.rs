@@ -7,17 +7,20 @@
 //! 1. **Undo the skinning.** Eq. 3 (`eq:vi`) moves each canonical vertex by its own blended
 //!    transform (R_sk,i, t_sk,i) (rigid for DQS), so the canonical-space targets are
 //!    y_i = R_sk,i⁻¹ (x_i − t_sk,i), and a canonical error is the same posed error.
-//! 2. **Fit Eq. 2 (`eq:vnr`) to y** by minimising
-//!    `E(A, T) = Σ_i ‖Σ_k w_ik (R_k (v̂_i − g_k) + g_k + t_k) − y_i‖²
-//!    + λ Σ_(k→l) ‖R_k (g_l − g_k) + g_k + t_k − (g_l + t_l)‖²`,
+//! 2. **Fit Eq. 2 (`eq:vnr`) to y** by minimising E(A, T) =
+//!    `Σ_i ‖Σ_k w_ik (R_k (v̂_i − g_k) + g_k + t_k) − y_i‖²` plus
+//!    `λ Σ_(k→l) ‖R_k (g_l − g_k) + g_k + t_k − (g_l + t_l)‖²`,
 //!    the second sum a small as-rigid-as-possible term over the graph's edges (both
 //!    directions) that only decides what the data leave open (λ = `regularisation` · N / 2E).
 //!    Start: each node's weighted Procrustes fit of its vertices (rotation by the iteration of
 //!    Müller et al. 2016, translation from the weighted centroids). Then Levenberg–Marquardt
 //!    steps on all nodes together: rotations updated as R_k ← exp([ω_k]×) R_k, the normal
 //!    equations block-sparse (a 6×6 block per pair of nodes sharing a vertex or an edge),
-//!    solved by conjugate gradients with a block-Jacobi preconditioner; a step that does not
-//!    lower E is retried with more damping.
+//!    solved inexactly by preconditioned conjugate gradients (rotations: each node's 3×3
+//!    block; translations: their frame-independent block, factored once); a step that does
+//!    not lower E is retried with more damping. It stops after a step that lowers E by less
+//!    than `tolerance` (1 %: on the tiny capture the mean RMS of 20 frames was 1.110 mm
+//!    against 1.108 mm run to convergence, in a tenth of the time), or below 1 µm RMS.
 //! 3. **Euler angles** a_k with R_k = Rz·Ry·Rx (the repository's convention,
 //!    [`ddc_character::euler_to_matrix`]) and T; [`GraphFitter::pose`] re-poses them through
 //!    `Character::pose_into`, the code the runtime poses EGNet's output with.
@@ -30,7 +33,7 @@ use crate::error::EvalError;
 use ddc_character::skinning::skin_transforms;
 use ddc_character::{embedded_deformation, Character, Deformation, Skinning};
 use ddc_core::glam::{DMat3, DQuat, DVec3, Vec3};
-use system::{NodeJacobian, Pattern, System};
+use system::{NodeJacobian, Pattern, System, TranslationFactor};
 
 /// How a frame is fitted.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -42,6 +45,9 @@ pub struct GraphFitOptions {
     pub regularisation: f64,
     /// Conjugate-gradient iterations at most per step.
     pub cg_iterations: usize,
+    /// A step's conjugate gradients stop when the residual is below this fraction of the
+    /// gradient's norm (an inexact Gauss–Newton step).
+    pub cg_tolerance: f64,
     /// Stop when a step lowers E by less than this fraction.
     pub tolerance: f64,
     /// The skinning of Eq. 3 (`eq:vi`) that is undone (the runtime's: DQS).
@@ -51,10 +57,11 @@ pub struct GraphFitOptions {
 impl Default for GraphFitOptions {
     fn default() -> Self {
         GraphFitOptions {
-            iterations: 30,
+            iterations: 10,
             regularisation: 1e-5,
             cg_iterations: 300,
-            tolerance: 1e-7,
+            cg_tolerance: 1e-3,
+            tolerance: 1e-2,
             skinning: Skinning::Dqs,
         }
     }
@@ -72,6 +79,8 @@ pub struct GraphFit {
     pub rms_m: f64,
     /// Levenberg–Marquardt steps taken.
     pub iterations: usize,
+    /// Conjugate-gradient iterations taken over all steps.
+    pub cg_iterations: usize,
 }
 
 impl GraphFit {
@@ -110,6 +119,8 @@ pub struct GraphFitter {
     /// λ per directed edge residual.
     lambda: f64,
     pattern: Pattern,
+    /// The factored translation block of the normal equations (the preconditioner's).
+    translations: TranslationFactor,
 }
 
 /// [v]×: the matrix with [v]× w = v × w.
@@ -200,6 +211,28 @@ impl GraphFitter {
             options.regularisation.max(0.0) * n as f64 / (2 * edges.len()) as f64
         };
         let pattern = Pattern::new(k, pairs.into_iter().chain(edges.iter().copied()));
+        // H_ττ = (Wᵀ W + λ Σ_(k→l) (e_k − e_l)(e_k − e_l)ᵀ) ⊗ I₃, whatever the frame.
+        let mut m = vec![0.0f64; k * k];
+        for i in 0..n {
+            let r = rows[i] as usize..rows[i + 1] as usize;
+            for a in r.clone() {
+                for b in r.clone() {
+                    let (ka, kb) = (entry_node[a] as usize, entry_node[b] as usize);
+                    m[ka * k + kb] += entry_weight[a] * entry_weight[b];
+                }
+            }
+        }
+        for &(a, b) in &edges {
+            let (a, b) = (a as usize, b as usize);
+            // Both directions of the edge.
+            m[a * k + a] += 2.0 * lambda;
+            m[b * k + b] += 2.0 * lambda;
+            m[a * k + b] -= 2.0 * lambda;
+            m[b * k + a] -= 2.0 * lambda;
+        }
+        let mean = (0..k).map(|i| m[i * k + i]).sum::<f64>() / k.max(1) as f64;
+        (0..k).for_each(|i| m[i * k + i] += 1e-9 * mean + 1e-300);
+        let translations = TranslationFactor::new(m, k);
         Ok(GraphFitter {
             character: character.clone(),
             options,
@@ -214,6 +247,7 @@ impl GraphFitter {
             edges,
             lambda,
             pattern,
+            translations,
         })
     }
 
@@ -292,8 +326,10 @@ impl GraphFitter {
         let (mut data, mut reg) = self.energy(targets, &mats, &t);
         let mut mu = 1e-4;
         let mut system = System::new(&self.pattern);
-        let mut steps = 0;
-        while steps < o.iterations && data + reg > 0.0 {
+        let (mut steps, mut cg) = (0, 0);
+        // Done below 1 µm RMS (a frame the skinned template already is).
+        let done_below = 1e-12 * targets.len() as f64;
+        while steps < o.iterations && data + reg > done_below {
             steps += 1;
             self.assemble(targets, &mats, &t, &mut system);
             let diag = system.diagonal(&self.pattern);
@@ -301,7 +337,14 @@ impl GraphFitter {
             let mut accepted = None;
             for _ in 0..10 {
                 let damping: Vec<f64> = diag.iter().map(|d| mu * d + floor).collect();
-                let delta = system.solve(&self.pattern, &damping, o.cg_iterations, 1e-8);
+                let (delta, taken) = system.solve(
+                    &self.pattern,
+                    &damping,
+                    &self.translations,
+                    o.cg_iterations,
+                    o.cg_tolerance,
+                );
+                cg += taken;
                 let (r2, t2) = step(&rot, &t, &delta);
                 let m2: Vec<DMat3> = r2.iter().map(|q| DMat3::from_quat(*q)).collect();
                 let (d2, g2) = self.energy(targets, &m2, &t2);
@@ -330,6 +373,7 @@ impl GraphFitter {
             translations: t.iter().map(|x| x.as_vec3()).collect(),
             rms_m: (data / n).sqrt(),
             iterations: steps,
+            cg_iterations: cg,
         }
     }
 
@@ -340,11 +384,14 @@ impl GraphFitter {
         let mut rot = vec![DQuat::IDENTITY; k];
         let mut t = vec![DVec3::ZERO; k];
         for node in 0..k {
-            let entries =
-                &self.node_entries[self.node_rows[node] as usize..self.node_rows[node + 1] as usize];
+            let entries = &self.node_entries
+                [self.node_rows[node] as usize..self.node_rows[node + 1] as usize];
             let (mut sw, mut cv, mut cy) = (0.0, DVec3::ZERO, DVec3::ZERO);
             for &e in entries {
-                let (w, i) = (self.entry_weight[e as usize], self.entry_vertex[e as usize] as usize);
+                let (w, i) = (
+                    self.entry_weight[e as usize],
+                    self.entry_vertex[e as usize] as usize,
+                );
                 sw += w;
                 cv += w * (self.entry_offset[e as usize] + self.nodes[node]);
                 cy += w * y[i];
@@ -355,7 +402,10 @@ impl GraphFitter {
             let (cv, cy) = (cv / sw, cy / sw);
             let mut a = DMat3::ZERO;
             for &e in entries {
-                let (w, i) = (self.entry_weight[e as usize], self.entry_vertex[e as usize] as usize);
+                let (w, i) = (
+                    self.entry_weight[e as usize],
+                    self.entry_vertex[e as usize] as usize,
+                );
                 let v = self.entry_offset[e as usize] + self.nodes[node] - cv;
                 let d = y[i] - cy;
                 // A = Σ w d vᵀ (column c is d · v_c).

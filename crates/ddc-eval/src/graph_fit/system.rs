@@ -1,8 +1,12 @@
 //! The normal equations of the graph fit: a symmetric block-sparse matrix with one 6×6 block
 //! per pair of nodes that share a vertex or a graph edge (variables per node: the rotation
 //! increment ω `[3]`, then the translation increment τ `[3]`), assembled from residuals whose
-//! Jacobians touch a few nodes each, and solved by conjugate gradients with a block-Jacobi
-//! preconditioner (each node's damped 6×6 diagonal block, Cholesky-factored).
+//! Jacobians touch a few nodes each, and solved by conjugate gradients. The preconditioner
+//! keeps what makes the system ill-conditioned: overlapping vertex weights couple the
+//! translations of neighbouring nodes, and that translation block (Wᵀ W ⊗ I₃ plus the graph
+//! term's Laplacian, W the vertex → node weights) does not depend on the frame, so it is
+//! factored once ([`TranslationFactor`]) and solved exactly; the rotations get each node's
+//! damped 3×3 diagonal block.
 
 use ddc_core::glam::{DMat3, DVec3};
 
@@ -151,7 +155,11 @@ impl System {
                 let block = &self.blocks[j];
                 for (r, out) in acc.iter_mut().enumerate() {
                     let m = &block[r * 6..r * 6 + 6];
-                    *out += m.iter().zip(&x[col..col + 6]).map(|(u, v)| u * v).sum::<f64>();
+                    *out += m
+                        .iter()
+                        .zip(&x[col..col + 6])
+                        .map(|(u, v)| u * v)
+                        .sum::<f64>();
                 }
             }
             for r in 0..6 {
@@ -161,27 +169,32 @@ impl System {
     }
 
     /// Solves (H + diag(`damping`)) δ = −g by preconditioned conjugate gradients, at most
-    /// `iterations` iterations or until the residual is below `tolerance` · |g|.
+    /// `iterations` iterations or until the residual is below `tolerance` · |g|, preconditioned
+    /// with the translation block `translations` (see the module docs); returns δ `[6K]` and
+    /// the iterations taken.
     pub(crate) fn solve(
         &self,
         pattern: &Pattern,
         damping: &[f64],
+        translations: &TranslationFactor,
         iterations: usize,
         tolerance: f64,
-    ) -> Vec<f64> {
+    ) -> (Vec<f64>, usize) {
         let n = self.gradient.len();
-        let pre = Preconditioner::new(self, pattern, damping);
+        let pre = Preconditioner::new(self, pattern, damping, translations);
         let mut x = vec![0.0; n];
         let mut r: Vec<f64> = self.gradient.iter().map(|g| -g).collect();
         let norm_b = dot(&r, &r).sqrt();
         if norm_b == 0.0 || !norm_b.is_finite() {
-            return x;
+            return (x, 0);
         }
         let mut z = pre.apply(&r);
         let mut p = z.clone();
         let mut rz = dot(&r, &z);
         let mut ap = vec![0.0; n];
+        let mut taken = 0;
         for _ in 0..iterations {
+            taken += 1;
             self.apply(pattern, damping, &p, &mut ap);
             let pap = dot(&p, &ap);
             if pap <= 0.0 || !pap.is_finite() {
@@ -203,7 +216,7 @@ impl System {
                 p[i] = z[i] + beta * p[i];
             }
         }
-        x
+        (x, taken)
     }
 
     /// The diagonal entries of H `[6K]`.
@@ -222,82 +235,122 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
-/// Each node's damped diagonal block, Cholesky-factored (lower triangle, row-major).
-struct Preconditioner {
-    factors: Vec<Block>,
+/// The Cholesky factor of the frame-independent translation block of H: a symmetric K×K
+/// matrix M with H_ττ = M ⊗ I₃.
+#[derive(Debug, Clone)]
+pub(crate) struct TranslationFactor {
+    k: usize,
+    /// L, lower triangle, row-major `[K·K]`.
+    l: Vec<f64>,
 }
 
-impl Preconditioner {
-    fn new(system: &System, pattern: &Pattern, damping: &[f64]) -> Preconditioner {
-        let factors = pattern
+impl TranslationFactor {
+    /// Factors `m: [K·K]` (row-major, symmetric positive semi-definite; see [`cholesky`]).
+    pub(crate) fn new(mut m: Vec<f64>, k: usize) -> TranslationFactor {
+        cholesky(&mut m, k);
+        TranslationFactor { k, l: m }
+    }
+
+    /// Replaces `r_τ` (axis `axis` of every node's translation in `r: [6K]`) by M⁻¹ r_τ.
+    fn solve(&self, r: &[f64], out: &mut [f64], axis: usize) {
+        let k = self.k;
+        let mut x: Vec<f64> = (0..k).map(|n| r[6 * n + 3 + axis]).collect();
+        solve_factored(&self.l, k, &mut x);
+        for (n, v) in x.into_iter().enumerate() {
+            out[6 * n + 3 + axis] = v;
+        }
+    }
+}
+
+/// Rotations: each node's damped 3×3 diagonal block; translations: [`TranslationFactor`].
+struct Preconditioner<'a> {
+    rotations: Vec<[f64; 9]>,
+    translations: &'a TranslationFactor,
+}
+
+impl<'a> Preconditioner<'a> {
+    fn new(
+        system: &System,
+        pattern: &Pattern,
+        damping: &[f64],
+        translations: &'a TranslationFactor,
+    ) -> Preconditioner<'a> {
+        let rotations = pattern
             .diagonal
             .iter()
             .enumerate()
             .map(|(row, &index)| {
-                let mut m = system.blocks[index as usize];
-                for r in 0..6 {
-                    m[r * 7] += damping[6 * row + r];
+                let b = &system.blocks[index as usize];
+                let mut m: [f64; 9] = std::array::from_fn(|i| b[(i / 3) * 6 + i % 3]);
+                for r in 0..3 {
+                    m[r * 4] += damping[6 * row + r];
                 }
-                cholesky6(m)
+                cholesky(&mut m, 3);
+                m
             })
             .collect();
-        Preconditioner { factors }
+        Preconditioner {
+            rotations,
+            translations,
+        }
     }
 
     fn apply(&self, r: &[f64]) -> Vec<f64> {
         let mut out = vec![0.0; r.len()];
-        for (row, l) in self.factors.iter().enumerate() {
-            let x = solve6(l, &r[6 * row..6 * row + 6]);
-            out[6 * row..6 * row + 6].copy_from_slice(&x);
+        for (row, l) in self.rotations.iter().enumerate() {
+            let mut x = [r[6 * row], r[6 * row + 1], r[6 * row + 2]];
+            solve_factored(l, 3, &mut x);
+            out[6 * row..6 * row + 3].copy_from_slice(&x);
+        }
+        for axis in 0..3 {
+            self.translations.solve(r, &mut out, axis);
         }
         out
     }
 }
 
-/// The Cholesky factor L (lower, row-major) of a symmetric 6×6 matrix; a pivot that is not
-/// positive (a node no residual determines) is replaced by 1, which leaves that variable's
-/// preconditioner the identity.
-fn cholesky6(a: Block) -> Block {
-    let mut l = [0.0f64; 36];
-    for i in 0..6 {
+/// In-place Cholesky factor L (lower triangle, row-major) of a symmetric `n`×`n` matrix `a`;
+/// a pivot that is not positive (a variable nothing determines) is replaced by 1, which
+/// leaves the preconditioner the identity there.
+fn cholesky(a: &mut [f64], n: usize) {
+    for i in 0..n {
         for j in 0..=i {
-            let mut s = a[i * 6 + j];
+            let mut s = a[i * n + j];
             for k in 0..j {
-                s -= l[i * 6 + k] * l[j * 6 + k];
+                s -= a[i * n + k] * a[j * n + k];
             }
             if i == j {
-                l[i * 6 + i] = if s > 1e-300 && s.is_finite() {
+                a[i * n + i] = if s > 1e-300 && s.is_finite() {
                     s.sqrt()
                 } else {
                     1.0
                 };
             } else {
-                l[i * 6 + j] = s / l[j * 6 + j];
+                a[i * n + j] = s / a[j * n + j];
             }
         }
+        for j in i + 1..n {
+            a[i * n + j] = 0.0;
+        }
     }
-    l
 }
 
-/// x with L Lᵀ x = b.
-fn solve6(l: &Block, b: &[f64]) -> [f64; 6] {
-    let mut y = [0.0f64; 6];
-    for i in 0..6 {
-        let mut s = b[i];
+/// x ← (L Lᵀ)⁻¹ x for the factor `l` of [`cholesky`].
+fn solve_factored(l: &[f64], n: usize, x: &mut [f64]) {
+    for i in 0..n {
+        let mut s = x[i];
         for k in 0..i {
-            s -= l[i * 6 + k] * y[k];
+            s -= l[i * n + k] * x[k];
         }
-        y[i] = s / l[i * 6 + i];
+        x[i] = s / l[i * n + i];
     }
-    let mut x = [0.0f64; 6];
-    for i in (0..6).rev() {
-        let mut s = y[i];
-        for k in i + 1..6 {
-            s -= l[k * 6 + i] * x[k];
+    for i in (0..n).rev() {
+        let mut s = x[i];
+        for k in i + 1..n {
+            s -= l[k * n + i] * x[k];
         }
-        x[i] = s / l[i * 6 + i];
+        x[i] = s / l[i * n + i];
     }
-    x
 }
 
 #[cfg(test)]
@@ -325,7 +378,9 @@ mod tests {
             system.add(&pattern, &jac, DVec3::new(next(), next(), next()));
         }
         let damping = vec![1e-9; 18];
-        let x = system.solve(&pattern, &damping, 200, 1e-12);
+        let identity: Vec<f64> = (0..9).map(|i| if i % 4 == 0 { 1.0 } else { 0.0 }).collect();
+        let translations = TranslationFactor::new(identity, 3);
+        let (x, _) = system.solve(&pattern, &damping, &translations, 200, 1e-12);
         let mut hx = vec![0.0; 18];
         system.apply(&pattern, &damping, &x, &mut hx);
         for (i, (h, g)) in hx.iter().zip(&system.gradient).enumerate() {
@@ -343,7 +398,10 @@ mod tests {
             a[i * 7] += 2.0;
         }
         let b = [1.0, -2.0, 0.5, 3.0, 0.0, -1.0];
-        let x = solve6(&cholesky6(a), &b);
+        let mut l = a;
+        cholesky(&mut l, 6);
+        let mut x = b;
+        solve_factored(&l, 6, &mut x);
         for i in 0..6 {
             let r: f64 = (0..6).map(|j| a[i * 6 + j] * x[j]).sum::<f64>() - b[i];
             assert!(r.abs() < 1e-12, "row {i}: residual {r}");

@@ -56,7 +56,10 @@ fn euler_angles_round_trip_through_the_repository_convention() {
         let m2 = euler_to_matrix(back);
         let d = (m2 - euler_to_matrix(a)).to_cols_array();
         let worst = d.iter().fold(0.0f32, |w, x| w.max(x.abs()));
-        assert!(worst < 1e-5, "case {i}: {a} → {back}, matrix difference {worst}");
+        assert!(
+            worst < 1e-5,
+            "case {i}: {a} → {back}, matrix difference {worst}"
+        );
     }
 }
 
@@ -129,7 +132,10 @@ fn graph_fit_recovers_a_known_deformation() {
                 let dr = (euler_to_matrix(*fa) - euler_to_matrix(*ta)).to_cols_array();
                 let dr = dr.iter().fold(0.0f32, |w, x| w.max(x.abs()));
                 assert!(dr < 1e-3, "node {k}: rotation off by {dr}");
-                assert!(ft.distance(*tt) < 1e-4, "node {k}: translation {ft} vs {tt}");
+                assert!(
+                    ft.distance(*tt) < 1e-4,
+                    "node {k}: translation {ft} vs {tt}"
+                );
             }
         }
     }
@@ -145,7 +151,10 @@ fn graph_fit_of_the_skinned_template_is_the_identity() {
     let fit = fitter.fit(&motion[4], &truth).unwrap();
     assert!(fit.rms_m < 1e-6, "rms {}", fit.rms_m);
     for (k, (a, t)) in fit.rotations.iter().zip(&fit.translations).enumerate() {
-        assert!(a.length() < 1e-4 && t.length() < 1e-5, "node {k}: A {a}, T {t}");
+        assert!(
+            a.length() < 1e-4 && t.length() < 1e-5,
+            "node {k}: A {a}, T {t}"
+        );
     }
 }
 

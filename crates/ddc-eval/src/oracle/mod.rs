@@ -9,7 +9,7 @@
 //! (`ddc_train::pipeline::frame_inputs`), and the loss
 //!
 //! ```text
-//! L = mean over the batch, vertices and axes of (Eq. 2(EGNet(M_eg)) − Eq. 2(fit))²
+//! L = mean over the batch and the vertices of ‖Eq. 2(EGNet(M_eg)) − Eq. 2(fit)‖²
 //! ```
 //!
 //! on the deformed canonical vertices (Eq. 2, `eq:vnr`, D = 0): the squared distance to the
@@ -17,35 +17,36 @@
 //! rigidly, and blind to how the fit parametrises its rotations. Fixed schedule
 //! ([`OracleOptions`]): Adam, batches of random training frames drawn from a generator
 //! seeded by the run's seed and the step, the learning rate decaying by a cosine from
-//! `learning_rate` to `final_learning_rate`. The trained network is exported as plain weights
-//! (batch norm with its running statistics) and evaluated through `ddc-runtime` like `eg`.
+//! `learning_rate` to `final_learning_rate`. For the optimiser the inputs are standardised
+//! per node and feature over the training frames (a node's features move little from frame
+//! to frame against their size: on the tiny capture, 600 steps unstandardised ended at
+//! 10.3 / 13.1 mm RMS to the fits on the training / test motions, standardised at
+//! 7.8 / 10.6); since SAGC's kernels belong to the source node, the standardisation folds
+//! exactly into the first layer's kernels and biases, so the exported network is an EGNet of
+//! the same architecture on the same raw M_eg (checked on a training frame,
+//! [`OracleSummary::fold_max_abs`]). It is exported as plain weights (batch norm with its
+//! running statistics) and evaluated through `ddc-runtime` like `eg`.
 //!
 //! Nothing here writes where training reads: [`Oracle::save`] writes under the run's
 //! `eval/window-oracle/` folder ([`ORACLE_DIR`]).
 
+mod runs;
+mod train;
+
+pub(crate) use runs::OracleRuns;
+
 use crate::error::EvalError;
-use crate::eval::Geometries;
-use crate::rows::Method;
-use ddc_character::Character;
-use ddc_runtime::{GeometryRuntime, NetSource, RuntimeOptions};
-use std::sync::Mutex;
 use crate::graph_fit::{GraphFit, GraphFitOptions, GraphFitter};
-use burn::optim::{AdamConfig, GradientsParams};
-use burn::tensor::{Device, Tensor, TensorData};
-use ddc_core::glam::Vec3;
-use ddc_core::rng::SplitMix64;
 use ddc_groundtruth::GroundTruth;
-use ddc_learn::model::TensorCharacter;
-use ddc_learn::nets::{split_egnet_output, Sagcn};
 use ddc_sagc::SagcnWeights;
 use ddc_train::capture::{Capture, LoadOptions, Split};
-use ddc_train::pipeline::stage_loop::name_salt;
-use ddc_train::pipeline::{eg_config, frame_inputs, motion_inputs, open_training_capture};
+use ddc_train::pipeline::open_training_capture;
 use ddc_train::run::RunDir;
 use rayon::prelude::*;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+use train::{plateau_ratio, train_oracle, window_rms_mm};
 
 /// Where [`Oracle::save`] writes inside a run folder: `eval/window-oracle`.
 pub const ORACLE_DIR: &str = "eval/window-oracle";
@@ -65,13 +66,17 @@ pub struct OracleOptions {
     pub graph_fit: GraphFitOptions,
 }
 
+/// The fixed schedule: 4000 Adam steps of 8 frames, learning rate 1e-2 → 1e-4 (cosine). On
+/// the tiny capture (360 training frames) the RMS distance to the fits, training / test
+/// motions, was 7.8 / 10.6 mm after 600 steps, 6.2 / 9.4 after 2000 and 5.3 / 8.9 after 4000,
+/// whose last tenth of steps has the loss of the tenth before (ratio 1.006).
 impl Default for OracleOptions {
     fn default() -> Self {
         OracleOptions {
-            steps: 3000,
+            steps: 4000,
             batch_size: 8,
-            learning_rate: 1e-3,
-            final_learning_rate: 1e-5,
+            learning_rate: 1e-2,
+            final_learning_rate: 1e-4,
             graph_fit: GraphFitOptions::default(),
         }
     }
@@ -122,6 +127,15 @@ pub struct OracleSummary {
     /// Mean RMS (mm) of the last tenth of the steps over that of the tenth before: near 1
     /// when the loss has plateaued.
     pub plateau_ratio: f64,
+    /// Largest output difference between the exported network on raw M_eg and the trained
+    /// one on standardised M_eg (the check of folding the standardisation into the first
+    /// layer; ~1e-6).
+    pub fold_max_abs: f64,
+    /// The trained window oracle's RMS vertex distance to the fits over the training frames
+    /// (exported network, inference mode), mm.
+    pub train_window_rms_mm: Option<f64>,
+    /// The same over the test-motion frames (never trained on), mm.
+    pub test_window_rms_mm: Option<f64>,
 }
 
 /// The graph fits of a capture's frames and the window oracle trained on them.
@@ -133,7 +147,7 @@ pub struct Oracle {
 }
 
 /// The frames a fit is made for: motion name, frame id, DOFs `[D]`.
-type FrameKey = (String, i64, Vec<f32>);
+pub(super) type FrameKey = (String, i64, Vec<f32>);
 
 /// Every frame of `capture` as (motion name, frame id, DOFs).
 fn frame_keys(capture: &Capture) -> Vec<FrameKey> {
@@ -209,7 +223,16 @@ impl Oracle {
         }
         let fit_seconds = t0.elapsed().as_secs_f64();
         let train_keys = &keys[..train_count];
-        let (egnet, trained) = train_oracle(&fitter, &fits, &train, train_keys, run, options, progress)?;
+        let (egnet, trained) =
+            train_oracle(&fitter, &fits, &train, train_keys, run, options, progress)?;
+        let window_rms = |capture: &Capture, keys: &[FrameKey]| {
+            window_rms_mm(&egnet, &fitter, &fits, capture, keys)
+        };
+        let train_window_rms_mm = window_rms(&train, train_keys)?;
+        let test_window_rms_mm = match &test {
+            Some(t) => window_rms(t, &keys[train_count..])?,
+            None => None,
+        };
         let summary = OracleSummary {
             fitted_frames: fits.len(),
             fit_seconds,
@@ -219,6 +242,9 @@ impl Oracle {
             train_seconds: trained.seconds,
             curve: curve(&trained.rms, 20),
             plateau_ratio: plateau_ratio(&trained.rms),
+            fold_max_abs: trained.fold_max_abs,
+            train_window_rms_mm,
+            test_window_rms_mm,
         };
         Ok(Oracle {
             fitter,
@@ -266,114 +292,6 @@ impl Oracle {
     }
 }
 
-/// What training the window oracle measured.
-struct Trained {
-    /// Training frames with a fit.
-    frames: usize,
-    /// Wall time, seconds.
-    seconds: f64,
-    /// Each step's RMS vertex distance to the fits, mm.
-    rms: Vec<f64>,
-}
-
-/// Trains the window oracle on the fitted frames among `keys` (the frames of `train`, in its
-/// frame order); returns its plain weights.
-fn train_oracle(
-    fitter: &GraphFitter,
-    fits: &HashMap<(String, i64), GraphFit>,
-    train: &Capture,
-    keys: &[FrameKey],
-    run: &RunDir,
-    options: &OracleOptions,
-    progress: &mut dyn FnMut(&OracleProgress),
-) -> Result<(SagcnWeights, Trained), EvalError> {
-    let character = fitter.character();
-    let inputs = motion_inputs(character)?;
-    let mut features = Vec::new();
-    let mut targets = Vec::new();
-    for (f, key) in keys.iter().enumerate() {
-        let Some(fit) = fits.get(&(key.0.clone(), key.1)) else {
-            continue;
-        };
-        let (sample, _) = frame_inputs(train, &inputs, character, f)?;
-        features.push(sample.features);
-        let y = fitter.canonical(fit)?;
-        targets.push(y.iter().flat_map(|v| v.to_array()).collect::<Vec<f32>>());
-    }
-    if features.is_empty() {
-        return Err(EvalError::Invalid(
-            "the oracle has no training frame with ground truth".into(),
-        ));
-    }
-    let config = eg_config(run.config()).net;
-    let device = Device::flex().autodiff();
-    let seed = run.config().seed ^ name_salt("window-oracle");
-    device.seed(seed);
-    let adjacency = ddc_runtime::egnet_adjacency(character);
-    let mut net = Sagcn::from_adjacency(&config, &adjacency, &device)?;
-    let model = TensorCharacter::new(character, &device)?;
-    let mut optim = AdamConfig::new().init();
-    let (k, h, n) = (
-        character.graph.node_count(),
-        config.input,
-        character.vertex_count(),
-    );
-    let b = options.batch_size.max(1);
-    let t0 = Instant::now();
-    let mut rms = Vec::with_capacity(options.steps as usize);
-    for s in 0..options.steps {
-        let mut rng = SplitMix64::for_stream(seed, s);
-        let frames: Vec<usize> = (0..b).map(|_| rng.below(features.len())).collect();
-        let x: Vec<f32> = frames.iter().flat_map(|&f| features[f].iter().copied()).collect();
-        let y: Vec<f32> = frames.iter().flat_map(|&f| targets[f].iter().copied()).collect();
-        let x = Tensor::from_data(TensorData::new(x, [b, k, h]), &device);
-        let y = Tensor::from_data(TensorData::new(y, [b, n, 3]), &device);
-        let (a, t) = split_egnet_output(net.forward(x)?);
-        let loss = (model.deform(a, t, None)? - y).square().mean();
-        let value = loss
-            .clone()
-            .into_data()
-            .try_into_vec::<f32>()
-            .ok()
-            .and_then(|v| v.first().copied())
-            .unwrap_or(f32::NAN);
-        if !value.is_finite() {
-            return Err(EvalError::Invalid(format!(
-                "window oracle: non-finite loss at step {}",
-                s + 1
-            )));
-        }
-        let grads = GradientsParams::from_grads(loss.backward(), &net);
-        net = optim.step(options.learning_rate_at(s), net, grads);
-        // The mean over axes of a squared distance: RMS distance = √(3 · mean).
-        let r = (3.0 * f64::from(value)).sqrt() * 1e3;
-        rms.push(r);
-        progress(&OracleProgress {
-            phase: "window-oracle",
-            done: s + 1,
-            total: options.steps,
-            rms_mm: Some(r),
-        });
-    }
-    let trained = Trained {
-        frames: features.len(),
-        seconds: t0.elapsed().as_secs_f64(),
-        rms,
-    };
-    Ok((net.plain_weights()?, trained))
-}
-
-/// Mean of the last tenth of `rms` over the mean of the tenth before (NaN under 20 values).
-fn plateau_ratio(rms: &[f64]) -> f64 {
-    let tenth = rms.len() / 10;
-    if tenth == 0 {
-        return f64::NAN;
-    }
-    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
-    let end = rms.len();
-    mean(&rms[end - tenth..]) / mean(&rms[end - 2 * tenth..end - tenth])
-}
-
 /// Means of `values` over `windows` equal consecutive windows: (last index + 1, mean).
 fn curve(values: &[f64], windows: usize) -> Vec<(u64, f64)> {
     let w = values.len().div_ceil(windows.max(1)).max(1);
@@ -385,60 +303,4 @@ fn curve(values: &[f64], windows: usize) -> Vec<(u64, f64)> {
             (end, c.iter().sum::<f64>() / c.len() as f64)
         })
         .collect()
-}
-
-/// The oracle's methods in the evaluation: its fits, and its EGNet in one runtime per rayon
-/// thread (posed like `eg`: plain weights, batch norm with its running statistics).
-pub(crate) struct OracleRuns<'a> {
-    oracle: &'a Oracle,
-    runtimes: Vec<Mutex<GeometryRuntime>>,
-}
-
-impl<'a> OracleRuns<'a> {
-    /// Runtimes of the oracle's EGNet for `character`, one per rayon thread.
-    pub(crate) fn new(oracle: &'a Oracle, character: &Character) -> Result<Self, EvalError> {
-        let runtimes = (0..rayon::current_num_threads().max(1))
-            .map(|_| {
-                GeometryRuntime::new(
-                    character.clone(),
-                    NetSource::Weights(&oracle.egnet),
-                    None,
-                    RuntimeOptions::default(),
-                )
-                .map(Mutex::new)
-            })
-            .collect::<Result<Vec<_>, _>>()?;
-        Ok(OracleRuns { oracle, runtimes })
-    }
-
-    /// Appends the `graph-fit` geometry `[N]` of frame `frame_id` of motion `name` (where it
-    /// has ground truth `truth: [N]`; the oracle's fit, or one made now for a frame it did not
-    /// fit) and the `window-oracle` geometry of row `row` of `motion: [T][D]`.
-    pub(crate) fn push(
-        &self,
-        name: &str,
-        frame_id: i64,
-        truth: Option<&[Vec3]>,
-        motion: &[Vec<f32>],
-        row: usize,
-        out: &mut Geometries,
-    ) -> Result<(), EvalError> {
-        let dofs = motion.get(row).ok_or_else(|| {
-            EvalError::Invalid(format!("{name}: motion row {row} of {}", motion.len()))
-        })?;
-        if let Some(truth) = truth {
-            let fitter = &self.oracle.fitter;
-            let posed = match self.oracle.fit(name, frame_id) {
-                Some(fit) => fitter.pose(dofs, fit)?,
-                None => fitter.pose(dofs, &fitter.fit(dofs, truth)?)?,
-            };
-            out.push((Method::GraphFit, posed));
-        }
-        let slot = rayon::current_thread_index().unwrap_or(0) % self.runtimes.len();
-        let mut rt = self.runtimes[slot]
-            .lock()
-            .map_err(|_| EvalError::Invalid("a runtime panicked".into()))?;
-        out.push((Method::WindowOracle, rt.frame(motion, row)?.to_vec()));
-        Ok(())
-    }
 }
