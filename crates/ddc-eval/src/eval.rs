@@ -24,7 +24,10 @@
 //! Methods ([`Method`]): `truth`, `skinning` (DQS alone), `eg` (EGNet, stage `eg`),
 //! `eg+delta` (EGNet + DeltaNet, only with a stage-`delta` checkpoint), and `static` (the
 //! static texture on the `eg` geometry with identity lighting: the baseline the fitted
-//! lighting must beat; only texture metrics).
+//! lighting must beat; only texture metrics). With an [`Oracle`] ([`evaluate_with`], `ddc eval
+//! --oracle`) also the diagnostics `graph-fit` (the embedded graph fitted to each frame's
+//! ground truth, [`crate::graph_fit`]) and `window-oracle` (EGNet trained supervised on the
+//! training motions' fits, through the runtime like `eg`, [`crate::oracle`]).
 
 use crate::accel::{accel_frames, AccelErrors};
 use crate::error::EvalError;
