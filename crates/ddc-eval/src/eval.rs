@@ -25,11 +25,15 @@
 //! Methods ([`Method`]): `truth`, `skinning` (DQS alone), `eg` (EGNet, stage `eg`),
 //! `eg+delta` (EGNet + DeltaNet, only with a stage-`delta` checkpoint), and `static` (the
 //! static texture on the `eg` geometry with identity lighting: the baseline the fitted
-//! lighting must beat; only texture metrics).
+//! lighting must beat; only texture metrics). With an [`Oracle`] ([`evaluate_with`], `ddc eval
+//! --oracle`) also the diagnostics `graph-fit` (the embedded graph fitted to each frame's
+//! ground truth, [`crate::graph_fit`]) and `window-oracle` (EGNet trained supervised on the
+//! training motions' fits, through the runtime like `eg`, [`crate::oracle`]).
 
 use crate::accel::{accel_frames, AccelErrors};
 use crate::error::EvalError;
 use crate::geometry_error::{GarmentMask, GeometryError};
+use crate::oracle::{Oracle, OracleRuns};
 use crate::p2s::{P2sErrors, SampledSurface, P2S_SAMPLES};
 use crate::rows::{fill_gap_ratios, EvalRow, EvalSplit, Lighting, Method};
 use crate::texture::{float_texture, split_lighting, texture_error};
@@ -115,6 +119,17 @@ struct Trained {
 
 /// Evaluates every method the run has checkpoints for on every split the capture has.
 pub fn evaluate(data: &Path, run: &RunDir, stride: usize) -> Result<Vec<EvalRow>, EvalError> {
+    evaluate_with(data, run, stride, None)
+}
+
+/// [`evaluate`], with the rows `graph-fit` and `window-oracle` of `oracle` where given
+/// ([`crate::oracle`]).
+pub fn evaluate_with(
+    data: &Path,
+    run: &RunDir,
+    stride: usize,
+    oracle: Option<&Oracle>,
+) -> Result<Vec<EvalRow>, EvalError> {
     let stride = stride.max(1);
     let train = open_training_capture(data, run)?;
     let lighting = latest_lighting(run)?;
@@ -153,6 +168,7 @@ pub fn evaluate(data: &Path, run: &RunDir, stride: usize) -> Result<Vec<EvalRow>
         has_delta: deltanet.is_some(),
         lighting,
     };
+    let oracle = oracle.map(|o| OracleRuns::new(o, &character)).transpose()?;
     let character = &character;
     let garment = GarmentMask::of_character(character)?;
     let texture = character.texture.as_ref().map(float_texture);
@@ -196,6 +212,7 @@ pub fn evaluate(data: &Path, run: &RunDir, stride: usize) -> Result<Vec<EvalRow>
             ground_truth: ground_truth[m].as_ref().and_then(Option::as_ref),
             garment: garment.as_ref(),
             measure_geometry: geometry[m].is_none(),
+            oracle: oracle.as_ref(),
         };
         // Frames in parallel, a block at a time, merged in frame order.
         let frames: Vec<usize> = (0..capture.frames().len()).step_by(stride).collect();
@@ -240,7 +257,7 @@ pub fn evaluate(data: &Path, run: &RunDir, stride: usize) -> Result<Vec<EvalRow>
 }
 
 /// The posed geometry `[N]` of each method that has its own, in a fixed method order.
-type Geometries = Vec<(Method, Vec<Vec3>)>;
+pub(crate) type Geometries = Vec<(Method, Vec<Vec3>)>;
 
 /// What evaluating the frames of one split needs.
 struct SplitContext<'a> {
@@ -254,6 +271,8 @@ struct SplitContext<'a> {
     /// Whether this split measures the geometry errors (the first camera split of a motion
     /// split).
     measure_geometry: bool,
+    /// The `graph-fit` and `window-oracle` methods, where asked for.
+    oracle: Option<&'a OracleRuns<'a>>,
 }
 
 impl SplitContext<'_> {
@@ -263,6 +282,7 @@ impl SplitContext<'_> {
     fn geometry(&self, f: usize) -> Result<Geometries, EvalError> {
         let window = self.capture.window(f)?;
         let row = window.dofs.len() - 1;
+        let r = self.capture.frames()[f];
         let mut out = vec![(
             Method::Skinning,
             self.character.pose(&window.dofs[row], Skinning::Dqs)?,
@@ -282,6 +302,17 @@ impl SplitContext<'_> {
             } else {
                 out.push((Method::Eg, fine));
             }
+        }
+        if let Some(oracle) = self.oracle {
+            let name = &self.capture.motions()[r.motion].name;
+            oracle.push(
+                name,
+                r.frame_id,
+                self.truth(&r)?,
+                &window.dofs,
+                row,
+                &mut out,
+            )?;
         }
         Ok(out)
     }
@@ -386,6 +417,12 @@ impl SplitContext<'_> {
         let prev = self.geometry(before)?;
         let next = self.geometry(after)?;
         for ((p, x), n) in prev.iter().zip(geometry).zip(&next) {
+            if p.0 != x.0 || n.0 != x.0 {
+                return Err(EvalError::Invalid(format!(
+                    "frame {f}: methods {:?}, {:?}, {:?} of consecutive frames differ",
+                    p.0, x.0, n.0
+                )));
+            }
             sums[x.0.index()].accel.push(
                 [&p.1, &x.1, &n.1],
                 [truth_before, truth, truth_after],
