@@ -16,6 +16,7 @@
 //! | [`isa`] | [`Isa`]: the one instruction-set dispatch (portable, AVX2, AVX-512, AMX) |
 //! | [`kernel`] | the training kernels: forward and backward, batch-major `x: [B, N, H]` |
 //! | [`weights`] | [`SagcnWeights`]: a SAGCN's numbers, saved and loaded as `.safetensors` |
+//! | [`standardise`] | [`InputStandardisation`]: inputs standardised per node and feature for training, folded into the input layer for shipping |
 //! | [`plain`] | [`PlainSagcn`]: the network evaluated for inference, node-major `[N, B, H]`, f32 / bf16 weights, AVX-512 and AMX kernels |
 //!
 //! Two kernel families remain, because they compute different things in different layouts:
@@ -31,12 +32,14 @@ pub mod isa;
 pub mod kernel;
 pub mod mesh;
 pub mod plain;
+pub mod standardise;
 pub mod weights;
 
 pub use graph::{SagcGraph, SagcTopology};
 pub use isa::{Isa, IsaLevel};
 pub use kernel::{SagcDims, SagcGrads, SagcGradsMut};
 pub use plain::{PlainSagcn, Precision};
+pub use standardise::InputStandardisation;
 pub use weights::{
     BatchNormWeights, BlockWeights, DenseWeights, LayerWeights, SagcnWeights, WeightsError,
 };

@@ -249,3 +249,105 @@ fn silhouette_image_from_cached_distance_matches_from_mask() {
     let small = ddc_render::GrayImage::new(3, 3, 0.0);
     assert!(silhouette_image(&mask, &small).is_err());
 }
+
+#[test]
+fn standardised_inputs_survive_the_checkpoint_and_fold_into_the_shipped_weights() {
+    use ddc_sagc::{InputStandardisation, PlainSagcn, Precision};
+    let dev = device();
+    let s = scene();
+    let b = batch(&s);
+    let raw: Vec<Vec<f32>> = b.samples.iter().map(|x| x.features.clone()).collect();
+    let h = config().net.input;
+    let standard = InputStandardisation::of(&raw, h).unwrap();
+    let mut stage = StageEg::new(s.character.clone(), config(), &dev).unwrap();
+    stage
+        .set_input_standardisation(Some(standard.clone()))
+        .unwrap();
+    for _ in 0..3 {
+        stage.step(&b).unwrap();
+    }
+    let dir = tempfile::tempdir().unwrap();
+    stage.save(dir.path()).unwrap();
+    let loaded = StageEg::new(s.character.clone(), config(), &dev)
+        .unwrap()
+        .load(dir.path())
+        .unwrap();
+    assert_eq!(loaded.input_standardisation(), Some(&standard));
+
+    // The shipped weights on raw M_eg are the trained network on standardised M_eg.
+    let shipped = ddc_sagc::SagcnWeights::load(&dir.path().join("egnet.safetensors")).unwrap();
+    let trained = stage.net().plain_weights().unwrap();
+    let topology = stage.net().input.topology().clone();
+    let mut shipped = PlainSagcn::new(&shipped, topology.clone(), Precision::F32).unwrap();
+    let mut trained = PlainSagcn::new(&trained, topology, Precision::F32).unwrap();
+    for (f, x) in raw.iter().enumerate() {
+        let mut standardised = x.clone();
+        standard.apply(&mut standardised);
+        let want = trained.run(&standardised).unwrap().to_vec();
+        let got = shipped.run(x).unwrap();
+        for (i, (g, w)) in got.iter().zip(&want).enumerate() {
+            assert!(
+                (g - w).abs() <= 1e-4 * w.abs().max(1e-2),
+                "frame {f}, output {i}: shipped {g}, trained {w} (difference {})",
+                g - w
+            );
+        }
+    }
+    // A standardisation of another size is refused.
+    let wrong = InputStandardisation::of(&[vec![0.0; 12]], 6).unwrap();
+    let mut fresh = StageEg::new(s.character.clone(), config(), &dev).unwrap();
+    assert!(matches!(
+        fresh.set_input_standardisation(Some(wrong)),
+        Err(StageError::Config(_))
+    ));
+}
+
+#[test]
+fn rigid_prior_is_the_canonical_offset_of_rigid_vertices() {
+    let dev = device();
+    let s = scene();
+    let mut b = batch(&s);
+    // Canonical pose (all DOFs 0) so that the plain Eq. 1 gives the canonical vertices y.
+    for sample in &mut b.samples {
+        sample.dofs = vec![0.0; 3];
+    }
+    let config = EgConfig {
+        rigid_weight: 1e3,
+        ..config()
+    };
+    let mut stage = StageEg::new(s.character.clone(), config, &dev).unwrap();
+    for step in 0..3 {
+        let (a, t) = stage.predict(&b.samples).unwrap();
+        let (a, t) = (values(a), values(t));
+        let k = s.character.graph.node_count();
+        let mut want = 0.0f64;
+        for f in 0..b.samples.len() {
+            let at = |x: &[f32], i: usize| Vec3::from_slice(&x[(f * k + i) * 3..]);
+            let rot: Vec<Vec3> = (0..k).map(|i| at(&a, i)).collect();
+            let tr: Vec<Vec3> = (0..k).map(|i| at(&t, i)).collect();
+            let def = Deformation {
+                rotations: &rot,
+                translations: &tr,
+                displacements: &[],
+            };
+            let y = s
+                .character
+                .pose_deformed(&[0.0; 3], Vec3::ZERO, &def, Skinning::Dqs)
+                .unwrap();
+            for ((p, q), r) in y.iter().zip(&s.character.mesh.positions).zip(&s.character.rigidity) {
+                let mask = if *r >= ddc_character::rigidity::RIGID { 1.0 } else { 0.0 };
+                want += mask * f64::from(p.distance_squared(*q));
+            }
+        }
+        want /= b.samples.len() as f64;
+        let l = stage.step(&b).unwrap();
+        println!("step {step}: rigid prior {:.6e}, by Eq. 2 written out {want:.6e}", l.rigid);
+        assert!(want > 0.0, "step {step}: the network moved no rigid vertex");
+        assert!(
+            (f64::from(l.rigid) - want).abs() <= 1e-3 * want,
+            "step {step}: rigid prior {} against {want} (difference {})",
+            l.rigid,
+            f64::from(l.rigid) - want
+        );
+    }
+}

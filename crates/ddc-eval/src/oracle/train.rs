@@ -12,7 +12,7 @@ use ddc_core::glam::Vec3;
 use ddc_core::rng::SplitMix64;
 use ddc_learn::model::TensorCharacter;
 use ddc_learn::nets::{split_egnet_output, NetError, Sagcn};
-use ddc_sagc::{PlainSagcn, Precision, SagcnWeights};
+use ddc_sagc::{InputStandardisation, PlainSagcn, Precision, SagcnWeights};
 use ddc_train::capture::Capture;
 use ddc_train::pipeline::stage_loop::name_salt;
 use ddc_train::pipeline::{eg_config, frame_inputs, motion_inputs};
@@ -31,74 +31,6 @@ pub(super) struct Trained {
     /// Largest difference between the exported network on raw M_eg and the trained one on
     /// standardised M_eg (plain evaluator, first training frame): the folding's check.
     pub fold_max_abs: f64,
-}
-
-/// Per node and feature of M_eg `[K·H]`: the training frames' mean μ and spread σ.
-struct Standardisation {
-    mean: Vec<f32>,
-    scale: Vec<f32>,
-}
-
-impl Standardisation {
-    /// μ and σ of `features[f]: [K·H]` over frames f; σ = √(var + ε²) with ε one hundredth
-    /// of the largest spread of that feature column over the nodes (a node whose feature
-    /// barely moves is not blown up), at least 1e-6.
-    fn of(features: &[Vec<f32>], h: usize) -> Standardisation {
-        let len = features[0].len();
-        let count = features.len() as f64;
-        let mut mean = vec![0.0f64; len];
-        let mut sq = vec![0.0f64; len];
-        for f in features {
-            for (j, &x) in f.iter().enumerate() {
-                mean[j] += f64::from(x);
-                sq[j] += f64::from(x) * f64::from(x);
-            }
-        }
-        let var: Vec<f64> = (0..len)
-            .map(|j| {
-                let m = mean[j] / count;
-                (sq[j] / count - m * m).max(0.0)
-            })
-            .collect();
-        let mut eps = vec![0.0f64; h];
-        for (j, v) in var.iter().enumerate() {
-            eps[j % h] = eps[j % h].max(v.sqrt());
-        }
-        Standardisation {
-            mean: mean.iter().map(|m| (m / count) as f32).collect(),
-            scale: var
-                .iter()
-                .enumerate()
-                .map(|(j, v)| {
-                    let e = (1e-2 * eps[j % h]).max(1e-6);
-                    (v + e * e).sqrt() as f32
-                })
-                .collect(),
-        }
-    }
-
-    /// (x − μ) / σ in place.
-    fn apply(&self, x: &mut [f32]) {
-        for ((v, m), s) in x.iter_mut().zip(&self.mean).zip(&self.scale) {
-            *v = (*v - m) / s;
-        }
-    }
-
-    /// The input layer of `weights` (trained on standardised inputs) rewritten for raw ones:
-    /// with f'_k = b_k + Σ_l a_kl K_l f_l (kernels per source node l),
-    /// K_l ← K_l diag(1/σ_l) and b_k ← b_k − Σ_l a_kl K_l (μ_l / σ_l) = 2 b_k − f'_k(μ/σ).
-    /// `first_layer_at` is f'_k of the trained layer at the input μ/σ, `[K·H']`.
-    fn fold(&self, weights: &mut SagcnWeights, first_layer_at: &[f32]) {
-        let layer = &mut weights.input_layer;
-        let fout = layer.fout;
-        for (j, chunk) in layer.kernels.chunks_exact_mut(fout).enumerate() {
-            // Row (l, i) of K_lᵀ: input feature i of node l.
-            chunk.iter_mut().for_each(|k| *k /= self.scale[j]);
-        }
-        for (b, y) in layer.bias.iter_mut().zip(first_layer_at) {
-            *b = 2.0 * *b - y;
-        }
-    }
 }
 
 /// Trains the window oracle on the fitted frames among `keys` (the frames of `train`, in its
@@ -137,7 +69,7 @@ pub(super) fn train_oracle(
         character.vertex_count(),
     );
     let raw_first = features[0].clone();
-    let standard = Standardisation::of(&features, h);
+    let standard = InputStandardisation::of(&features, h).map_err(NetError::from)?;
     features.iter_mut().for_each(|f| standard.apply(f));
 
     let device = Device::flex().autodiff();
@@ -188,20 +120,9 @@ pub(super) fn train_oracle(
 
     // Export (batch norm's running statistics), then fold the standardisation in.
     let trained = net.plain_weights()?;
-    let at: Vec<f32> = standard
-        .mean
-        .iter()
-        .zip(&standard.scale)
-        .map(|(m, s)| m / s)
-        .collect();
-    let at = Tensor::from_data(TensorData::new(at, [1, k, h]), &device);
-    let first = net.input.forward(at).map_err(NetError::from)?;
-    let first = first
-        .into_data()
-        .try_into_vec::<f32>()
-        .map_err(|e| EvalError::Invalid(format!("window oracle: first layer: {e:?}")))?;
-    let mut folded = trained.clone();
-    standard.fold(&mut folded, &first);
+    let folded = standard
+        .fold(&trained, net.input.topology())
+        .map_err(NetError::from)?;
     folded.validate().map_err(NetError::from)?;
     let fold_max_abs = fold_difference(&trained, &folded, &adjacency, &raw_first, &standard)?;
     Ok((
@@ -222,7 +143,7 @@ fn fold_difference(
     folded: &SagcnWeights,
     adjacency: &[Vec<u32>],
     raw: &[f32],
-    standard: &Standardisation,
+    standard: &InputStandardisation,
 ) -> Result<f64, EvalError> {
     let plain = |w: &SagcnWeights| {
         PlainSagcn::from_adjacency(w, adjacency, Precision::F32)

@@ -55,10 +55,7 @@ pub fn trained_weights(
     let character = capture.load_character(&ddc_character::load::LoadOptions::default())?;
     let egnet = match read_plain(&eg_dir, EGNET_WEIGHTS_FILE)? {
         Some(w) => w,
-        None => load_stage_eg(capture, run)?
-            .net()
-            .plain_weights()
-            .map_err(StageError::from)?,
+        None => load_stage_eg(capture, run)?.plain_weights()?,
     };
     let deltanet = match latest_checkpoint(&run.checkpoint_dir("delta"))? {
         None => None,

@@ -114,6 +114,11 @@ pub struct InputConfig {
     /// actor faces in the world; `World`: the paper's plain difference z_t' − z_t, in world
     /// axes while the heading itself is removed.
     pub translation_frame: ddc_motion::TranslationFrame,
+    /// Standardise EGNet's input M_eg per node and feature with the mean and spread over the
+    /// training frames (`ddc_sagc::InputStandardisation`, folded into the shipped weights so
+    /// that readers see raw-input weights). Off when absent, as runs made before it were.
+    #[serde(default)]
+    pub standardise: bool,
 }
 
 impl InputConfig {
@@ -185,6 +190,13 @@ pub struct EgnetWeights {
     /// ARAP term (paper 1500, for millimetres at 350²; see [`TrainConfig::preset`] for the
     /// conversion).
     pub arap: f64,
+    /// Rigid-part prior (not in the paper; 0 when absent): Σ_i r_i ‖y_i − v̂_i‖² in metres²
+    /// over the canonical coarse vertices y (Eq. 2, D = 0) against the template v̂, with
+    /// r_i = 1 on rigid vertices (skin, hair, shoes: the RIGID class of Sec. 3.3's rigidity)
+    /// and 0 on garments, so EGNet leaves the body at skinning where images do not ask
+    /// otherwise.
+    #[serde(default)]
+    pub rigid: f64,
 }
 
 /// Lighting loss weights (the paper's lighting loss is a single RGB term).
@@ -276,6 +288,7 @@ impl TrainConfig {
         let eg = EgnetWeights {
             silhouette: 100.0,
             arap: 1500.0,
+            rigid: 0.0,
         };
         let li = LightingWeights { rgb: 1.0 };
         let de = DeltanetWeights {
@@ -336,6 +349,7 @@ impl TrainConfig {
             },
             inputs: InputConfig {
                 translation_frame: ddc_motion::TranslationFrame::Heading,
+                standardise: false,
             },
             checkpoints: CheckpointConfig { every, keep: 3 },
             egnet,
@@ -476,6 +490,7 @@ impl TrainConfig {
         let weights = [
             ("egnet.weights.silhouette", e.silhouette),
             ("egnet.weights.arap", e.arap),
+            ("egnet.weights.rigid", e.rigid),
             ("lighting.weights.rgb", l.rgb),
             ("deltanet.weights.chroma", d.chroma),
             ("deltanet.weights.silhouette", d.silhouette),

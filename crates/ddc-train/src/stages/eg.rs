@@ -30,6 +30,7 @@ use crate::profile::phase;
 use ddc_learn::losses::{silhouette_loss, Arap, SilhouetteImage, SilhouetteOptions};
 use ddc_learn::model::{PoseTransforms, TensorCharacter};
 use ddc_learn::nets::{split_egnet_output, Sagcn, SagcnConfig};
+use ddc_sagc::{InputStandardisation, SagcnWeights};
 
 /// File names inside a stage-`eg` checkpoint folder.
 const NET_FILE: &str = "egnet.bpk";
@@ -37,6 +38,8 @@ const NET_FILE: &str = "egnet.bpk";
 /// runtime, the evaluation and `ddc pose --run` read.
 pub const EGNET_WEIGHTS_FILE: &str = "egnet.safetensors";
 const OPTIM_FILE: &str = "egnet-adam.bpk";
+/// The input standardisation EGNet is trained with (JSON), where it has one.
+const STANDARDISATION_FILE: &str = "egnet-inputs.json";
 
 /// Every number of stage `eg` (serde; defaults are the paper's, Sec. 3.7).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -52,6 +55,9 @@ pub struct EgConfig {
     pub silhouette_weight: f32,
     /// Weight of the ARAP loss.
     pub arap_weight: f32,
+    /// Weight of the rigid-part prior Σ_i r_i ‖y_i − v̂_i‖² (metres², canonical space; r_i = 1
+    /// on vertices of the rigid class, 0 elsewhere; not in the paper, default 0).
+    pub rigid_weight: f32,
     /// Pose with linear blend skinning instead of DQS (the paper: DQS).
     pub linear_skinning: bool,
     /// Depth tolerance of the boundary-vertex visibility test, metres
@@ -69,6 +75,7 @@ impl Default for EgConfig {
             learning_rate: 1e-4,
             silhouette_weight: 100.0,
             arap_weight: 1500.0,
+            rigid_weight: 0.0,
             linear_skinning: false,
             boundary_depth_eps: BoundaryOptions::default().depth_eps,
             rho_min_cos: SilhouetteOptions::default().min_cos,
@@ -98,6 +105,7 @@ impl EgConfig {
             && [
                 self.silhouette_weight,
                 self.arap_weight,
+                self.rigid_weight,
                 self.boundary_depth_eps,
             ]
             .iter()
@@ -156,6 +164,8 @@ pub struct EgLosses {
     pub data_to_model: f32,
     /// L_arap (metres).
     pub arap: f32,
+    /// The rigid-part prior (metres²; 0 when its weight is 0).
+    pub rigid: f32,
     /// Boundary vertices over all views.
     pub boundary_vertices: usize,
 }
@@ -167,8 +177,13 @@ pub struct StageEg {
     device: Device,
     model: TensorCharacter,
     arap: Arap,
+    /// The template v̂ `[1, N, 3]` and the rigid-part mask r `[1, N, 1]` of the prior.
+    rigid: (Tensor<3>, Tensor<3>),
     silhouette: SilhouetteFit,
     net: Sagcn,
+    /// μ, σ of M_eg over the training frames: the burn network sees (M_eg − μ) / σ, the
+    /// plain weights it exports take raw M_eg (folded, `ddc_sagc::standardise`).
+    standardisation: Option<InputStandardisation>,
     optim: ModuleOptimizer,
     steps: u64,
 }
@@ -196,6 +211,7 @@ impl StageEg {
             device,
         )?;
         let model = TensorCharacter::new(&character, device)?;
+        let rigid = rigid_prior(&character, device)?;
         let silhouette = SilhouetteFit::new(
             &character.mesh,
             config.boundary_depth_eps,
@@ -207,11 +223,50 @@ impl StageEg {
             device: device.clone(),
             model,
             arap,
+            rigid,
             silhouette,
             net,
+            standardisation: None,
             optim: AdamConfig::new().init(),
             steps: 0,
         })
+    }
+
+    /// Trains on M_eg standardised by `standardisation` from now on (set before the first
+    /// step; a checkpoint keeps it). Errors: one of another size than M_eg.
+    pub fn set_input_standardisation(
+        &mut self,
+        standardisation: Option<InputStandardisation>,
+    ) -> Result<(), StageError> {
+        let (k, h) = (self.character.graph.node_count(), self.config.net.input);
+        if let Some(s) = &standardisation {
+            if s.features != h || s.mean.len() != k * h || s.scale.len() != k * h {
+                return Err(StageError::Config(format!(
+                    "input standardisation of {} · {} values for M_eg of {k} · {h}",
+                    s.nodes(),
+                    s.features
+                )));
+            }
+        }
+        self.standardisation = standardisation;
+        Ok(())
+    }
+
+    /// The input standardisation the network is trained with, if any.
+    pub fn input_standardisation(&self) -> Option<&InputStandardisation> {
+        self.standardisation.as_ref()
+    }
+
+    /// EGNet's plain weights for raw M_eg (the standardisation folded into the input layer;
+    /// exporting syncs batch norm's running statistics).
+    pub fn plain_weights(&self) -> Result<SagcnWeights, StageError> {
+        let weights = self.net.plain_weights()?;
+        match &self.standardisation {
+            None => Ok(weights),
+            Some(s) => s
+                .fold(&weights, self.net.input.topology())
+                .map_err(|e| StageError::Config(format!("folding the standardisation: {e}"))),
+        }
     }
 
     /// The configuration.
@@ -260,8 +315,11 @@ impl StageEg {
         let b = samples.len();
         let (a, t) = phase("eg: EGNet forward", || self.predict(samples))?;
         let pose = phase("eg: skinning transforms", || self.pose(samples))?;
+        let canonical = phase("eg: deform + pose (graph)", || {
+            self.model.deform(a.clone(), t.clone(), None)
+        })?;
         let verts = phase("eg: deform + pose (graph)", || {
-            self.model.forward(a.clone(), t.clone(), None, &pose)
+            self.model.pose(canonical.clone(), &pose)
         })?;
         let sil_step = phase("eg: silhouette constants", || {
             self.silhouette
@@ -274,14 +332,23 @@ impl StageEg {
         let per_frame = 1.0 / b as f32;
         let (m2d, d2m) = (sil.model_to_data * per_frame, sil.data_to_model * per_frame);
         let arap = arap * per_frame;
-        let total = (m2d.clone() + d2m.clone()) * self.config.silhouette_weight
+        let mut total = (m2d.clone() + d2m.clone()) * self.config.silhouette_weight
             + arap.clone() * self.config.arap_weight;
+        let mut rigid_value = 0.0;
+        if self.config.rigid_weight > 0.0 {
+            let (template, mask) = &self.rigid;
+            let off = (canonical - template.clone()).square() * mask.clone();
+            let rigid = off.sum() * per_frame;
+            rigid_value = scalar(&rigid)?;
+            total = total + rigid * self.config.rigid_weight;
+        }
         let losses = EgLosses {
             total: scalar(&total)?,
             silhouette: scalar(&m2d)? + scalar(&d2m)?,
             model_to_data: scalar(&m2d)?,
             data_to_model: scalar(&d2m)?,
             arap: scalar(&arap)?,
+            rigid: rigid_value,
             boundary_vertices: boundary,
         };
         crate::profile::add("eg: losses (graph)", t0.elapsed());
@@ -307,11 +374,15 @@ impl StageEg {
         // Plain weights first: exporting syncs batch norm's running statistics, which the
         // burn record then stores too.
         let plain = dir.join(EGNET_WEIGHTS_FILE);
-        self.net
-            .plain_weights()?
+        self.plain_weights()?
             .save(&plain)
             .map_err(|e| io::error(&plain, &e))?;
         self.net.save(&dir.join(NET_FILE))?;
+        if let Some(s) = &self.standardisation {
+            let path = dir.join(STANDARDISATION_FILE);
+            let text = serde_json::to_vec(s).map_err(|e| io::error(&path, &e))?;
+            ddc_core::atomic::write_atomic_bytes(&path, &text).map_err(|e| io::error(&path, &e))?;
+        }
         io::save_optim_and_steps(
             &self.optim,
             &dir.join(OPTIM_FILE),
@@ -328,6 +399,14 @@ impl StageEg {
             io::load_optim_and_steps(self.optim, &dir.join(OPTIM_FILE), &steps_file(dir))?;
         self.optim = optim;
         self.steps = steps;
+        let path = dir.join(STANDARDISATION_FILE);
+        self.standardisation = match std::fs::read(&path) {
+            Ok(bytes) => Some(serde_json::from_slice(&bytes).map_err(|e| io::error(&path, &e))?),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
+            Err(e) => return Err(io::error(&path, &e)),
+        };
+        let loaded = self.standardisation.take();
+        self.set_input_standardisation(loaded)?;
         Ok(self)
     }
 
@@ -346,6 +425,9 @@ impl StageEg {
                 )));
             }
             x.extend_from_slice(&s.features);
+        }
+        if let Some(s) = &self.standardisation {
+            s.apply(&mut x);
         }
         Ok(Tensor::from_data(
             TensorData::new(x, [samples.len(), k, h]),
@@ -377,6 +459,35 @@ impl StageEg {
         }
         Ok(())
     }
+}
+
+/// The rigid-part prior's constants: the template v̂ `[1, N, 3]` and r `[1, N, 1]`, 1 on
+/// vertices whose rigidity is the RIGID class's (`ddc_character::rigidity::RIGID`: skin, hair,
+/// shoes; every vertex of a character without a segmentation) and 0 elsewhere.
+fn rigid_prior(character: &Character, device: &Device) -> Result<(Tensor<3>, Tensor<3>), StageError> {
+    let n = character.vertex_count();
+    let template: Vec<f32> = character
+        .mesh
+        .positions
+        .iter()
+        .flat_map(|p| p.to_array())
+        .collect();
+    let mask: Vec<f32> = character
+        .rigidity
+        .iter()
+        .map(|&s| if s >= ddc_character::rigidity::RIGID { 1.0 } else { 0.0 })
+        .collect();
+    if template.len() != 3 * n || mask.len() != n {
+        return Err(StageError::Config(format!(
+            "rigid prior: {} template values and {} rigidities for {n} vertices",
+            template.len(),
+            mask.len()
+        )));
+    }
+    Ok((
+        Tensor::from_data(TensorData::new(template, [1, n, 3]), device),
+        Tensor::from_data(TensorData::new(mask, [1, n, 1]), device),
+    ))
 }
 
 /// The values of `verts: [B, N, 3]` as `B · N` points, detached.
