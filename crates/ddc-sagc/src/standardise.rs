@@ -38,7 +38,7 @@ impl InputStandardisation {
     /// Errors: no sample, H = 0, or samples of different or non-multiple lengths.
     pub fn of(samples: &[Vec<f32>], features: usize) -> Result<Self, SagcError> {
         let len = samples.first().map_or(0, Vec::len);
-        if samples.is_empty() || features == 0 || len == 0 || len % features != 0 {
+        if samples.is_empty() || features == 0 || len == 0 || !len.is_multiple_of(features) {
             return Err(SagcError::Shape {
                 what: "standardisation samples",
                 expected: format!("at least one sample of N · {features} values"),

@@ -334,14 +334,25 @@ fn rigid_prior_is_the_canonical_offset_of_rigid_vertices() {
                 .character
                 .pose_deformed(&[0.0; 3], Vec3::ZERO, &def, Skinning::Dqs)
                 .unwrap();
-            for ((p, q), r) in y.iter().zip(&s.character.mesh.positions).zip(&s.character.rigidity) {
-                let mask = if *r >= ddc_character::rigidity::RIGID { 1.0 } else { 0.0 };
+            for ((p, q), r) in y
+                .iter()
+                .zip(&s.character.mesh.positions)
+                .zip(&s.character.rigidity)
+            {
+                let mask = if *r >= ddc_character::rigidity::RIGID {
+                    1.0
+                } else {
+                    0.0
+                };
                 want += mask * f64::from(p.distance_squared(*q));
             }
         }
         want /= b.samples.len() as f64;
         let l = stage.step(&b).unwrap();
-        println!("step {step}: rigid prior {:.6e}, by Eq. 2 written out {want:.6e}", l.rigid);
+        println!(
+            "step {step}: rigid prior {:.6e}, by Eq. 2 written out {want:.6e}",
+            l.rigid
+        );
         assert!(want > 0.0, "step {step}: the network moved no rigid vertex");
         assert!(
             (f64::from(l.rigid) - want).abs() <= 1e-3 * want,

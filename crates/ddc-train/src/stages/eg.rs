@@ -464,7 +464,10 @@ impl StageEg {
 /// The rigid-part prior's constants: the template v̂ `[1, N, 3]` and r `[1, N, 1]`, 1 on
 /// vertices whose rigidity is the RIGID class's (`ddc_character::rigidity::RIGID`: skin, hair,
 /// shoes; every vertex of a character without a segmentation) and 0 elsewhere.
-fn rigid_prior(character: &Character, device: &Device) -> Result<(Tensor<3>, Tensor<3>), StageError> {
+fn rigid_prior(
+    character: &Character,
+    device: &Device,
+) -> Result<(Tensor<3>, Tensor<3>), StageError> {
     let n = character.vertex_count();
     let template: Vec<f32> = character
         .mesh
@@ -475,7 +478,13 @@ fn rigid_prior(character: &Character, device: &Device) -> Result<(Tensor<3>, Ten
     let mask: Vec<f32> = character
         .rigidity
         .iter()
-        .map(|&s| if s >= ddc_character::rigidity::RIGID { 1.0 } else { 0.0 })
+        .map(|&s| {
+            if s >= ddc_character::rigidity::RIGID {
+                1.0
+            } else {
+                0.0
+            }
+        })
         .collect();
     if template.len() != 3 * n || mask.len() != n {
         return Err(StageError::Config(format!(
