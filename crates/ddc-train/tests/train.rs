@@ -621,7 +621,8 @@ fn long_schedule_multiplies_the_steps_and_decays_the_rate() {
         ),
         (0.1, 0.1)
     );
-    assert_eq!(demo.egnet.lr_final_fraction, 1.0);
+    assert_eq!(demo.egnet.lr_final_fraction, 0.1);
+    assert_eq!(demo.deltanet.lr_final_fraction, 1.0);
     assert_eq!(long.egnet.lr_at(1), long.egnet.lr);
     let last = long.egnet.lr_at(long.egnet.iterations);
     assert!((last - 0.1 * long.egnet.lr).abs() < 1e-15, "{last}");
@@ -639,4 +640,19 @@ fn long_schedule_multiplies_the_steps_and_decays_the_rate() {
         TrainConfig::preset_schedule(Preset::Paper, Schedule::Long).egnet,
         TrainConfig::preset(Preset::Paper).egnet
     );
+}
+
+#[test]
+fn regression_preset_flag_applies_under_a_config_file() {
+    // `ddc train --preset tiny --config FILE` with a file that names no preset trained the
+    // demo preset's schedule and resolution on the tiny capture.
+    let tiny = TrainConfig::preset(Preset::Tiny);
+    let c = TrainConfig::from_toml_str_over("seed = 4\n", Preset::Tiny, Schedule::Default).unwrap();
+    assert_eq!(c.preset, Preset::Tiny);
+    assert_eq!((c.seed, c.egnet.iterations), (4, tiny.egnet.iterations));
+    assert_eq!(c.data.resolution, tiny.data.resolution);
+    // A file naming its own preset keeps it.
+    let c = TrainConfig::from_toml_str_over("preset = \"demo\"\n", Preset::Tiny, Schedule::Default)
+        .unwrap();
+    assert_eq!(c, TrainConfig::preset(Preset::Demo));
 }

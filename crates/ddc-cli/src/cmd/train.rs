@@ -47,9 +47,9 @@ pub fn parse_schedule(name: &str) -> Result<Schedule> {
     Schedule::from_name(name).with_context(|| format!("unknown schedule {name:?} (default, long)"))
 }
 
-/// The run's config: from `--config` (over its own `preset` and `schedule` keys; a
-/// `--schedule long` applies where the file names none), else the preset's defaults on
-/// `schedule`; the capture path recorded in it.
+/// The run's config: from `--config` laid over the defaults of its own `preset` and
+/// `schedule` keys, or of `--preset` and `--schedule` where the file names none; else the
+/// preset's defaults on `schedule`; the capture path recorded in it.
 pub fn make_config(
     preset: &str,
     schedule: &str,
@@ -61,7 +61,7 @@ pub fn make_config(
         Some(path) => {
             let text = std::fs::read_to_string(path)
                 .with_context(|| format!("reading {}", path.display()))?;
-            TrainConfig::from_toml_str_on(&text, schedule)
+            TrainConfig::from_toml_str_over(&text, parse_preset(preset)?, schedule)
                 .with_context(|| format!("{}", path.display()))?
         }
         None => TrainConfig::preset_schedule(parse_preset(preset)?, schedule),

@@ -255,6 +255,14 @@ fn stage<W>(iterations: u64, batch_size: usize, lr: f64, weights: W) -> StageCon
     }
 }
 
+/// `stage` with its learning rate decayed to a tenth by the last step (half cosine).
+fn decayed<W>(stage: StageConfig<W>) -> StageConfig<W> {
+    StageConfig {
+        lr_final_fraction: 0.1,
+        ..stage
+    }
+}
+
 impl Preset {
     /// The preset's name as written in configs.
     pub fn name(self) -> &'static str {
@@ -281,9 +289,9 @@ impl TrainConfig {
         // 1.4e3, demo (128², 8 cameras) 1.5e4. Measured on the demo capture, seed 1, stage eg
         // alone: ARAP 2e4 against 1500 moved the test-motion gap ratio 0.856 → 0.835 (train
         // cameras) and 0.841 → 0.814 (held-out), and the body's point-to-surface error from
-        // 0.61 to 0.22 mm above skinning's; the presets keep 1500 until a whole demo (light,
-        // delta, the acceptance figures) has been measured with it (`[egnet.weights] arap`
-        // sets it). On tiny, 2e4 (ten times its derived value) fell below skinning.
+        // 0.61 to 0.22 mm above skinning's (clip capture, raw inputs). Demo uses 2e4 (see its
+        // schedule below for the measurement on the continuous-take capture); tiny keeps
+        // 1500, its derived value (2e4 there, ten times that, fell below skinning).
         // `paper` keeps the paper's literal values.
         let eg = EgnetWeights {
             silhouette: 100.0,
@@ -311,7 +319,7 @@ impl TrainConfig {
             // the earlier 50 steps at lr 1e-3 left it below skinning). Checkpoints every 100
             // steps: five per eg run.
             Preset::Tiny => (
-                stage(500, 2, 3e-4, eg),
+                decayed(stage(500, 2, 3e-4, eg)),
                 stage(20, 2, lr, li),
                 stage(50, 2, 1e-4, cpu_delta(de.clone())),
                 stage(20, 2, lr, tx),
@@ -319,14 +327,18 @@ impl TrainConfig {
             // EGNet: 2400 steps of 2 frames × 8 cameras at lr 3e-4 (measured on the demo
             // capture: test-motion AMVIoU 93.9 % against skinning's 93.2 %; at lr 1e-3 or with
             // 4 cameras per step it gains less, and 3000 × 8 frames × 12 cameras would take
-            // about an hour on 2 cores).
+            // about an hour on 2 cores), decayed to 3e-5 by a half cosine and ARAP at 2e4
+            // (the conversion above). Measured on the continuous-take demo capture, seed 1,
+            // stage eg alone with standardised inputs, test-motion gap ratio train / held-out
+            // cameras: constant rate 0.783 / 0.770, decayed 0.731 / 0.724; ARAP 2e4 instead
+            // of 1500 0.783 / 0.772 with the body's P2S 1.09 → 0.69 mm (skinning 0.43).
             // Lighting: 200 steps reach the loss 500 do (418 vs 428). DeltaNet: 600 steps of
             // 2 frames at lr 1e-4 with the displacement penalty (measured at 300 steps:
             // test-motion AMVIoU 93.97–94.23 % against eg's 93.98–94.22 %, static-texture MSE
             // 1681 against 1700 for a silhouette-only DeltaNet; without the penalty and at
             // lr 1e-3 DeltaNet moved vertices by 5–8 cm and lost 0.5 points).
             Preset::Demo => (
-                stage(2400, 2, 3e-4, eg),
+                decayed(stage(2400, 2, 3e-4, EgnetWeights { arap: 2e4, ..eg })),
                 stage(200, 4, lr, li),
                 stage(600, 2, 1e-4, cpu_delta(de.clone())),
                 stage(1000, 4, lr, tx),
@@ -349,7 +361,7 @@ impl TrainConfig {
             },
             inputs: InputConfig {
                 translation_frame: ddc_motion::TranslationFrame::Heading,
-                standardise: false,
+                standardise: true,
             },
             checkpoints: CheckpointConfig { every, keep: 3 },
             egnet,
@@ -381,10 +393,20 @@ impl TrainConfig {
 
     /// [`Self::from_toml_str`] on `schedule` where the text has no `schedule` key.
     pub fn from_toml_str_on(text: &str, schedule: Schedule) -> Result<TrainConfig> {
+        TrainConfig::from_toml_str_over(text, Preset::Demo, schedule)
+    }
+
+    /// The text laid over the defaults of `preset` on `schedule`, where it names no
+    /// `preset` / `schedule` key of its own (`ddc train --preset P --config FILE`).
+    pub fn from_toml_str_over(
+        text: &str,
+        preset: Preset,
+        schedule: Schedule,
+    ) -> Result<TrainConfig> {
         let user: toml::Table =
             toml::from_str(text).map_err(|e| TrainError::Config(e.to_string()))?;
         let preset = match user.get("preset") {
-            None => Preset::Demo,
+            None => preset,
             Some(v) => v
                 .clone()
                 .try_into()
