@@ -4,6 +4,7 @@
 
 use anyhow::Result;
 use ddc_eval::{evaluate as evaluate_run, ErrorStats, EvalRow, GeometryError};
+use ddc_train::capture::{check_capture, CheckOptions};
 use ddc_train::run::RunDir;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
@@ -16,8 +17,8 @@ pub struct Args {
     /// The capture folder.
     #[arg(long)]
     pub data: PathBuf,
-    /// Evaluate every n-th frame.
-    #[arg(long, default_value_t = 5)]
+    /// Evaluate every n-th frame (1–1000000).
+    #[arg(long, default_value_t = 5, value_parser = super::checks::every)]
     pub every: usize,
     /// Print one JSON object whose `rows` is a list of {method, split, amviou, gap_ratio, mse,
     /// ssim, psnr, vertex_err_mm, p2s_mm, accel_err_mm, views}, each error {mean, p95,
@@ -32,8 +33,15 @@ pub fn run(args: &Args) -> Result<()> {
     Ok(())
 }
 
+/// Checks the capture whole (`ddc_train::capture::check_capture`), then evaluates `run` on
+/// it, every `every`-th frame.
 pub fn evaluate(run: &Path, data: &Path, every: usize) -> Result<Vec<EvalRow>> {
     let run = RunDir::open(run)?;
+    let options = CheckOptions {
+        decode: false,
+        allow_outside_capture: run.config().data.allow_outside_capture,
+    };
+    check_capture(data, &options)?;
     Ok(evaluate_run(data, &run, every)?)
 }
 

@@ -19,7 +19,7 @@ pub struct Args {
     #[arg(long)]
     json: bool,
     /// Metres per BVH unit (0.01 for centimetres).
-    #[arg(long, default_value_t = bvh::CENTIMETRES)]
+    #[arg(long, default_value_t = bvh::CENTIMETRES, value_parser = super::checks::bvh_scale)]
     bvh_scale: f32,
 }
 

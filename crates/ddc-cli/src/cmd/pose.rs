@@ -40,7 +40,7 @@ pub struct Args {
     #[arg(long, value_enum, default_value_t = SkinningArg::Dqs)]
     skinning: SkinningArg,
     /// Metres per BVH unit (0.01 for centimetres).
-    #[arg(long, default_value_t = ddc_formats::bvh::CENTIMETRES)]
+    #[arg(long, default_value_t = ddc_formats::bvh::CENTIMETRES, value_parser = super::checks::bvh_scale)]
     bvh_scale: f32,
     /// Output mesh: `.ply` (binary) or `.obj` (with uvs).
     #[arg(long)]
@@ -58,6 +58,8 @@ pub fn run(args: &Args) -> Result<()> {
     if out_ext != "ply" && out_ext != "obj" {
         bail!("{}: --out must end in .ply or .obj", args.out.display());
     }
+    let inputs = super::checks::pose_inputs(args.character.as_deref(), &args.motion);
+    super::checks::out_not_an_input(&args.out, &inputs)?;
     let motion = read_motion(&args.motion, args.bvh_scale)?;
     let mesh = match (&args.run, &args.character) {
         (Some(run), _) => trained_pose(run, args.data.as_deref(), &motion, args.frame)?,

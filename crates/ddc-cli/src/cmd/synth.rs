@@ -43,7 +43,7 @@ pub struct Args {
     #[arg(long)]
     test_motion: Vec<String>,
     /// Metres per BVH unit (0.01 for centimetres).
-    #[arg(long, default_value_t = ddc_formats::bvh::CENTIMETRES)]
+    #[arg(long, default_value_t = ddc_formats::bvh::CENTIMETRES, value_parser = super::checks::bvh_scale)]
     bvh_scale: f32,
 }
 

@@ -1,8 +1,16 @@
 //! `ddc train --data DIR --out RUN [--stage eg|light|delta|all] [--preset P]
-//! [--schedule default|long] [--config FILE] [--resume]`
+//! [--schedule default|long] [--config FILE] [--resume] [--check-only]
+//! [--allow-outside-capture]`
+//!
+//! Before any step the capture is checked whole (`ddc_train::capture::check_capture`); a
+//! start that fails leaves no run folder behind (or one a retry without `--resume` reuses);
+//! `--resume` refuses another capture than the run's; temporary files of a killed run are
+//! removed.
 
+use super::checks;
 use crate::progress;
 use anyhow::{bail, Context, Result};
+use ddc_train::capture::{check_capture, CheckOptions};
 use ddc_train::pipeline::{trainer, StageProgress, StageSummary, STAGES};
 use ddc_train::run::{Preset, RunDir, Schedule, TrainConfig};
 use std::path::{Path, PathBuf};
@@ -32,6 +40,14 @@ pub struct Args {
     /// Continue an existing run folder from its newest checkpoint.
     #[arg(long)]
     pub resume: bool,
+    /// Check the capture whole, decoding every image and mask, print the report and stop
+    /// (nothing is written).
+    #[arg(long)]
+    pub check_only: bool,
+    /// Read files the capture's character names outside the capture folder (refused
+    /// otherwise; the ground truth is refused always). Recorded in the run's config.
+    #[arg(long)]
+    pub allow_outside_capture: bool,
 }
 
 pub fn parse_preset(name: &str) -> Result<Preset> {
@@ -84,32 +100,61 @@ pub fn stages(name: &str) -> Result<&'static [&'static str]> {
 
 pub fn run(args: &Args) -> Result<()> {
     let stages = stages(&args.stage)?;
+    checks::out_outside_capture(&args.out, &args.data)?;
     // A later stage builds on the earlier ones of the same run folder.
     let resume = args.resume || (stages[0] != "eg" && args.out.join("config.toml").exists());
-    let config = || {
-        make_config(
+    let existing = resume.then(|| RunDir::open(&args.out)).transpose()?;
+    let allow = args.allow_outside_capture
+        || existing
+            .as_ref()
+            .is_some_and(|r| r.config().data.allow_outside_capture);
+    let options = CheckOptions {
+        decode: args.check_only,
+        allow_outside_capture: allow,
+    };
+    let report = check_capture(&args.data, &options)?;
+    if args.check_only {
+        for line in report.lines() {
+            println!("{line}");
+        }
+        return Ok(());
+    }
+    eprintln!("{}", report.lines().join("\n"));
+    let config = || -> Result<TrainConfig> {
+        let mut cfg = make_config(
             &args.preset,
             &args.schedule,
             args.config.as_deref(),
             &args.data,
-        )
+        )?;
+        cfg.data.allow_outside_capture |= args.allow_outside_capture;
+        Ok(cfg)
     };
-    let run = if resume && args.config.is_some() {
+    let existed = args.out.exists();
+    let run = match existing {
         // The given config must be the run's (RunDir refuses a different one).
-        RunDir::create(&args.out, &config()?)?
-    } else if resume {
-        RunDir::open(&args.out)?
-    } else {
-        if args.out.join("config.toml").exists() {
-            bail!(
-                "{} already holds a run; pass --resume to continue it",
-                args.out.display()
-            );
+        Some(_) if args.config.is_some() => RunDir::create(&args.out, &config()?)?,
+        Some(run) => run,
+        None => {
+            let run = RunDir::create_fresh(&args.out, &config()?)?;
+            run.record_capture(&args.data)?;
+            run
         }
-        RunDir::create(&args.out, &config()?)?
     };
+    if resume {
+        run.check_capture(&args.data)?;
+    }
+    for p in run.clean_stale()? {
+        eprintln!("removed {} (left by a killed run)", p.display());
+    }
     for stage in stages {
-        train_stage(&args.data, &run, stage)?;
+        if let Err(e) = train_stage(&args.data, &run, stage) {
+            // A fresh start that failed before its first checkpoint leaves nothing behind.
+            if !resume && !existed && !run.is_started().unwrap_or(true) {
+                let _ = std::fs::remove_dir_all(&args.out);
+            }
+            return Err(e);
+        }
     }
     Ok(())
 }

@@ -10,6 +10,18 @@ pub enum CaptureLayoutError {
     /// read. Raised by [`super::PathGuard`] before anything is opened.
     #[error("{0}: refusing to read under groundTruth/ (evaluation data, never training input)")]
     GroundTruth(PathBuf),
+    /// A file of the capture names a path outside the capture folder (after resolving `..`
+    /// and symlinks), and the guard was not told to allow that
+    /// ([`super::PathGuard::allowing_outside`]).
+    #[error(
+        "{path}: named by {named_by}, lies outside the capture (pass --allow-outside-capture to read it)"
+    )]
+    OutsideCapture {
+        /// The path named.
+        path: PathBuf,
+        /// The file that names it.
+        named_by: PathBuf,
+    },
     /// A file could not be read (or is not UTF-8 text).
     #[error(transparent)]
     Input(#[from] InputError),

@@ -12,8 +12,20 @@ pub const GROUND_TRUTH_DIR: &str = "groundTruth";
 /// Rejects every path under `<capture>/groundTruth` (compared case-insensitively, after
 /// resolving `.`/`..` lexically and, for paths that exist, symlinks) with
 /// [`CaptureLayoutError::GroundTruth`], and records every path it lets through.
+///
+/// Paths that one file of the capture *names* (a character's skeleton, mesh, skin and pose, a
+/// mesh's materials, a material's textures, a glTF file's buffers and images) go through
+/// [`Self::check_named`], which also refuses a path outside the capture folder with
+/// [`CaptureLayoutError::OutsideCapture`] unless the guard was built with
+/// [`Self::allowing_outside`] (the command line's `--allow-outside-capture`).
 #[derive(Debug)]
 pub struct PathGuard {
+    /// The capture folder, lexically normalised and absolute.
+    root: PathBuf,
+    /// The capture folder with symlinks resolved (when it exists).
+    root_canonical: Option<PathBuf>,
+    /// Whether [`Self::check_named`] lets paths outside the capture through.
+    allow_outside: bool,
     /// The forbidden folder, lexically normalised and absolute.
     forbidden: PathBuf,
     /// The forbidden folder with symlinks resolved (when it exists).
@@ -32,10 +44,53 @@ impl PathGuard {
         let forbidden = root.join(GROUND_TRUTH_DIR);
         let forbidden_canonical = std::fs::canonicalize(&forbidden).ok();
         Ok(PathGuard {
+            root_canonical: std::fs::canonicalize(&root).ok(),
+            root,
+            allow_outside: false,
             forbidden,
             forbidden_canonical,
             approved: Mutex::new((Vec::new(), 0)),
         })
+    }
+
+    /// This guard, letting [`Self::check_named`] accept paths outside the capture when
+    /// `allow` (the ground truth stays refused).
+    pub fn allowing_outside(mut self, allow: bool) -> PathGuard {
+        self.allow_outside = allow;
+        self
+    }
+
+    /// Whether paths outside the capture are accepted by [`Self::check_named`].
+    pub fn allows_outside(&self) -> bool {
+        self.allow_outside
+    }
+
+    /// The capture folder (absolute, lexically normalised).
+    pub fn root(&self) -> &Path {
+        &self.root
+    }
+
+    /// [`Self::check`] for a path that the file `named_by` names, which must also lie inside
+    /// the capture folder (lexically and, when it exists, with symlinks resolved) unless the
+    /// guard allows outside paths: [`CaptureLayoutError::OutsideCapture`] otherwise.
+    pub fn check_named(&self, path: &Path, named_by: &Path) -> Result<PathBuf> {
+        let abs = self.check(path)?;
+        if self.allow_outside {
+            return Ok(abs);
+        }
+        let outside = || CaptureLayoutError::OutsideCapture {
+            path: path.to_path_buf(),
+            named_by: named_by.to_path_buf(),
+        };
+        if !is_under(&abs, &self.root) {
+            return Err(outside());
+        }
+        if let (Ok(canon), Some(root)) = (std::fs::canonicalize(&abs), &self.root_canonical) {
+            if !is_under(&canon, root) {
+                return Err(outside());
+            }
+        }
+        Ok(abs)
     }
 
     /// `Ok(path)` when `path` is outside the ground-truth folder; the path is logged.

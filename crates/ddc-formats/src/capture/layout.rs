@@ -91,7 +91,7 @@ impl Layout {
         let character = one("character")?;
         let calibration = one("calibration")?;
         // The character's rest pose is a `.motion` too: it is not training data.
-        let pose = guard_character(&character, guard)?;
+        let pose = super::references::guard_references(&character, guard, false)?;
         let mut motions: Vec<(PathBuf, MotionSplit)> = files
             .iter()
             .filter(|p| has_ext(p, "motion") && !pose.as_ref().is_some_and(|q| same_file(p, q)))
@@ -188,54 +188,4 @@ fn list_candidates(root: &Path) -> Result<Vec<PathBuf>> {
         }
     }
     Ok(out)
-}
-
-/// Checks every file a `.character` names with `guard` (each keyword's path,
-/// `segmentation.txt` beside it, the template's `mtllib` files and their `map_Kd` textures),
-/// so that a character pointing into `groundTruth/` is refused before the Skeletool reader
-/// opens anything. Files that do not exist are left for the reader to report. Returns the
-/// rest-pose `.motion` the character names, if any.
-pub fn guard_character(character: &Path, guard: &PathGuard) -> Result<Option<PathBuf>> {
-    let text = guard.read_text(character)?;
-    let dir = character.parent().unwrap_or(Path::new(""));
-    let mut lines = text
-        .lines()
-        .map(str::trim)
-        .filter(|l| !l.is_empty())
-        .skip(1);
-    let mut pose = None;
-    while let (Some(key), Some(rel)) = (lines.next(), lines.next()) {
-        let p = dir.join(rel.replace('\\', "/"));
-        guard.check(&p)?;
-        let key = key.to_ascii_lowercase();
-        if key == "mesh" && p.is_file() {
-            for mtl in obj_refs(&p, "mtllib", guard)? {
-                guard.check(&mtl)?;
-                if mtl.is_file() {
-                    for tex in obj_refs(&mtl, "map_Kd", guard)? {
-                        guard.check(&tex)?;
-                    }
-                }
-            }
-        }
-        if key == "pose" {
-            pose = Some(p);
-        }
-    }
-    guard.check(&dir.join(crate::skeletool::SEGMENTATION_FILE))?;
-    Ok(pose)
-}
-
-/// Paths named after `keyword` in an OBJ or MTL file, resolved against its folder.
-fn obj_refs(path: &Path, keyword: &str, guard: &PathGuard) -> Result<Vec<PathBuf>> {
-    let text = guard.read_text(path)?;
-    let dir = path.parent().unwrap_or(Path::new(""));
-    Ok(text
-        .lines()
-        .filter_map(|l| {
-            let l = l.trim();
-            let rest = l.strip_prefix(keyword)?;
-            rest.starts_with([' ', '\t']).then(|| dir.join(rest.trim()))
-        })
-        .collect())
 }

@@ -7,7 +7,10 @@
 //!   and `foregroundSegmentation/<c>/…`), and the view file names;
 //! - [`guard`]: the [`PathGuard`] every file the loader opens passes through, which refuses
 //!   anything under `groundTruth/` ([`GROUND_TRUTH_DIR`]) with
-//!   [`CaptureLayoutError::GroundTruth`].
+//!   [`CaptureLayoutError::GroundTruth`], and refuses paths that the capture's files name
+//!   outside the capture ([`CaptureLayoutError::OutsideCapture`]) unless told otherwise;
+//! - [`references`]: every file a character (Skeletool or glTF), mesh, material, glTF buffer
+//!   or texture names, checked by the guard before any reader opens it.
 //!
 //! ```text
 //! capture/
@@ -26,14 +29,16 @@ pub mod error;
 pub mod guard;
 pub mod layout;
 pub mod manifest;
+pub mod references;
 
 pub use error::{CaptureLayoutError, Result};
 pub use guard::{PathGuard, GROUND_TRUTH_DIR, LOG_LIMIT};
 pub use layout::{
-    guard_character, view_extension, view_file_name, view_path, Layout, CACHE_DIR, IMAGES_DIR,
-    MASKS_DIR, VIEW_EXTENSIONS,
+    view_extension, view_file_name, view_path, Layout, CACHE_DIR, IMAGES_DIR, MASKS_DIR,
+    VIEW_EXTENSIONS,
 };
 pub use manifest::{
     parse_manifest, read_manifest, write_manifest, CaptureManifest, ManifestMotion, MotionSplit,
     MANIFEST_FILE, MANIFEST_FORMAT,
 };
+pub use references::guard_character;

@@ -293,7 +293,7 @@ pub(crate) fn base64_decode(s: &str) -> Result<Vec<u8>, usize> {
 }
 
 /// `%XX` escapes of a relative URI decoded; `None` for a bad escape or non-UTF-8 result.
-fn percent_decode(uri: &str) -> Option<String> {
+pub(crate) fn percent_decode(uri: &str) -> Option<String> {
     let b = uri.as_bytes();
     let mut out = Vec::with_capacity(b.len());
     let mut i = 0;

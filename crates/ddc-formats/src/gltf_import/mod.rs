@@ -59,7 +59,7 @@
 mod access;
 mod anim;
 mod euler;
-mod load;
+pub(crate) mod load;
 mod mesh;
 mod rig;
 

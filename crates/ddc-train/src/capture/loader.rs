@@ -39,6 +39,9 @@ pub struct LoadOptions {
     pub cache_dir: Option<PathBuf>,
     /// Check at open time that every image and mask of the selected views exists.
     pub verify_files: bool,
+    /// Accept files the character names outside the capture folder
+    /// ([`PathGuard::allowing_outside`]; `--allow-outside-capture`).
+    pub allow_outside_capture: bool,
 }
 
 impl Default for LoadOptions {
@@ -49,6 +52,7 @@ impl Default for LoadOptions {
             resolution: None,
             cache_dir: None,
             verify_files: true,
+            allow_outside_capture: false,
         }
     }
 }
@@ -149,7 +153,7 @@ impl Capture {
     /// [`Layout::discover`]). Reads the calibration and the selected motions; images are
     /// read by [`Self::view`]. Nothing under `groundTruth/` is ever opened.
     pub fn open(root: &Path, options: &LoadOptions) -> Result<Capture> {
-        let guard = PathGuard::new(root)?;
+        let guard = PathGuard::new(root)?.allowing_outside(options.allow_outside_capture);
         let layout = Layout::discover(root, &guard)?;
         let manifest = layout.manifest.clone();
         if manifest.is_none()
@@ -328,9 +332,7 @@ impl Capture {
         let ipath = self.image_path(camera, frame)?;
         let mpath = self.mask_path(camera, frame)?;
         let image = resample_rgb(&decode(&self.guard, &ipath)?, w, h);
-        let full_mask =
-            decode(&self.guard, &mpath)?.map(|p| p[0].max(p[1]).max(p[2]) >= 0.5 - 0.5 / 255.0);
-        let mask = resample_mask(&full_mask, w, h);
+        let mask = resample_mask(&decode_mask(&self.guard, &mpath)?, w, h);
         let file = distance::cache_path(&self.cache, self.size, &c.token, f.frame_id);
         let stamp = distance::stamp(&self.guard.check(&mpath)?)?;
         let distance = distance::distance_image(&mask, &file, stamp, &self.guard, &self.counters)?;
@@ -431,7 +433,13 @@ impl Capture {
     }
 }
 
-fn decode(guard: &PathGuard, path: &Path) -> Result<RgbImage> {
+/// A mask file at its native size: foreground where the brightest channel is at least ½.
+pub(crate) fn decode_mask(guard: &PathGuard, path: &Path) -> Result<Mask> {
+    Ok(decode(guard, path)?.map(|p| p[0].max(p[1]).max(p[2]) >= 0.5 - 0.5 / 255.0))
+}
+
+/// An image file through `guard`, RGB in `[0, 1]`.
+pub(crate) fn decode(guard: &PathGuard, path: &Path) -> Result<RgbImage> {
     let bytes = guard.read(path)?;
     let img = image::load_from_memory(&bytes).map_err(|e| {
         InputError::new(

@@ -14,6 +14,9 @@
 //! [`LoadOptions`] asks for [`MotionSplit::Test`] / [`MotionSplit::UnseenKind`] motions or
 //! [`Split::Test`] cameras (evaluation code).
 //!
+//! [`check_capture`] checks a capture whole (every split, camera, motion and view) before a
+//! run or an evaluation starts.
+//!
 //! ```no_run
 //! use ddc_train::capture::{Capture, LoadOptions, Rng};
 //! # fn main() -> Result<(), ddc_train::capture::CaptureError> {
@@ -25,18 +28,22 @@
 //! # Ok(()) }
 //! ```
 
+pub mod check;
 pub mod distance;
 pub mod error;
+pub mod fingerprint;
 pub mod loader;
 pub mod resample;
 pub mod rng;
 
+pub use check::{check_capture, CheckOptions, CheckReport};
 pub use ddc_formats::capture::{
     CaptureManifest, Layout, ManifestMotion, MotionSplit, PathGuard, GROUND_TRUTH_DIR,
     MANIFEST_FILE,
 };
 pub use distance::CacheStats;
 pub use error::{CaptureError, Result};
+pub use fingerprint::capture_fingerprint;
 pub use loader::{
     Capture, CaptureCamera, CaptureMotion, FrameRef, LoadOptions, MotionWindow, Split, StepSample,
     View,

@@ -356,6 +356,7 @@ fn save_checkpoint<S: LoopStage>(
     let tmp = root.join(format!(".tmp_step_{step:08}_{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&tmp);
     stage.save(&tmp)?;
+    crate::run::seal_checkpoint(&tmp)?;
     let dir = checkpoint_path(root, step);
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::rename(&tmp, &dir).map_err(|e| io_err(&dir, e))?;
@@ -366,9 +367,10 @@ fn save_checkpoint<S: LoopStage>(
     Ok(dir)
 }
 
-/// The newest complete checkpoint under `root`, if any.
+/// The newest complete and intact checkpoint under `root`, if any (a damaged newer one is
+/// skipped with a warning: `crate::run::newest_intact_checkpoint`).
 pub fn latest_checkpoint(root: &Path) -> Result<Option<(u64, PathBuf)>, PipelineError> {
-    Ok(list_checkpoints(root)?.pop())
+    Ok(crate::run::newest_intact_checkpoint(root)?)
 }
 
 /// `stage` restored by `load` from the newest checkpoint of `name` in `run`, or as it is when

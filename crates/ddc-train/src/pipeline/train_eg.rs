@@ -33,6 +33,7 @@ pub fn open_training_capture(data: &Path, run: &RunDir) -> Result<Capture, Pipel
     let options = LoadOptions {
         resolution: Some(run.config().data.resolution),
         cache_dir: Some(run.cache_dir()),
+        allow_outside_capture: run.config().data.allow_outside_capture,
         ..LoadOptions::default()
     };
     Ok(Capture::open(data, &options)?)

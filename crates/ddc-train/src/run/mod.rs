@@ -7,13 +7,17 @@ pub mod checkpoint;
 pub mod config;
 pub mod error;
 pub mod folder;
+pub mod limits;
 pub mod plot;
 
-pub use checkpoint::{checkpoint_path, list_checkpoints};
+pub use checkpoint::{
+    checkpoint_path, list_checkpoints, newest_intact_checkpoint, seal_checkpoint,
+    verify_checkpoint, SEAL_FILE,
+};
 pub use config::{
     CheckpointConfig, DataConfig, DeltanetWeights, EgnetWeights, InputConfig, LightingWeights,
     Preset, Schedule, StageConfig, TexnetWeights, TrainConfig, PAPER_LR,
 };
 pub use error::{Result, TrainError};
-pub use folder::{RunDir, StepRecord};
+pub use folder::{RunDir, StepRecord, FINGERPRINT_FILE};
 pub use plot::{plot_stage, write_loss_plot};
