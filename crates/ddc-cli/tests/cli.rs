@@ -161,7 +161,8 @@ fn train_all_stages_then_eval_json_has_delta_rows_and_vertex_errors() {
     // Light needs a finished eg stage.
     let (ok, _, stderr) = train("light", &["--config", config.to_str().unwrap()]);
     assert!(!ok && stderr.contains("eg"), "{stderr}");
-    let (ok, _, stderr) = train("all", &["--config", config.to_str().unwrap(), "--resume"]);
+    assert!(!run.exists(), "the failed start left its run folder");
+    let (ok, _, stderr) = train("all", &["--config", config.to_str().unwrap()]);
     assert!(ok, "ddc train --stage all failed: {stderr}");
     for stage in ["eg", "light", "delta"] {
         assert!(stderr.contains(&format!("{stage}: ")), "{stderr}");

@@ -287,3 +287,45 @@ fn regression_resume_onto_another_capture_refused() {
         &[s(&other), "not the capture run", "was trained on"],
     );
 }
+
+/// A config of a few steps per stage at 16 pixels.
+const SHORT: &str = "preset = \"tiny\"\nseed = 5\n[egnet]\niterations = 3\n[lighting]\n\
+                     iterations = 2\n[deltanet]\niterations = 2\n[data]\nresolution = 16\n";
+
+#[test]
+fn regression_retry_without_resume_after_a_failed_start() {
+    let (dir, cap) = with_capture();
+    let config = dir.path().join("short.toml");
+    std::fs::write(&config, SHORT).unwrap();
+    // What a start that failed before its first step leaves: a run folder with its config.
+    let out = dir.path().join("run");
+    let other = ddc_train::run::TrainConfig::preset(ddc_train::run::Preset::Demo);
+    ddc_train::run::RunDir::create_fresh(&out, &other).unwrap();
+    let args = [
+        "train",
+        "--data",
+        s(&cap),
+        "--out",
+        s(&out),
+        "--config",
+        s(&config),
+    ];
+    // The cube's skeleton has no root translation, so this start fails too, but only after
+    // taking the folder over: no "already holds a run".
+    let (_, _, stderr) = ddc(&args);
+    assert!(!stderr.contains("already holds a run"), "{stderr}");
+    let run = ddc_train::run::RunDir::open(&out).unwrap();
+    assert_eq!(
+        run.config().seed,
+        5,
+        "the retry's config replaced the failed one"
+    );
+    assert!(out.join("capture.fingerprint").is_file());
+    // Once a checkpoint exists the run has started: a fresh start is refused.
+    std::fs::create_dir_all(run.checkpoint_dir("eg").join("step_00000001")).unwrap();
+    refused(
+        dir.path(),
+        &args,
+        &[s(&out), "already holds a run; pass --resume"],
+    );
+}

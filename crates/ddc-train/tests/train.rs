@@ -640,3 +640,34 @@ fn long_schedule_multiplies_the_steps_and_decays_the_rate() {
         TrainConfig::preset(Preset::Paper).egnet
     );
 }
+
+/// Before, resuming read the newest checkpoint folder whatever its state: a damaged file
+/// there failed the resume (or restored garbage). Now every checkpoint is sealed, and the
+/// resume falls back to the newest intact one; the resumed run is the uninterrupted one.
+#[test]
+fn regression_corrupt_newest_checkpoint_resumes_from_the_newest_intact_one() {
+    let (a, b) = (tempdir(), tempdir());
+    let (ra, rb) = (run_dir(a.path(), 2, 3), run_dir(b.path(), 2, 3));
+    let mut whole = restored(&ra);
+    train(&ra, &mut whole, 10, |_, _| Call::Train).unwrap();
+    let mut part = restored(&rb);
+    train(&rb, &mut part, 6, |_, _| Call::Train).unwrap();
+    let newest = ddc_train::run::checkpoint_path(&rb.checkpoint_dir("line"), 6);
+    let bpk = newest.join("line.bpk");
+    let mut bytes = std::fs::read(&bpk).unwrap();
+    let last = bytes.len() - 1;
+    bytes[last] ^= 0x01;
+    std::fs::write(&bpk, bytes).unwrap();
+    let mut resumed = restored(&rb);
+    assert_eq!(
+        resumed.steps, 4,
+        "resumed from the checkpoint before the damaged one"
+    );
+    train(&rb, &mut resumed, 10, |_, _| Call::Train).unwrap();
+    assert_eq!(
+        losses(&rb),
+        losses(&ra),
+        "the resumed run differs from the whole one"
+    );
+    assert_eq!(params(&resumed.model), params(&whole.model));
+}
