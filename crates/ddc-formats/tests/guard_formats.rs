@@ -173,7 +173,7 @@ fn regression_gltf_image_under_ground_truth_refused_percent_encoded_and_any_case
 fn regression_glb_external_image_under_ground_truth_refused() {
     let mut json =
         br#"{"asset":{"version":"2.0"},"images":[{"uri":"groundTruth/tex.png"}]}"#.to_vec();
-    while json.len() % 4 != 0 {
+    while !json.len().is_multiple_of(4) {
         json.push(b' '); // GLB chunks are 4-byte aligned
     }
     let mut glb = Vec::new();
