@@ -9,6 +9,7 @@ use ddc_eval::{
     evaluate_with, ErrorStats, EvalRow, GeometryError, Oracle, OracleOptions, OracleProgress,
     OracleSummary,
 };
+use ddc_train::capture::{check_capture, CheckOptions};
 use ddc_train::run::RunDir;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
@@ -21,8 +22,8 @@ pub struct Args {
     /// The capture folder.
     #[arg(long)]
     pub data: PathBuf,
-    /// Evaluate every n-th frame.
-    #[arg(long, default_value_t = 5)]
+    /// Evaluate every n-th frame (1–1000000).
+    #[arg(long, default_value_t = 5, value_parser = super::checks::every)]
     pub every: usize,
     /// Print one JSON object whose `rows` is a list of {method, split, amviou, gap_ratio, mse,
     /// ssim, psnr, vertex_err_mm, p2s_mm, accel_err_mm, views}, each error {mean, p95,
@@ -46,6 +47,7 @@ pub fn run(args: &Args) -> Result<()> {
         return Ok(());
     }
     let run = RunDir::open(&args.run)?;
+    check(&args.data, &run)?;
     let mut options = OracleOptions::default();
     if let Some(steps) = args.oracle_steps {
         options.steps = steps;
@@ -81,9 +83,22 @@ pub fn run(args: &Args) -> Result<()> {
     Ok(())
 }
 
+/// Checks the capture whole (`ddc_train::capture::check_capture`), then evaluates `run` on
+/// it, every `every`-th frame.
 pub fn evaluate(run: &Path, data: &Path, every: usize) -> Result<Vec<EvalRow>> {
     let run = RunDir::open(run)?;
+    check(data, &run)?;
     Ok(evaluate_with(data, &run, every, None)?)
+}
+
+/// Checks the capture whole before anything is evaluated (`ddc_train::capture::check_capture`).
+fn check(data: &Path, run: &RunDir) -> Result<()> {
+    let options = CheckOptions {
+        decode: false,
+        allow_outside_capture: run.config().data.allow_outside_capture,
+    };
+    check_capture(data, &options)?;
+    Ok(())
 }
 
 /// Fits the graph to the capture's ground truth and trains the window oracle, with progress
