@@ -158,6 +158,44 @@ fn training_lowers_the_delta_losses_and_checkpoints_round_trip() {
     println!("D after reload: max abs diff {d:.3e}");
     assert!(d <= 1e-6, "reloaded DeltaNet differs by {d}");
 
+    // Standardised inputs: kept by the checkpoint, folded into the shipped weights.
+    {
+        use ddc_sagc::{InputStandardisation, PlainSagcn, Precision, SagcnWeights};
+        let raw: Vec<Vec<f32>> = batch.samples.iter().map(|s| s.features.clone()).collect();
+        let standard = InputStandardisation::of(&raw, config.net.input).unwrap();
+        let mut st = StageDelta::new(ch.clone(), config.clone(), &lighting, &dev).unwrap();
+        st.set_input_standardisation(Some(standard.clone()))
+            .unwrap();
+        for _ in 0..2 {
+            st.step(&batch).unwrap();
+        }
+        let dir = tempfile::tempdir().unwrap();
+        st.save(dir.path()).unwrap();
+        let back = StageDelta::new(ch.clone(), config.clone(), &lighting, &dev)
+            .unwrap()
+            .load(dir.path())
+            .unwrap();
+        assert_eq!(back.input_standardisation(), Some(&standard));
+        let shipped = SagcnWeights::load(&dir.path().join("deltanet.safetensors")).unwrap();
+        let topology = st.net().input.topology().clone();
+        let mut shipped = PlainSagcn::new(&shipped, topology.clone(), Precision::F32).unwrap();
+        let trained = st.net().plain_weights().unwrap();
+        let mut trained = PlainSagcn::new(&trained, topology, Precision::F32).unwrap();
+        for (f, x) in raw.iter().enumerate() {
+            let mut z = x.clone();
+            standard.apply(&mut z);
+            let want = trained.run(&z).unwrap().to_vec();
+            let got = shipped.run(x).unwrap();
+            for (i, (g, w)) in got.iter().zip(&want).enumerate() {
+                assert!(
+                    (g - w).abs() <= 1e-4 * w.abs().max(1e-2),
+                    "frame {f}, output {i}: shipped {g}, trained {w} (difference {})",
+                    g - w
+                );
+            }
+        }
+    }
+
     // Bad inputs.
     let mut bad = batch.clone();
     bad.samples[0].a.pop();

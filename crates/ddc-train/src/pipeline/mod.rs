@@ -14,9 +14,7 @@ mod train_light;
 pub use shipped::{trained_weights, TrainedWeights};
 pub use stage_loop::{latest_checkpoint, StageProgress, StageSummary};
 pub use train_delta::{delta_config, delta_samples, load_stage_delta, train_delta};
-pub use train_eg::{
-    eg_config, eg_input_standardisation, load_stage_eg, open_training_capture, train_eg,
-};
+pub use train_eg::{eg_config, load_stage_eg, open_training_capture, train_eg};
 pub use train_light::{
     finished_stage_eg, fitted_lighting, latest_lighting, light_config, load_stage_light,
     train_light,
@@ -112,6 +110,43 @@ pub fn frame_inputs(
         },
         delta,
     ))
+}
+
+/// Which network's input [`input_standardisation`] is for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NetInput {
+    /// EGNet's M_eg `[K, 6(F+1)]`.
+    Eg,
+    /// DeltaNet's M_delta `[N, 3(F+1)]`.
+    Delta,
+}
+
+/// μ and σ of a network's input over every frame of `capture` (the training split), per node
+/// and feature (`ddc_sagc::InputStandardisation::of`).
+pub fn input_standardisation(
+    capture: &crate::capture::Capture,
+    inputs: &ddc_motion::MotionInputs,
+    character: &ddc_character::Character,
+    net: NetInput,
+) -> Result<ddc_sagc::InputStandardisation, PipelineError> {
+    use rayon::prelude::*;
+    let features = (0..capture.frames().len())
+        .into_par_iter()
+        .map(|f| {
+            let (eg, delta) = frame_inputs(capture, inputs, character, f)?;
+            Ok(match net {
+                NetInput::Eg => eg.features,
+                NetInput::Delta => delta,
+            })
+        })
+        .collect::<Result<Vec<_>, PipelineError>>()?;
+    let nodes = match net {
+        NetInput::Eg => character.graph.node_count(),
+        NetInput::Delta => character.vertex_count(),
+    };
+    let per_node = features.first().map_or(0, |f| f.len() / nodes.max(1));
+    ddc_sagc::InputStandardisation::of(&features, per_node)
+        .map_err(|e| PipelineError::Invalid(format!("{net:?} input standardisation: {e}")))
 }
 
 /// `t: [B, R, 3]` as `B` lists of `R` points (detached).

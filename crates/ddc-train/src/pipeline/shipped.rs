@@ -10,7 +10,7 @@ use super::train_light::latest_lighting;
 use super::PipelineError;
 use crate::capture::Capture;
 use crate::run::RunDir;
-use crate::stages::{StageError, DELTANET_WEIGHTS_FILE, EGNET_WEIGHTS_FILE};
+use crate::stages::{DELTANET_WEIGHTS_FILE, EGNET_WEIGHTS_FILE};
 use ddc_character::Character;
 use ddc_sagc::SagcnWeights;
 use std::path::Path;
@@ -68,12 +68,7 @@ pub fn trained_weights(
                         dir.display()
                     ))
                 })?;
-                Some(
-                    load_stage_delta(capture, run, &lighting)?
-                        .net()
-                        .plain_weights()
-                        .map_err(StageError::from)?,
-                )
+                Some(load_stage_delta(capture, run, &lighting)?.plain_weights()?)
             }
         },
     };

@@ -7,7 +7,10 @@ use super::stage_loop::{
 };
 use super::train_eg::open_training_capture;
 use super::train_light::{finished_stage_eg, fitted_lighting};
-use super::{motion_inputs, point_rows, PipelineError, StageProgress, StageSummary};
+use super::{
+    input_standardisation, motion_inputs, point_rows, NetInput, PipelineError, StageProgress,
+    StageSummary,
+};
 use crate::capture::{Capture, Rng};
 use crate::run::{RunDir, TrainConfig};
 use crate::stages::{
@@ -88,6 +91,10 @@ pub fn train_delta(
     let lighting = fitted_lighting(run)?;
     let inputs = motion_inputs(eg.character(), &config.inputs)?;
     let mut stage = load_stage_delta(&capture, run, &lighting)?;
+    if config.inputs.standardise_delta && stage.steps() == 0 {
+        let s = input_standardisation(&capture, &inputs, eg.character(), NetInput::Delta)?;
+        stage.set_input_standardisation(Some(s))?;
+    }
     let spec = LoopSpec {
         name: "delta",
         iterations: config.deltanet.iterations,

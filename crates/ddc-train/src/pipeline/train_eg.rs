@@ -1,14 +1,14 @@
 //! Stage `eg` on a capture: EGNet trained with L_sil + L_arap (paper Sec. 3.3.4).
 
 use super::stage_loop::{restore_latest, run_loop_prefetched, Draw, LoopSpec, StepOutcome};
-use super::{frame_inputs, motion_inputs, PipelineError, StageProgress, StageSummary};
+use super::{
+    input_standardisation, motion_inputs, NetInput, PipelineError, StageProgress, StageSummary,
+};
 use crate::capture::{Capture, LoadOptions, Rng};
 use crate::run::{RunDir, TrainConfig};
 use crate::stages::{EgBatch, EgConfig, EgView, StageEg};
 use ddc_learn::losses::SilhouetteImage;
 use ddc_learn::nets::SagcnConfig;
-use ddc_sagc::InputStandardisation;
-use rayon::prelude::*;
 use std::path::Path;
 
 /// `eg` stage configuration from the run's config (the paper's weights, the preset's lr).
@@ -42,28 +42,6 @@ pub fn open_training_capture(data: &Path, run: &RunDir) -> Result<Capture, Pipel
     Ok(Capture::open(data, &options)?)
 }
 
-/// μ and σ of M_eg over every frame of `capture` (the training split), per node and feature
-/// (`ddc_sagc::InputStandardisation::of`).
-pub fn eg_input_standardisation(
-    capture: &Capture,
-    inputs: &ddc_motion::MotionInputs,
-    character: &ddc_character::Character,
-) -> Result<InputStandardisation, PipelineError> {
-    let features = (0..capture.frames().len())
-        .into_par_iter()
-        .map(|f| Ok(frame_inputs(capture, inputs, character, f)?.0.features))
-        .collect::<Result<Vec<_>, PipelineError>>()?;
-    InputStandardisation::of(&features, eg_config_inputs(character, &features))
-        .map_err(|e| PipelineError::Invalid(format!("M_eg standardisation: {e}")))
-}
-
-/// Features per node of M_eg `features[f]: [K·H]`.
-fn eg_config_inputs(character: &ddc_character::Character, features: &[Vec<f32>]) -> usize {
-    features
-        .first()
-        .map_or(0, |f| f.len() / character.graph.node_count().max(1))
-}
-
 /// Builds stage `eg` for the capture's character and restores the newest checkpoint of `run`.
 pub fn load_stage_eg(capture: &Capture, run: &RunDir) -> Result<StageEg, PipelineError> {
     let character = capture.load_character(&ddc_character::load::LoadOptions::default())?;
@@ -85,7 +63,7 @@ pub fn train_eg(
     let mut stage = load_stage_eg(&capture, run)?;
     let inputs = motion_inputs(stage.character(), &config.inputs)?;
     if config.inputs.standardise && stage.steps() == 0 {
-        let s = eg_input_standardisation(&capture, &inputs, stage.character())?;
+        let s = input_standardisation(&capture, &inputs, stage.character(), NetInput::Eg)?;
         stage.set_input_standardisation(Some(s))?;
     }
     let spec = LoopSpec {

@@ -129,6 +129,9 @@ pub struct InputConfig {
     /// that readers see raw-input weights). Off when absent, as runs made before it were.
     #[serde(default)]
     pub standardise: bool,
+    /// The same for DeltaNet's input M_delta, per vertex and feature.
+    #[serde(default)]
+    pub standardise_delta: bool,
 }
 
 impl InputConfig {
@@ -373,6 +376,7 @@ impl TrainConfig {
             inputs: InputConfig {
                 translation_frame: ddc_motion::TranslationFrame::Heading,
                 standardise: true,
+                standardise_delta: false,
             },
             checkpoints: CheckpointConfig { every, keep: 3 },
             egnet,

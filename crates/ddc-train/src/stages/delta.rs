@@ -26,7 +26,7 @@ use serde::{Deserialize, Serialize};
 use super::eg::scalar;
 use super::light::shade_views;
 use super::silhouette_fit::SilhouetteFit;
-use super::{io, EgView, LightView, StageError};
+use super::{io, standardised, EgView, LightView, StageError};
 use crate::profile::phase;
 use ddc_learn::losses::{
     chroma_loss, silhouette_loss, Laplacian, SilhouetteImage, SilhouetteOptions,
@@ -34,6 +34,7 @@ use ddc_learn::losses::{
 use ddc_learn::model::{PoseTransforms, TensorCharacter};
 use ddc_learn::nets::{Sagcn, SagcnConfig};
 use ddc_learn::shading::Texture;
+use ddc_sagc::{InputStandardisation, SagcnWeights};
 
 const NET_FILE: &str = "deltanet.bpk";
 /// The checkpoint file with DeltaNet's plain weights (`ddc_sagc::SagcnWeights`), what the
@@ -41,6 +42,8 @@ const NET_FILE: &str = "deltanet.bpk";
 pub const DELTANET_WEIGHTS_FILE: &str = "deltanet.safetensors";
 const OPTIM_FILE: &str = "deltanet-adam.bpk";
 const STEPS_FILE: &str = "deltanet-steps.txt";
+/// The input standardisation DeltaNet is trained with (JSON), where it has one.
+const STANDARDISATION_FILE: &str = "deltanet-inputs.json";
 
 /// Every number of stage `delta` (serde; defaults are the paper's, Sec. 3.7).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -156,6 +159,9 @@ pub struct StageDelta {
     texture: Texture,
     lighting: Tensor<2>,
     net: Sagcn,
+    /// μ, σ of M_delta over the training frames: the burn network sees (M_delta − μ) / σ,
+    /// the plain weights it exports take raw M_delta.
+    standardisation: Option<InputStandardisation>,
     optim: ModuleOptimizer,
     steps: u64,
 }
@@ -209,9 +215,32 @@ impl StageDelta {
             texture,
             lighting,
             net,
+            standardisation: None,
             optim: AdamConfig::new().init(),
             steps: 0,
         })
+    }
+
+    /// Trains on M_delta standardised by `standardisation` from now on (set before the first
+    /// step; a checkpoint keeps it). Errors: one of another size than M_delta.
+    pub fn set_input_standardisation(
+        &mut self,
+        standardisation: Option<InputStandardisation>,
+    ) -> Result<(), StageError> {
+        let (n, h) = (self.character.vertex_count(), self.config.net.input);
+        self.standardisation = standardised::checked(standardisation, n, h, "M_delta")?;
+        Ok(())
+    }
+
+    /// The input standardisation the network is trained with, if any.
+    pub fn input_standardisation(&self) -> Option<&InputStandardisation> {
+        self.standardisation.as_ref()
+    }
+
+    /// DeltaNet's plain weights for raw M_delta (the standardisation folded into the input
+    /// layer).
+    pub fn plain_weights(&self) -> Result<SagcnWeights, StageError> {
+        standardised::plain_weights(&self.net, self.standardisation.as_ref())
     }
 
     /// The network being trained.
@@ -245,6 +274,7 @@ impl StageDelta {
             }
             x.extend_from_slice(&s.features);
         }
+        standardised::apply(self.standardisation.as_ref(), &mut x);
         let x = Tensor::from_data(TensorData::new(x, [samples.len(), n, h]), &self.device);
         Ok(self.net.forward(x)?)
     }
@@ -397,11 +427,14 @@ impl StageDelta {
         // Plain weights first: exporting syncs batch norm's running statistics, which the
         // burn record then stores too.
         let plain = dir.join(DELTANET_WEIGHTS_FILE);
-        self.net
-            .plain_weights()?
+        self.plain_weights()?
             .save(&plain)
             .map_err(|e| io::error(&plain, &e))?;
         self.net.save(&dir.join(NET_FILE))?;
+        standardised::save(
+            self.standardisation.as_ref(),
+            &dir.join(STANDARDISATION_FILE),
+        )?;
         io::save_optim_and_steps(
             &self.optim,
             &dir.join(OPTIM_FILE),
@@ -417,6 +450,8 @@ impl StageDelta {
             io::load_optim_and_steps(self.optim, &dir.join(OPTIM_FILE), &dir.join(STEPS_FILE))?;
         self.optim = optim;
         self.steps = steps;
+        let loaded = standardised::load(&dir.join(STANDARDISATION_FILE))?;
+        self.set_input_standardisation(loaded)?;
         Ok(self)
     }
 }

@@ -25,7 +25,7 @@ use ddc_render::BoundaryOptions;
 use serde::{Deserialize, Serialize};
 
 use super::silhouette_fit::SilhouetteFit;
-use super::{io, StageError};
+use super::{io, standardised, StageError};
 use crate::profile::phase;
 use ddc_learn::losses::{silhouette_loss, Arap, SilhouetteImage, SilhouetteOptions};
 use ddc_learn::model::{PoseTransforms, TensorCharacter};
@@ -239,16 +239,7 @@ impl StageEg {
         standardisation: Option<InputStandardisation>,
     ) -> Result<(), StageError> {
         let (k, h) = (self.character.graph.node_count(), self.config.net.input);
-        if let Some(s) = &standardisation {
-            if s.features != h || s.mean.len() != k * h || s.scale.len() != k * h {
-                return Err(StageError::Config(format!(
-                    "input standardisation of {} · {} values for M_eg of {k} · {h}",
-                    s.nodes(),
-                    s.features
-                )));
-            }
-        }
-        self.standardisation = standardisation;
+        self.standardisation = standardised::checked(standardisation, k, h, "M_eg")?;
         Ok(())
     }
 
@@ -260,13 +251,7 @@ impl StageEg {
     /// EGNet's plain weights for raw M_eg (the standardisation folded into the input layer;
     /// exporting syncs batch norm's running statistics).
     pub fn plain_weights(&self) -> Result<SagcnWeights, StageError> {
-        let weights = self.net.plain_weights()?;
-        match &self.standardisation {
-            None => Ok(weights),
-            Some(s) => s
-                .fold(&weights, self.net.input.topology())
-                .map_err(|e| StageError::Config(format!("folding the standardisation: {e}"))),
-        }
+        standardised::plain_weights(&self.net, self.standardisation.as_ref())
     }
 
     /// The configuration.
@@ -378,11 +363,10 @@ impl StageEg {
             .save(&plain)
             .map_err(|e| io::error(&plain, &e))?;
         self.net.save(&dir.join(NET_FILE))?;
-        if let Some(s) = &self.standardisation {
-            let path = dir.join(STANDARDISATION_FILE);
-            let text = serde_json::to_vec(s).map_err(|e| io::error(&path, &e))?;
-            ddc_core::atomic::write_atomic_bytes(&path, &text).map_err(|e| io::error(&path, &e))?;
-        }
+        standardised::save(
+            self.standardisation.as_ref(),
+            &dir.join(STANDARDISATION_FILE),
+        )?;
         io::save_optim_and_steps(
             &self.optim,
             &dir.join(OPTIM_FILE),
@@ -399,13 +383,7 @@ impl StageEg {
             io::load_optim_and_steps(self.optim, &dir.join(OPTIM_FILE), &steps_file(dir))?;
         self.optim = optim;
         self.steps = steps;
-        let path = dir.join(STANDARDISATION_FILE);
-        self.standardisation = match std::fs::read(&path) {
-            Ok(bytes) => Some(serde_json::from_slice(&bytes).map_err(|e| io::error(&path, &e))?),
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
-            Err(e) => return Err(io::error(&path, &e)),
-        };
-        let loaded = self.standardisation.take();
+        let loaded = standardised::load(&dir.join(STANDARDISATION_FILE))?;
         self.set_input_standardisation(loaded)?;
         Ok(self)
     }
@@ -426,9 +404,7 @@ impl StageEg {
             }
             x.extend_from_slice(&s.features);
         }
-        if let Some(s) = &self.standardisation {
-            s.apply(&mut x);
-        }
+        standardised::apply(self.standardisation.as_ref(), &mut x);
         Ok(Tensor::from_data(
             TensorData::new(x, [samples.len(), k, h]),
             &self.device,

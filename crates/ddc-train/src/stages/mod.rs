@@ -16,6 +16,7 @@ pub mod features;
 mod io;
 pub mod light;
 mod silhouette_fit;
+mod standardised;
 
 pub use delta::{
     DeltaBatch, DeltaConfig, DeltaLosses, DeltaSample, DeltaView, StageDelta, DELTANET_WEIGHTS_FILE,
