@@ -168,7 +168,10 @@ pub fn evaluate_with(
         has_delta: deltanet.is_some(),
         lighting,
     };
-    let oracle = oracle.map(|o| OracleRuns::new(o, &character)).transpose()?;
+    let normalise = run.config().inputs.normalise();
+    let oracle = oracle
+        .map(|o| OracleRuns::new(o, &character, normalise))
+        .transpose()?;
     let character = &character;
     let garment = GarmentMask::of_character(character)?;
     let texture = character.texture.as_ref().map(float_texture);

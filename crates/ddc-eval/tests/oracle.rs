@@ -113,6 +113,26 @@ fn graph_fit_bounds_the_window_oracle_on_test_motions() {
     );
 
     let rows = evaluate_with(&data, &run, 6, Some(&oracle)).unwrap();
+    // regression: the evaluation posed the oracle with the default (world-axes) inputs while it
+    // was trained on the run's heading-relative ones. Per vertex |p − gt| ≤ |p − fit| +
+    // |fit − gt|, so on the training motions its mean error is within its RMS to the fits plus
+    // the fits' RMS (a margin for the frames evaluated being a subset).
+    let oracle_err = row(
+        &rows,
+        Method::WindowOracle,
+        MotionSplit::Train,
+        Split::Train,
+    )
+    .vertex_err_mm
+    .unwrap()
+    .mean;
+    let bound = 1.5 * (train_rms + s.fit_rms_mm);
+    assert!(
+        oracle_err <= bound,
+        "regression_oracle_posed_with_the_runs_inputs: mean error {oracle_err} mm on the \
+         training motions, bound {bound} (RMS to the fits {train_rms}, fits {})",
+        s.fit_rms_mm
+    );
     for motions in [MotionSplit::Train, MotionSplit::Test] {
         for cameras in [Split::Train, Split::Test] {
             let at = |m| row(&rows, m, motions, cameras);

@@ -44,7 +44,12 @@ fn demo_synth_time_sizes_and_deviation() {
         );
     }
     println!("test motions pooled: {:?}", r.test_deviation);
-    assert!(secs < 180.0);
+    // The budget is the process's CPU time where Linux reports it: wall time depends on what
+    // else the machine runs (287 s wall for 137 s of CPU beside two training runs).
+    match cpu {
+        Some(c) => assert!(c < 180.0, "demo synth took {c:.1} s of CPU (budget 180)"),
+        None => assert!(secs < 180.0, "demo synth took {secs:.1} s (budget 180)"),
+    }
     assert!(r.test_deviation.0 >= 0.03 && r.test_deviation.1 >= 0.08);
 }
 

@@ -17,15 +17,23 @@ pub(crate) struct OracleRuns<'a> {
 }
 
 impl<'a> OracleRuns<'a> {
-    /// Runtimes of the oracle's EGNet for `character`, one per rayon thread.
-    pub(crate) fn new(oracle: &'a Oracle, character: &Character) -> Result<Self, EvalError> {
+    /// Runtimes of the oracle's EGNet for `character`, one per rayon thread, normalising the
+    /// motion windows as the run's inputs do (`normalise`: what the oracle was trained on).
+    pub(crate) fn new(
+        oracle: &'a Oracle,
+        character: &Character,
+        normalise: ddc_motion::NormaliseConfig,
+    ) -> Result<Self, EvalError> {
         let runtimes = (0..rayon::current_num_threads().max(1))
             .map(|_| {
                 GeometryRuntime::new(
                     character.clone(),
                     NetSource::Weights(&oracle.egnet),
                     None,
-                    RuntimeOptions::default(),
+                    RuntimeOptions {
+                        normalise,
+                        ..RuntimeOptions::default()
+                    },
                 )
                 .map(Mutex::new)
             })
