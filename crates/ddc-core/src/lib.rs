@@ -10,6 +10,7 @@
 pub mod atomic;
 pub mod camera;
 pub mod error;
+pub mod hash;
 pub mod input;
 pub mod mesh;
 pub mod motion;

@@ -74,12 +74,7 @@ pub fn make_config(
 ) -> Result<TrainConfig> {
     let schedule = parse_schedule(schedule)?;
     let mut cfg = match config {
-        Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("reading {}", path.display()))?;
-            TrainConfig::from_toml_str_over(&text, parse_preset(preset)?, schedule)
-                .with_context(|| format!("{}", path.display()))?
-        }
+        Some(path) => TrainConfig::read_file_over(path, parse_preset(preset)?, schedule)?,
         None => TrainConfig::preset_schedule(parse_preset(preset)?, schedule),
     };
     cfg.data.capture = data.display().to_string();

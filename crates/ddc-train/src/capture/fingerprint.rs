@@ -12,7 +12,7 @@ use std::path::Path;
 pub fn capture_fingerprint(root: &Path) -> Result<u64> {
     let guard = PathGuard::new(root)?;
     let layout = Layout::discover(root, &guard)?;
-    let mut h = Fnv::default();
+    let mut h = ddc_core::hash::Fnv1a::default();
     match &layout.manifest {
         Some(_) => {
             h.write(b"manifest\0");
@@ -22,22 +22,5 @@ pub fn capture_fingerprint(root: &Path) -> Result<u64> {
     }
     h.write(b"\0calibration\0");
     h.write(&guard.read(&layout.calibration)?);
-    Ok(h.0)
-}
-
-/// FNV-1a, 64 bits.
-struct Fnv(u64);
-
-impl Default for Fnv {
-    fn default() -> Self {
-        Fnv(0xcbf2_9ce4_8422_2325)
-    }
-}
-
-impl Fnv {
-    fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.0 = (self.0 ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
-        }
-    }
+    Ok(h.finish())
 }

@@ -143,9 +143,7 @@ pub(crate) fn step_seed(seed: u64, salt: u64, step: u64, retry: u64) -> u64 {
 
 /// FNV-1a of a stage name: the `salt` of stages other than `eg`.
 pub fn name_salt(name: &str) -> u64 {
-    name.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
-        (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
-    })
+    ddc_core::hash::fnv1a(name.as_bytes())
 }
 
 /// Whether a step failed only because its loss was not finite (no update was made).

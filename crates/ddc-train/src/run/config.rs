@@ -454,12 +454,22 @@ impl TrainConfig {
     /// cannot be read (missing, a device, too large, not UTF-8), [`TrainError::Config`]
     /// starting with its path otherwise.
     pub fn read_file(path: &std::path::Path) -> Result<TrainConfig> {
+        TrainConfig::read_file_over(path, Preset::Demo, Schedule::Default)
+    }
+
+    /// [`Self::read_file`] with the file laid over `preset` on `schedule` where it names no
+    /// `preset` / `schedule` key ([`Self::from_toml_str_over`]).
+    pub fn read_file_over(
+        path: &std::path::Path,
+        preset: Preset,
+        schedule: Schedule,
+    ) -> Result<TrainConfig> {
         let text = ddc_core::input::read_text_bounded(path, ddc_core::input::MAX_TEXT_BYTES)
             .map_err(|e| TrainError::Io {
                 path: path.to_path_buf(),
                 message: format!("{}: {}", e.kind.as_str(), e.message),
             })?;
-        TrainConfig::from_toml_str(&text).map_err(|e| match e {
+        TrainConfig::from_toml_str_over(&text, preset, schedule).map_err(|e| match e {
             TrainError::Config(m) => TrainError::Config(format!("{}: {m}", path.display())),
             other => other,
         })
