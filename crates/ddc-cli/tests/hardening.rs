@@ -8,7 +8,7 @@
 mod capture_common;
 
 use capture_common::{cameras, write_capture};
-use std::collections::BTreeMap;
+use ddc_testkit::files::snapshot;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -22,23 +22,6 @@ fn ddc(args: &[&str]) -> (bool, String, String) {
         String::from_utf8_lossy(&out.stdout).into_owned(),
         String::from_utf8_lossy(&out.stderr).into_owned(),
     )
-}
-
-/// Every file under `dir` with its length and modification time.
-fn snapshot(dir: &Path) -> BTreeMap<PathBuf, (u64, std::time::SystemTime)> {
-    let mut out = BTreeMap::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap().flatten() {
-            let p = e.path();
-            let m = std::fs::symlink_metadata(&p).unwrap();
-            if m.is_dir() {
-                stack.push(p.clone());
-            }
-            out.insert(p, (m.len(), m.modified().unwrap()));
-        }
-    }
-    out
 }
 
 /// Runs `ddc args` in a folder holding what `setup` made, and asserts that it fails with a

@@ -5,25 +5,8 @@
 //! and that nothing was written. Symlinks and `..` are resolved before the comparison.
 
 use ddc_formats::capture::{guard_character, CaptureLayoutError, PathGuard};
-use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
-
-/// Every file under `dir` with its length.
-fn snapshot(dir: &Path) -> BTreeMap<PathBuf, u64> {
-    let mut out = BTreeMap::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap().flatten() {
-            let p = e.path();
-            let m = std::fs::symlink_metadata(&p).unwrap();
-            if m.is_dir() {
-                stack.push(p.clone());
-            }
-            out.insert(p, m.len());
-        }
-    }
-    out
-}
+use ddc_testkit::files::snapshot;
+use std::path::Path;
 
 fn write(root: &Path, files: &[(&str, &[u8])]) {
     for (name, bytes) in files {

@@ -14,27 +14,10 @@ use ddc_formats::gltf_import::{import, import_with, ImportOptions};
 use ddc_formats::obj::read_obj;
 use ddc_formats::ply::read_ply;
 use ddc_formats::skeletool::*;
-use std::collections::BTreeMap;
+use ddc_testkit::files::snapshot;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 use support::gltf::{base64, glb, png_2x2, tiny_glb, tiny_gltf_json};
-
-/// Every file under `dir` with its length and modification time.
-fn snapshot(dir: &Path) -> BTreeMap<PathBuf, (u64, std::time::SystemTime)> {
-    let mut out = BTreeMap::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap().flatten() {
-            let p = e.path();
-            let m = std::fs::symlink_metadata(&p).unwrap();
-            if m.is_dir() {
-                stack.push(p.clone());
-            }
-            out.insert(p, (m.len(), m.modified().unwrap()));
-        }
-    }
-    out
-}
 
 /// What a case expects of the error.
 struct Want<'a> {

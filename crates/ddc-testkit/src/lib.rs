@@ -15,6 +15,7 @@
 #![warn(missing_docs)]
 
 pub mod close;
+pub mod files;
 pub mod grad;
 pub mod rand;
 

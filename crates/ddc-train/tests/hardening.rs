@@ -11,30 +11,13 @@ use ddc_core::ErrorKind;
 use ddc_formats::capture::CaptureLayoutError;
 use ddc_formats::skeletool::{write_calibration, write_motion};
 use ddc_render::Image;
+use ddc_testkit::files::snapshot;
 use ddc_train::capture::{check_capture, CaptureError, CheckOptions};
 use ddc_train::run::{
     newest_intact_checkpoint, seal_checkpoint, verify_checkpoint, Preset, RunDir, TrainConfig,
     TrainError,
 };
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-
-/// Every file under `dir` with its length and modification time.
-fn snapshot(dir: &Path) -> BTreeMap<PathBuf, (u64, std::time::SystemTime)> {
-    let mut out = BTreeMap::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap().flatten() {
-            let p = e.path();
-            let m = std::fs::symlink_metadata(&p).unwrap();
-            if m.is_dir() {
-                stack.push(p.clone());
-            }
-            out.insert(p, (m.len(), m.modified().unwrap()));
-        }
-    }
-    out
-}
 
 /// The capture with `edit` applied, checked (decoding when `decode`): the error, and the
 /// folder. Asserts that the check wrote nothing.
