@@ -6,6 +6,7 @@
 //! lr 3e-3 instead of the paper's 1e-4 so that 30 steps show the effect.
 
 // The tensor-character tests' helpers (a bending cylinder with an embedded graph).
+mod fold_common;
 #[path = "../../ddc-learn/tests/model_common/mod.rs"]
 mod model_common;
 
@@ -160,7 +161,7 @@ fn training_lowers_the_delta_losses_and_checkpoints_round_trip() {
 
     // Standardised inputs: kept by the checkpoint, folded into the shipped weights.
     {
-        use ddc_sagc::{InputStandardisation, PlainSagcn, Precision, SagcnWeights};
+        use ddc_sagc::InputStandardisation;
         let raw: Vec<Vec<f32>> = batch.samples.iter().map(|s| s.features.clone()).collect();
         let standard = InputStandardisation::of(&raw, config.net.input).unwrap();
         let mut st = StageDelta::new(ch.clone(), config.clone(), &lighting, &dev).unwrap();
@@ -176,24 +177,12 @@ fn training_lowers_the_delta_losses_and_checkpoints_round_trip() {
             .load(dir.path())
             .unwrap();
         assert_eq!(back.input_standardisation(), Some(&standard));
-        let shipped = SagcnWeights::load(&dir.path().join("deltanet.safetensors")).unwrap();
-        let topology = st.net().input.topology().clone();
-        let mut shipped = PlainSagcn::new(&shipped, topology.clone(), Precision::F32).unwrap();
-        let trained = st.net().plain_weights().unwrap();
-        let mut trained = PlainSagcn::new(&trained, topology, Precision::F32).unwrap();
-        for (f, x) in raw.iter().enumerate() {
-            let mut z = x.clone();
-            standard.apply(&mut z);
-            let want = trained.run(&z).unwrap().to_vec();
-            let got = shipped.run(x).unwrap();
-            for (i, (g, w)) in got.iter().zip(&want).enumerate() {
-                assert!(
-                    (g - w).abs() <= 1e-4 * w.abs().max(1e-2),
-                    "frame {f}, output {i}: shipped {g}, trained {w} (difference {})",
-                    g - w
-                );
-            }
-        }
+        fold_common::assert_shipped_weights_fold(
+            &dir.path().join("deltanet.safetensors"),
+            st.net(),
+            &standard,
+            &raw,
+        );
     }
 
     // Bad inputs.

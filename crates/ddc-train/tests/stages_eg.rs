@@ -6,6 +6,7 @@
 //! steps on 2 CPU cores; the paper's rate needs thousands of steps for the same change.
 
 // The tensor-character tests' helpers (a bending cylinder with an embedded graph).
+mod fold_common;
 #[path = "../../ddc-learn/tests/model_common/mod.rs"]
 mod model_common;
 
@@ -252,7 +253,7 @@ fn silhouette_image_from_cached_distance_matches_from_mask() {
 
 #[test]
 fn standardised_inputs_survive_the_checkpoint_and_fold_into_the_shipped_weights() {
-    use ddc_sagc::{InputStandardisation, PlainSagcn, Precision};
+    use ddc_sagc::InputStandardisation;
     let dev = device();
     let s = scene();
     let b = batch(&s);
@@ -275,24 +276,12 @@ fn standardised_inputs_survive_the_checkpoint_and_fold_into_the_shipped_weights(
     assert_eq!(loaded.input_standardisation(), Some(&standard));
 
     // The shipped weights on raw M_eg are the trained network on standardised M_eg.
-    let shipped = ddc_sagc::SagcnWeights::load(&dir.path().join("egnet.safetensors")).unwrap();
-    let trained = stage.net().plain_weights().unwrap();
-    let topology = stage.net().input.topology().clone();
-    let mut shipped = PlainSagcn::new(&shipped, topology.clone(), Precision::F32).unwrap();
-    let mut trained = PlainSagcn::new(&trained, topology, Precision::F32).unwrap();
-    for (f, x) in raw.iter().enumerate() {
-        let mut standardised = x.clone();
-        standard.apply(&mut standardised);
-        let want = trained.run(&standardised).unwrap().to_vec();
-        let got = shipped.run(x).unwrap();
-        for (i, (g, w)) in got.iter().zip(&want).enumerate() {
-            assert!(
-                (g - w).abs() <= 1e-4 * w.abs().max(1e-2),
-                "frame {f}, output {i}: shipped {g}, trained {w} (difference {})",
-                g - w
-            );
-        }
-    }
+    fold_common::assert_shipped_weights_fold(
+        &dir.path().join("egnet.safetensors"),
+        stage.net(),
+        &standard,
+        &raw,
+    );
     // A standardisation of another size is refused.
     let wrong = InputStandardisation::of(&[vec![0.0; 12]], 6).unwrap();
     let mut fresh = StageEg::new(s.character.clone(), config(), &dev).unwrap();
