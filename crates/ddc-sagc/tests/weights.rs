@@ -225,3 +225,32 @@ fn inconsistent_weights_are_not_written() {
     assert!(w.validate().is_err(), "layers that do not chain");
     assert!(!path.exists(), "nothing may be written");
 }
+
+/// The safetensors library writes its metadata from a `HashMap`: before the fix, equal weights
+/// gave different bytes from one save to the next (so checkpoint seals and file hashes of
+/// identical runs differed).
+#[test]
+fn regression_weights_file_bytes_do_not_depend_on_hash_order() {
+    let w = weights(SHAPE, 3);
+    let first = w.to_bytes().expect("bytes");
+    for i in 1..32 {
+        let again = w.to_bytes().expect("bytes");
+        let at = first.iter().zip(&again).position(|(a, b)| a != b);
+        assert!(
+            first.len() == again.len() && at.is_none(),
+            "save {i}: {} vs {} bytes, first difference at byte {at:?}",
+            first.len(),
+            again.len()
+        );
+    }
+    let n = u64::from_le_bytes(first[..8].try_into().unwrap()) as usize;
+    assert_eq!(n % 8, 0, "header length {n} is not a multiple of 8");
+    let header = std::str::from_utf8(&first[8..8 + n]).expect("utf-8 header");
+    assert!(
+        header.starts_with("{\"__metadata__\":{\"batch_norm\":"),
+        "metadata not first or keys not sorted: {}",
+        &header[..header.len().min(80)]
+    );
+    let back = SagcnWeights::from_bytes(&first, Path::new("mem")).expect("parse");
+    assert!(back == w, "the spliced file does not read back as the network written");
+}
