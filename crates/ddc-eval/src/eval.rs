@@ -45,7 +45,9 @@ use ddc_render::metrics::iou;
 use ddc_render::{rasterize, RasterOptions, RgbImage, ShLighting};
 use ddc_runtime::{GeometryRuntime, NetSource, RuntimeOptions};
 use ddc_train::capture::{Capture, FrameRef, LoadOptions, MotionSplit};
-use ddc_train::pipeline::{latest_lighting, open_training_capture, trained_weights};
+use ddc_train::pipeline::{
+    latest_lighting, open_training_capture, run_capture_options, trained_weights,
+};
 use ddc_train::run::RunDir;
 use rayon::prelude::*;
 use std::path::Path;
@@ -185,13 +187,14 @@ pub fn evaluate_with(
         let options = LoadOptions {
             frames: split.motions,
             cameras: split.cameras,
-            resolution: Some(run.config().data.resolution),
-            cache_dir: Some(run.cache_dir()),
-            ..LoadOptions::default()
+            ..run_capture_options(run)
         };
-        // A capture without held-out motions or cameras has no such cell.
-        let Ok(capture) = Capture::open(data, &options) else {
-            continue;
+        // A capture without held-out motions or cameras has no such cell; any other failure
+        // to open a split is an error, not a missing row.
+        let capture = match Capture::open(data, &options) {
+            Ok(c) => c,
+            Err(e) if e.is_no_such_split() => continue,
+            Err(e) => return Err(e.into()),
         };
         if capture.frames().is_empty() || capture.cameras().is_empty() {
             continue;

@@ -101,3 +101,41 @@ fn evaluation_rows_against_ground_truth() {
     assert_eq!(err(0), err(1));
     assert_eq!(err(2), err(3));
 }
+
+/// A capture whose character names a file outside the capture, trained with
+/// `allow_outside_capture`: before the fix the evaluation opened each split without the run's
+/// flag, every open failed, and the failure was read as "no such split", so every per-split
+/// row was silently lost. Without the flag the evaluation is refused, by name.
+#[test]
+fn regression_outside_capture_run_keeps_its_split_rows() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("capture");
+    ddc_studio::synth(ddc_studio::Preset::Tiny, 2, &data, false, &|_| {}).unwrap();
+    let outside = dir.path().join("elsewhere");
+    std::fs::create_dir(&outside).unwrap();
+    let skin = outside.join("actor.skin");
+    std::fs::rename(data.join("character/actor.skin"), &skin).unwrap();
+    let character = data.join("character/actor.character");
+    let text = std::fs::read_to_string(&character).unwrap();
+    assert!(text.contains("actor.skin"), "{text}");
+    let text = text.replace("actor.skin", &skin.display().to_string());
+    std::fs::write(&character, text).unwrap();
+
+    let mut refused = config();
+    refused.data.capture = data.display().to_string();
+    let run = RunDir::create(&dir.path().join("refused"), &refused).unwrap();
+    let e = evaluate(&data, &run, 8).expect_err("outside the capture without the flag");
+    assert!(e.to_string().contains("actor.skin"), "{e}");
+
+    let mut allowed = refused.clone();
+    allowed.data.allow_outside_capture = true;
+    let run = RunDir::create(&dir.path().join("allowed"), &allowed).unwrap();
+    let rows = evaluate(&data, &run, 8).expect("allowed outside the capture");
+    let skinning: Vec<_> = rows
+        .iter()
+        .filter(|r| r.method == Method::Skinning)
+        .collect();
+    assert_eq!(skinning.len(), 4, "one skinning row per split: {rows:?}");
+    let truth = rows.iter().filter(|r| r.method == Method::Truth).count();
+    assert_eq!(truth, 4, "one truth row per split: {rows:?}");
+}

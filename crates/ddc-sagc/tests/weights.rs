@@ -252,5 +252,8 @@ fn regression_weights_file_bytes_do_not_depend_on_hash_order() {
         &header[..header.len().min(80)]
     );
     let back = SagcnWeights::from_bytes(&first, Path::new("mem")).expect("parse");
-    assert!(back == w, "the spliced file does not read back as the network written");
+    assert!(
+        back == w,
+        "the spliced file does not read back as the network written"
+    );
 }

@@ -331,10 +331,11 @@ fn dynacap_layout_without_manifest_is_all_training() {
         frames: MotionSplit::Test,
         ..opts(None)
     };
-    assert!(matches!(
-        Capture::open(dir.path(), &o),
-        Err(CaptureError::Layout(CaptureLayoutError::Layout { .. }))
-    ));
+    let r = Capture::open(dir.path(), &o);
+    assert!(
+        matches!(&r, Err(e) if e.is_no_such_split()),
+        "a DynaCap-style capture has no test split: {r:?}"
+    );
     // Two calibrations are ambiguous.
     std::fs::copy(
         dir.path().join("cameras.calibration"),

@@ -40,7 +40,7 @@ use crate::graph_fit::{GraphFit, GraphFitOptions, GraphFitter};
 use ddc_groundtruth::GroundTruth;
 use ddc_sagc::SagcnWeights;
 use ddc_train::capture::{Capture, LoadOptions, MotionSplit};
-use ddc_train::pipeline::open_training_capture;
+use ddc_train::pipeline::{open_training_capture, run_capture_options};
 use ddc_train::run::RunDir;
 use rayon::prelude::*;
 use std::collections::HashMap;
@@ -178,11 +178,13 @@ impl Oracle {
         let fitter = GraphFitter::new(&character, options.graph_fit)?;
         let test_options = LoadOptions {
             frames: MotionSplit::Test,
-            resolution: Some(run.config().data.resolution),
-            cache_dir: Some(run.cache_dir()),
-            ..LoadOptions::default()
+            ..run_capture_options(run)
         };
-        let test = Capture::open(data, &test_options).ok();
+        let test = match Capture::open(data, &test_options) {
+            Ok(c) => Some(c),
+            Err(e) if e.is_no_such_split() => None,
+            Err(e) => return Err(e.into()),
+        };
         let mut keys = frame_keys(&train);
         let train_count = keys.len();
         keys.extend(test.as_ref().map(frame_keys).unwrap_or_default());

@@ -153,8 +153,8 @@ impl SagcnWeights {
         // run: equal weights would give different bytes (and seals). It writes the tensors in a
         // fixed order, so the header is written without metadata and the metadata spliced in
         // with sorted keys.
-        let bare =
-            safetensors::tensor::serialize(views, None).map_err(|e| serialisation(e.to_string()))?;
+        let bare = safetensors::tensor::serialize(views, None)
+            .map_err(|e| serialisation(e.to_string()))?;
         with_metadata(&bare, &self.metadata()).map_err(serialisation)
     }
 
@@ -440,7 +440,10 @@ fn with_metadata(bare: &[u8], metadata: &BTreeMap<String, String>) -> Result<Vec
         .ok_or("no header length")?;
     let header = bare.get(8..8 + n).ok_or("header length past the end")?;
     let header = std::str::from_utf8(header).map_err(|e| e.to_string())?;
-    let body = header.trim_end().strip_prefix('{').ok_or("header is not an object")?;
+    let body = header
+        .trim_end()
+        .strip_prefix('{')
+        .ok_or("header is not an object")?;
     let meta = serde_json::to_string(metadata).map_err(|e| e.to_string())?;
     let separator = if body.starts_with('}') { "" } else { "," };
     let mut spliced = format!("{{\"__metadata__\":{meta}{separator}{body}");

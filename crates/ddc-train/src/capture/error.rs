@@ -23,6 +23,16 @@ pub enum CaptureError {
     /// The character could not be built from its files.
     #[error(transparent)]
     Character(#[from] ddc_character::CharacterError),
+    /// The capture has no frames or no cameras in the split asked for (a DynaCap-style capture
+    /// without `capture.toml` has only its training split; a manifest may list no held-out
+    /// cameras or motions). Evaluation skips such a split; every other error is reported.
+    #[error("{}: {what}", root.display())]
+    NoSuchSplit {
+        /// The capture folder.
+        root: PathBuf,
+        /// What the split lacks.
+        what: String,
+    },
     /// A caller argument is unusable (camera or frame index out of range, zero batch).
     #[error("{0}")]
     Invalid(String),
@@ -46,6 +56,18 @@ impl CaptureError {
             self,
             CaptureError::Layout(CaptureLayoutError::GroundTruth(_))
         )
+    }
+
+    /// True when the capture lacks the split asked for ([`CaptureError::NoSuchSplit`]).
+    pub fn is_no_such_split(&self) -> bool {
+        matches!(self, CaptureError::NoSuchSplit { .. })
+    }
+
+    pub(crate) fn no_such_split(root: &std::path::Path, what: &str) -> Self {
+        CaptureError::NoSuchSplit {
+            root: root.to_path_buf(),
+            what: what.to_string(),
+        }
     }
 
     pub(crate) fn io(path: impl Into<PathBuf>, e: &std::io::Error) -> Self {

@@ -161,7 +161,7 @@ impl Capture {
         {
             let msg =
                 "no capture.toml: every frame and camera is training data, there is no test split";
-            return Err(CaptureError::layout(root, msg));
+            return Err(CaptureError::no_such_split(root, msg));
         }
         let all = ddc_formats::skeletool::read_calibration(&guard.check(&layout.calibration)?)?;
         let indices = camera_indices(manifest.as_ref(), options.cameras, all.len(), root)?;
@@ -183,7 +183,7 @@ impl Capture {
             .collect::<Result<Vec<_>>>()?;
         let (motions, frames) = read_motions(&layout, options.frames, &guard)?;
         if frames.is_empty() {
-            return Err(CaptureError::layout(
+            return Err(CaptureError::no_such_split(
                 root,
                 "the selected split has no frames",
             ));
@@ -492,7 +492,7 @@ fn camera_indices(
         ));
     }
     if v.is_empty() {
-        return Err(CaptureError::layout(
+        return Err(CaptureError::no_such_split(
             root,
             "no cameras in the selected split",
         ));

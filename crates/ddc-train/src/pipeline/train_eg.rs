@@ -33,13 +33,19 @@ pub fn eg_config(config: &TrainConfig) -> EgConfig {
 
 /// Opens the capture's training split at the run's resolution, distances cached in the run.
 pub fn open_training_capture(data: &Path, run: &RunDir) -> Result<Capture, PipelineError> {
-    let options = LoadOptions {
+    Ok(Capture::open(data, &run_capture_options(run))?)
+}
+
+/// How `run` opens its capture: at the run's resolution, with its cache, with the run's
+/// guard flag (`allow_outside_capture`); the training split. Evaluation changes only the
+/// split, so every split is opened as training opened it.
+pub fn run_capture_options(run: &RunDir) -> LoadOptions {
+    LoadOptions {
         resolution: Some(run.config().data.resolution),
         cache_dir: Some(run.cache_dir()),
         allow_outside_capture: run.config().data.allow_outside_capture,
         ..LoadOptions::default()
-    };
-    Ok(Capture::open(data, &options)?)
+    }
 }
 
 /// Builds stage `eg` for the capture's character and restores the newest checkpoint of `run`.
