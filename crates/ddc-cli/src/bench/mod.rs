@@ -6,8 +6,10 @@
 //! | [`raster`] | `raster` | the banded rasterizer against the naive single-threaded one |
 //! | [`shade`] | `raster` (`shade_*` fields) | differentiable shading forward + backward |
 //! | [`geometry`] | `geometry` | the geometry runtime's fps (f32, bf16, batched, AMX) against burn and the memory floor |
+//! | [`checkpoint`] | `checkpoint` | writing a paper-scale checkpoint, then sealing and verifying it |
 //! | [`sagc`] | `sagc` | one SAGC layer forward + backward, fused kernel against the composed layer |
 
+pub mod checkpoint;
 pub mod geometry;
 pub mod raster;
 pub mod sagc;

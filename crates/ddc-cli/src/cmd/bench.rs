@@ -1,7 +1,7 @@
 //! `ddc bench raster|sagc [--json]`: speed goals measured against a baseline run in the same
 //! process (the ratio is printed with the numbers).
 
-use crate::bench::{geometry, raster, sagc, shade};
+use crate::bench::{checkpoint, geometry, raster, sagc, shade};
 use crate::report;
 use anyhow::Result;
 use burn::tensor::Device;
@@ -27,6 +27,15 @@ enum Which {
     Geometry {
         #[arg(long)]
         json: bool,
+    },
+    /// Checkpoint seal at paper scale: writing EGNet's and DeltaNet's checkpoint folders (the
+    /// baseline), then sealing and verifying them.
+    Checkpoint {
+        #[arg(long)]
+        json: bool,
+        /// Rounds (the median is reported).
+        #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=100))]
+        rounds: u32,
     },
     /// SAGC layer forward+backward at N ≈ 5000, B = 4, 16→16, 3-ring: the fused kernel against
     /// the burn-composed layer.
@@ -83,6 +92,11 @@ pub fn run(args: &Args) -> Result<()> {
                 r.memory_floor_fps_batched,
                 r.memory_floor_fps_batched_bf16
             );
+        }
+        Which::Checkpoint { json, rounds } => {
+            eprintln!("paper-scale checkpoints: write, seal, verify …");
+            let r = checkpoint::bench_checkpoint(*rounds as usize)?;
+            report::print(&to_map(serde_json::to_value(&r)?), *json);
         }
         Which::Sagc { json } => {
             eprintln!("SAGC layer forward+backward, kernel vs composed …");

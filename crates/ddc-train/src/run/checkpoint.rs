@@ -116,34 +116,73 @@ fn files(dir: &Path) -> Result<Vec<(String, PathBuf)>> {
     Ok(v)
 }
 
-/// Length and a 64-bit hash (FNV-1a over 8-byte words) of a file, streamed.
+/// Length and a 64-bit hash (FNV-1a over 8-byte words) of a file, streamed. The words are
+/// hashed straight from the read buffer; only a read's last 1–7 bytes are carried over.
 fn digest(path: &Path) -> std::io::Result<(u64, u64)> {
     let meta = std::fs::metadata(path)?;
     if !meta.is_file() {
         return Err(std::io::Error::other("not a regular file"));
     }
     let mut f = std::fs::File::open(path)?;
-    let mut buf = vec![0u8; 1 << 20];
+    // 8 bytes of room before the read for the carried bytes.
+    let mut buf = vec![0u8; 8 + (1 << 20)];
     let (mut len, mut h) = (0u64, 0xcbf2_9ce4_8422_2325u64);
-    let mut tail: Vec<u8> = Vec::new();
+    let mut carried = 0usize;
     loop {
-        let n = f.read(&mut buf)?;
+        let n = f.read(&mut buf[8..])?;
         if n == 0 {
             break;
         }
         len += n as u64;
-        tail.extend_from_slice(&buf[..n]);
-        let whole = tail.len() - tail.len() % 8;
-        for w in tail[..whole].chunks_exact(8) {
-            let mut b = [0u8; 8];
-            b.copy_from_slice(w);
-            h = (h ^ u64::from_le_bytes(b)).wrapping_mul(0x0100_0000_01b3);
+        let start = 8 - carried;
+        let data = &buf[start..8 + n];
+        let words = data.chunks_exact(8);
+        let rest = words.remainder().len();
+        for w in words {
+            let word = u64::from_le_bytes(w.try_into().expect("8 bytes"));
+            h = (h ^ word).wrapping_mul(0x0100_0000_01b3);
             h ^= h >> 29;
         }
-        tail.drain(..whole);
+        buf.copy_within(8 + n - rest..8 + n, 8 - rest);
+        carried = rest;
     }
-    for &b in &tail {
+    for &b in &buf[8 - carried..8] {
         h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
     }
     Ok((len, h ^ len))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::digest;
+
+    /// The seal's hash over a whole file in memory: 8-byte words, then the last bytes one by one.
+    fn reference(bytes: &[u8]) -> (u64, u64) {
+        let mut h = 0xcbf2_9ce4_8422_2325u64;
+        let words = bytes.chunks_exact(8);
+        let tail = words.remainder();
+        for w in words {
+            h = (h ^ u64::from_le_bytes(w.try_into().unwrap())).wrapping_mul(0x0100_0000_01b3);
+            h ^= h >> 29;
+        }
+        for &b in tail {
+            h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+        }
+        (bytes.len() as u64, h ^ bytes.len() as u64)
+    }
+
+    #[test]
+    fn streamed_digest_matches_the_whole_file_hash() {
+        let dir = tempfile::tempdir().unwrap();
+        let mib = 1 << 20;
+        for len in (0..20).chain([mib - 3, mib, mib + 5, 2 * mib + 7, 3 * mib + 1]) {
+            let bytes: Vec<u8> = (0..len)
+                .map(|i| ((i * 2654435761usize) >> 7) as u8)
+                .collect();
+            let path = dir.path().join(format!("f{len}"));
+            std::fs::write(&path, &bytes).unwrap();
+            let (got, want) = (digest(&path).unwrap(), reference(&bytes));
+            assert_eq!(got, want, "length {len}: {got:x?} vs {want:x?}");
+        }
+    }
 }
