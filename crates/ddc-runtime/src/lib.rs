@@ -25,7 +25,7 @@
 pub mod runtime;
 pub mod synth;
 
-pub use ddc_sagc::{PlainSagcn, Precision, SagcnWeights};
+pub use ddc_sagc::{IsaLevel, PlainSagcn, Precision, SagcnWeights};
 pub use runtime::{
     deltanet_adjacency, egnet_adjacency, GeometryRuntime, NetSource, RuntimeOptions, StageTimes,
 };

@@ -10,8 +10,12 @@
 use std::fmt;
 use std::sync::OnceLock;
 
-/// An instruction-set level the kernels are compiled for, lowest first.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+/// An instruction-set level the kernels are compiled for, lowest first (serialised in lower
+/// case: `portable`, `avx2`, `avx512`, `amx`).
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "lowercase")]
 pub enum IsaLevel {
     /// The baseline target: the portable loops, vectorised by the compiler for it.
     Portable,

@@ -268,9 +268,16 @@ fn plain_isas_agree_for_batches_and_single_samples() {
 }
 
 /// `run_batch` on node-major samples equals `run` on each sample, above the kernels' row
-/// blocks (16 samples per product pass, 8 per neighbour sum), at every precision.
+/// blocks (16 samples per product pass, 8 per neighbour sum on AVX-512, 2 on AVX2), at every
+/// precision and on every instruction set.
 #[test]
 fn plain_batch_equals_single_samples() {
+    for isa in isas("plain_batch_equals_single_samples") {
+        batch_equals_single_samples(isa);
+    }
+}
+
+fn batch_equals_single_samples(isa: Isa) {
     for batch in [3, 19] {
         for precision in [Precision::F32, Precision::Bf16, Precision::Bf16Amx] {
             for shape in [EG, DELTA] {
@@ -279,7 +286,8 @@ fn plain_batch_equals_single_samples() {
                 let x = inputs(n, batch, hi, 6);
                 let mut p = PlainSagcn::new(&w, rings(&w), precision)
                     .expect("plain")
-                    .with_batch_capacity(batch);
+                    .with_batch_capacity(batch)
+                    .with_isa(isa);
                 let got = p.run_batch(&x, batch).expect("batch").to_vec();
                 for j in 0..batch {
                     let want = p.run(&sample(&x, n, batch, hi, j)).expect("run").to_vec();

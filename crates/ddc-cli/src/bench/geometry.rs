@@ -19,7 +19,8 @@ use serde::{Deserialize, Serialize};
 use anyhow::{anyhow, Result};
 use ddc_runtime::synth::{self, SynthSpec};
 use ddc_runtime::{
-    deltanet_adjacency, egnet_adjacency, GeometryRuntime, NetSource, Precision, RuntimeOptions,
+    deltanet_adjacency, egnet_adjacency, GeometryRuntime, IsaLevel, NetSource, Precision,
+    RuntimeOptions,
 };
 
 /// Settings of [`bench_geometry`].
@@ -42,6 +43,8 @@ pub struct GeometryBenchConfig {
     pub bandwidth_mib: usize,
     /// Frames per batch of the batched (offline) measurement.
     pub batch: usize,
+    /// Instruction set of the plain loops (`None`: the best this CPU has).
+    pub isa: Option<IsaLevel>,
 }
 
 /// The frame rate the issue asks for.
@@ -61,6 +64,7 @@ impl Default for GeometryBenchConfig {
             burn_frames: 10,
             bandwidth_mib: 512,
             batch: 16,
+            isa: None,
         }
     }
 }
@@ -329,6 +333,7 @@ pub fn bench_geometry(config: &GeometryBenchConfig) -> Result<GeometryBench> {
     let runtime = |precision, capacity| -> Result<GeometryRuntime> {
         let options = RuntimeOptions {
             precision,
+            isa: config.isa,
             ..RuntimeOptions::default()
         };
         let (eg, delta) = (
@@ -455,6 +460,7 @@ mod tests {
             burn_frames: 2,
             bandwidth_mib: 8,
             batch: 3,
+            isa: None,
         };
         let b = bench_geometry(&cfg).expect("bench");
         println!("{b:?}");

@@ -27,6 +27,10 @@ enum Which {
     Geometry {
         #[arg(long)]
         json: bool,
+        /// Instruction set of the plain loops: portable, avx2, avx512 (default: the best this
+        /// CPU has; AMX tiles are used where the precision asks for them).
+        #[arg(long, value_parser = isa_level)]
+        isa: Option<ddc_runtime::IsaLevel>,
     },
     /// Checkpoint seal at paper scale: writing EGNet's and DeltaNet's checkpoint folders (the
     /// baseline), then sealing and verifying them.
@@ -67,9 +71,13 @@ pub fn run(args: &Args) -> Result<()> {
             m.insert("shade_vertices".into(), json!(s.verts));
             report::print(&m, *json);
         }
-        Which::Geometry { json } => {
+        Which::Geometry { json, isa } => {
             eprintln!("geometry runtime at paper scale (EGNet + DeltaNet + Eq. 2-3 + DQS) …");
-            let r = geometry::bench_geometry(&geometry::GeometryBenchConfig::default())?;
+            let config = geometry::GeometryBenchConfig {
+                isa: *isa,
+                ..geometry::GeometryBenchConfig::default()
+            };
+            let r = geometry::bench_geometry(&config)?;
             report::print(&to_map(serde_json::to_value(&r)?), *json);
             let verdict = if r.meets_goal.is_empty() {
                 "met by none of fps, fps_bf16, fps_batched, fps_batched_bf16".to_string()
@@ -105,4 +113,12 @@ pub fn run(args: &Args) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// `--isa`: an instruction-set level by name.
+fn isa_level(s: &str) -> Result<ddc_runtime::IsaLevel, String> {
+    ddc_runtime::IsaLevel::ALL
+        .into_iter()
+        .find(|l| l.name() == s || (s == "amx" && *l == ddc_runtime::IsaLevel::Amx))
+        .ok_or_else(|| format!("unknown instruction set `{s}` (portable, avx2, avx512, amx)"))
 }

@@ -11,7 +11,7 @@ use ddc_motion::{FeatureConfig, InputWorkspace, MotionInputs, NormaliseConfig, P
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
 
-use ddc_sagc::{PlainSagcn, Precision};
+use ddc_sagc::{IsaLevel, PlainSagcn, Precision};
 
 use crate::{Result, RuntimeError};
 use batch::FrameSlot;
@@ -33,6 +33,10 @@ pub struct RuntimeOptions {
     /// Skinning of the final pose (Eq. 3, `eq:vi`).
     #[serde(skip)]
     pub skinning: Skinning,
+    /// Instruction set of the networks' loops: `None` for the best this CPU has, or a lower
+    /// level (benchmarks and tests of each path); a level this CPU lacks is an error.
+    #[serde(skip)]
+    pub isa: Option<IsaLevel>,
 }
 
 impl Default for RuntimeOptions {
@@ -43,6 +47,7 @@ impl Default for RuntimeOptions {
             features: FeatureConfig::default(),
             normalise: NormaliseConfig::default(),
             skinning: Skinning::Dqs,
+            isa: None,
         }
     }
 }
@@ -138,7 +143,7 @@ impl GeometryRuntime {
             output: 6,
         };
         let adjacency = || Ok(egnet_adjacency(&character));
-        let eg = build(egnet, eg_shape, adjacency, options.precision)?;
+        let eg = build(egnet, eg_shape, adjacency, options.precision, options.isa)?;
         let delta = match deltanet {
             Some(src) => {
                 let shape = Expected {
@@ -148,7 +153,13 @@ impl GeometryRuntime {
                     output: 3,
                 };
                 let adjacency = || deltanet_adjacency(&character);
-                Some(build(src, shape, adjacency, options.precision)?)
+                Some(build(
+                    src,
+                    shape,
+                    adjacency,
+                    options.precision,
+                    options.isa,
+                )?)
             }
             None => None,
         };

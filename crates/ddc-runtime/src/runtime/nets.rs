@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use ddc_character::Character;
-use ddc_sagc::{PlainSagcn, Precision, SagcnWeights};
+use ddc_sagc::{Isa, IsaLevel, PlainSagcn, Precision, SagcnWeights};
 
 use crate::{Result, RuntimeError};
 
@@ -48,7 +48,17 @@ pub(super) fn build(
     expected: Expected,
     adjacency: impl FnOnce() -> Result<Vec<Vec<u32>>>,
     precision: Precision,
+    isa: Option<IsaLevel>,
 ) -> Result<PlainSagcn> {
+    let isa = match isa {
+        None => None,
+        Some(level) => Some(Isa::new(level).ok_or_else(|| {
+            RuntimeError::Config(format!(
+                "instruction set {level}: this CPU runs up to {}",
+                Isa::detect()
+            ))
+        })?),
+    };
     let loaded;
     let (weights, origin) = match src {
         NetSource::Weights(w) => (w, "in-memory weights".to_string()),
@@ -72,9 +82,9 @@ pub(super) fn build(
     fits(expected.nodes.0, expected.nodes.1, weights.nodes)?;
     fits(expected.input.0, expected.input.1, weights.input)?;
     fits("output features", expected.output, weights.output)?;
-    Ok(PlainSagcn::from_adjacency(
-        weights,
-        &adjacency()?,
-        precision,
-    )?)
+    let net = PlainSagcn::from_adjacency(weights, &adjacency()?, precision)?;
+    Ok(match isa {
+        Some(isa) => net.with_isa(isa),
+        None => net,
+    })
 }

@@ -1,17 +1,18 @@
 //! The inference loops per instruction set: the bodies of [`super::simd`] compiled for the
-//! baseline target, AVX2 + FMA and AVX-512, the register-blocked kernels of `super::avx512`,
+//! baseline target, AVX2 + FMA and AVX-512, the register-blocked kernels of `super::avx2` and
+//! `super::avx512`,
 //! picked by the [`Isa`] the network runs with, with constant feature counts for the 16-wide
 //! layers that dominate the networks (so that each row is one or two vector registers).
 
 use crate::{Isa, IsaLevel, SagcGraph, SagcTopology};
 
-#[cfg(target_arch = "x86_64")]
-use super::avx512;
 use super::simd::{self, Bf16, Elem, PreAct};
+#[cfg(target_arch = "x86_64")]
+use super::{avx2, avx512};
 
 /// A stored weight type every kernel handles.
 #[cfg(target_arch = "x86_64")]
-pub(crate) trait Weight: Elem + avx512::Load16 {}
+pub(crate) trait Weight: Elem + avx2::Load8 + avx512::Load16 {}
 /// A stored weight type every kernel handles.
 #[cfg(not(target_arch = "x86_64"))]
 pub(crate) trait Weight: Elem {}
@@ -105,6 +106,12 @@ pub(crate) fn product<W: Weight>(
         IsaLevel::Portable => {}
         // SAFETY: an `Isa` at this level exists only where AVX2 and FMA were detected
         // (`crate::isa`), every feature the target-feature function is compiled with.
+        // SAFETY: an `Isa` at this level exists only where AVX2 and FMA were detected
+        // (`crate::isa`), every feature `avx2::product16` is compiled with.
+        IsaLevel::Avx2 if fin == 16 && fout == 16 => unsafe {
+            return avx2::product16(first, batch, x, w, pre, h);
+        },
+        // SAFETY: as in the arm above, for the target-feature function.
         IsaLevel::Avx2 => unsafe {
             return specialised!(
                 fin,
@@ -153,6 +160,11 @@ pub(crate) fn mix(
     #[cfg(target_arch = "x86_64")]
     match isa.level() {
         IsaLevel::Portable => {}
+        // SAFETY: as in `product`; `graph` is the validated graph of a `SagcTopology`, which
+        // `avx2::mix16` requires.
+        IsaLevel::Avx2 if fout == 16 => unsafe {
+            return avx2::mix16::<f32>(first, batch, topology, bias, h, y, add, true, None);
+        },
         // SAFETY: as in `product`.
         IsaLevel::Avx2 => unsafe {
             return specialised!(16, fout, mix_avx2 [] (first, fout, batch, graph, bias, h, y, add));
@@ -171,13 +183,14 @@ pub(crate) fn mix(
     specialised!(16, fout, mix_base [] (first, fout, batch, graph, bias, h, y, add))
 }
 
-/// Whether [`mix_product16`] runs on this instruction set (AVX-512 and above).
+/// Whether [`mix_product16`] runs on this instruction set (AVX2 and above).
 pub(crate) fn fused(isa: Isa) -> bool {
-    cfg!(target_arch = "x86_64") && isa.has(IsaLevel::Avx512)
+    cfg!(target_arch = "x86_64") && isa.has(IsaLevel::Avx2)
 }
 
 /// The 16-wide neighbour sum fused with the next 16 → 16 layer's pre-activation and product
-/// (see `avx512::mix16`); does nothing unless [`fused`] holds (callers check it first).
+/// (see `avx2::mix16`, `avx512::mix16`); does nothing unless [`fused`] holds (callers check it
+/// first).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn mix_product16<W: Weight>(
     isa: Isa,
@@ -198,11 +211,16 @@ pub(crate) fn mix_product16<W: Weight>(
         return;
     }
     #[cfg(target_arch = "x86_64")]
-    {
+    if isa.has(IsaLevel::Avx512) {
         let next = avx512::Next { w, pre, h: hn };
-        // SAFETY: `fused` holds only for an `Isa` at AVX-512 or above, which exists only where
-        // AVX-512 F/VL/BW, AVX2 and FMA were detected; the graph is a validated `SagcTopology`'s.
+        // SAFETY: an `Isa` at AVX-512 or above exists only where AVX-512 F/VL/BW, AVX2 and FMA
+        // were detected; the graph is a validated `SagcTopology`'s.
         unsafe { avx512::mix16(first, batch, topology, bias, h, y, add, store, Some(next)) }
+    } else {
+        let next = avx2::Next { w, pre, h: hn };
+        // SAFETY: `fused` holds only for an `Isa` at AVX2 or above, which exists only where
+        // AVX2 and FMA were detected; the graph is a validated `SagcTopology`'s.
+        unsafe { avx2::mix16(first, batch, topology, bias, h, y, add, store, Some(next)) }
     }
     #[cfg(not(target_arch = "x86_64"))]
     let _ = (first, batch, topology, bias, h, y, add, store, w, pre, hn);

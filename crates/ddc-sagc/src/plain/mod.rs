@@ -8,9 +8,9 @@
 //! straight into the residual stream. At paper scale DeltaNet reads ~22 M kernel weights per
 //! frame, so the per-node product is memory bound; bf16 halves the bytes, and a batch of B
 //! frames ([`PlainSagcn::run_batch`], activations node-major `[N, B, H]`) reads them once for
-//! all B. With AVX-512 the 16-wide layers run register-blocked kernels (`avx512`), and each
-//! neighbour sum also computes the next layer's product of its rows while they are in
-//! registers, so the activations cross memory once per layer instead of twice.
+//! all B. With AVX2 or AVX-512 the 16-wide layers run register-blocked kernels (`avx2`,
+//! `avx512`), and each neighbour sum also computes the next layer's product of its rows while
+//! they are in registers, so the activations cross memory once per layer instead of twice.
 //!
 //! Batch norm runs in its inference form (running statistics, [`BatchNormWeights::fold`]), and
 //! ELU with a branch-free polynomial e^x (relative error ~2e-7). The instruction set is an
@@ -20,6 +20,8 @@
 
 #[cfg(target_arch = "x86_64")]
 mod amx;
+#[cfg(target_arch = "x86_64")]
+mod avx2;
 #[cfg(target_arch = "x86_64")]
 mod avx512;
 mod dispatch;

@@ -1,0 +1,511 @@
+//! Register-blocked AVX2 + FMA kernels for the 16 → 16 SAGC layers, the twins of `super::avx512`
+//! for CPUs without AVX-512 (any batch size, B = 1 included; a batch gives bit-identical rows to
+//! single frames, since every row is computed by the same instructions in the same order):
+//!
+//! * product: a 16-feature row is two 8-lane registers. Node l's pre-activated rows
+//!   ELU(x·scale + shift) go to a stack scratch; the kernel's 16 rows are streamed (AVX2 has 16
+//!   registers, a 16×16 kernel would take 32), each pair of rows loaded once for up to
+//!   [`PRODUCT_ROWS`] sample rows, with two partial sums per half (even and odd inputs).
+//! * mix: for output node k, [`MIX_ROWS`] sample rows at a time, each half with two partial
+//!   sums over alternate neighbours (8 accumulators), streaming each neighbour's contiguous
+//!   `[B, 16]` block. With a next layer, its pre-activation and product run on the rows while
+//!   they are in registers and in L1 ([`mix16`] with `next`), so the activations cross memory
+//!   once per layer instead of twice.
+//!
+//! Without these, the compiler's vectorisation of the generic loops kept the neighbour sum's
+//! partial sums in stack arrays: on an AVX2 machine the 16-wide neighbour sum took ~60 % of a
+//! paper-scale frame.
+//!
+//! Every function here needs AVX2 and FMA (the `# Safety` sections say "AVX2"): callers hold an
+//! [`crate::Isa`] at [`crate::IsaLevel::Avx2`] or above.
+
+use std::arch::x86_64::*;
+
+use super::simd::{Bf16, PreAct};
+use crate::SagcTopology;
+
+/// Sample rows per block of the product (8 accumulators).
+const PRODUCT_ROWS: usize = 2;
+/// Sample rows per block of the neighbour sum (8 accumulators).
+const MIX_ROWS: usize = 2;
+/// Pre-activated rows of up to `CHUNK` samples live in a stack scratch.
+const CHUNK: usize = 16;
+
+/// A stored weight type the kernels can widen 8 at a time.
+pub(crate) trait Load8: Copy {
+    /// Whether a load is more than one instruction (bf16 is widened): a kernel used for
+    /// several sample rows is then widened once into an f32 scratch ([`kernel_chunk`]).
+    const WIDENS: bool;
+
+    /// Loads 8 consecutive weights at `p` as f32.
+    ///
+    /// # Safety
+    /// `p .. p + 8` must be readable and AVX2 available.
+    unsafe fn load8(p: *const Self) -> __m256;
+}
+
+impl Load8 for f32 {
+    const WIDENS: bool = false;
+
+    #[inline(always)]
+    unsafe fn load8(p: *const f32) -> __m256 {
+        // SAFETY: 8 readable values at `p` and AVX2 are the caller's contract.
+        unsafe { _mm256_loadu_ps(p) }
+    }
+}
+
+impl Load8 for Bf16 {
+    const WIDENS: bool = true;
+
+    #[inline(always)]
+    unsafe fn load8(p: *const Bf16) -> __m256 {
+        // SAFETY: as for f32; 8 `Bf16` are the 16 bytes of one unaligned 128-bit load.
+        unsafe {
+            let raw = _mm_loadu_si128(p as *const __m128i);
+            _mm256_castsi256_ps(_mm256_slli_epi32(_mm256_cvtepu16_epi32(raw), 16))
+        }
+    }
+}
+
+/// e^x for x ≤ 0, 8 lanes: the polynomial of [`super::simd::exp_nonpositive`].
+///
+/// # Safety
+/// AVX2 must be available.
+#[inline(always)]
+unsafe fn exp_nonpositive(x: __m256) -> __m256 {
+    // SAFETY: register arithmetic only; AVX2 and FMA are the caller's contract.
+    unsafe {
+        let x = _mm256_min_ps(_mm256_max_ps(x, _mm256_set1_ps(-87.0)), _mm256_setzero_ps());
+        let n = _mm256_round_ps(
+            _mm256_fmadd_ps(
+                x,
+                _mm256_set1_ps(std::f32::consts::LOG2_E),
+                _mm256_set1_ps(0.5),
+            ),
+            _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC,
+        );
+        let r = _mm256_fnmadd_ps(n, _mm256_set1_ps(0.693_359_4), x);
+        let r = _mm256_fnmadd_ps(n, _mm256_set1_ps(-2.121_944_4e-4), r);
+        let mut p = _mm256_set1_ps(1.987_569_1e-4);
+        p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(1.398_199_9e-3));
+        p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(8.333_452e-3));
+        p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(4.166_579_6e-2));
+        p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(1.666_666_5e-1));
+        p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(5e-1));
+        let y = _mm256_fmadd_ps(
+            _mm256_mul_ps(p, r),
+            r,
+            _mm256_add_ps(r, _mm256_set1_ps(1.0)),
+        );
+        let e = _mm256_slli_epi32(
+            _mm256_add_epi32(_mm256_cvtps_epi32(n), _mm256_set1_epi32(127)),
+            23,
+        );
+        _mm256_mul_ps(y, _mm256_castsi256_ps(e))
+    }
+}
+
+/// The pre-activation of a layer's 16 input features in registers (two halves).
+#[derive(Clone, Copy)]
+struct Pre {
+    scale: [__m256; 2],
+    shift: [__m256; 2],
+    alpha: __m256,
+    elu: bool,
+}
+
+impl Pre {
+    /// The registers of `pre` (identity for `None`).
+    ///
+    /// # Safety
+    /// AVX2 must be available.
+    #[inline(always)]
+    unsafe fn new(pre: Option<&PreAct>) -> Pre {
+        // SAFETY: the loads read 16 values of slices asserted to hold at least 16; AVX2 is the
+        // caller's contract.
+        unsafe {
+            let ones = [_mm256_set1_ps(1.0); 2];
+            let zeros = [_mm256_setzero_ps(); 2];
+            match pre {
+                Some(p) => {
+                    let (scale, shift) = match &p.norm {
+                        Some((s, t)) => {
+                            assert!(s.len() >= 16 && t.len() >= 16);
+                            let (s, t) = (s.as_ptr(), t.as_ptr());
+                            (
+                                [_mm256_loadu_ps(s), _mm256_loadu_ps(s.add(8))],
+                                [_mm256_loadu_ps(t), _mm256_loadu_ps(t.add(8))],
+                            )
+                        }
+                        None => (ones, zeros),
+                    };
+                    Pre {
+                        scale,
+                        shift,
+                        alpha: _mm256_set1_ps(p.alpha),
+                        elu: true,
+                    }
+                }
+                None => Pre {
+                    scale: ones,
+                    shift: zeros,
+                    alpha: _mm256_setzero_ps(),
+                    elu: false,
+                },
+            }
+        }
+    }
+
+    /// ELU(v·scale + shift) of half `half` (0: features 0–7, 1: 8–15), or v without a
+    /// pre-activation.
+    ///
+    /// # Safety
+    /// AVX2 must be available.
+    #[inline(always)]
+    unsafe fn apply(&self, v: __m256, half: usize) -> __m256 {
+        if !self.elu {
+            return v;
+        }
+        // SAFETY: register arithmetic only; AVX2 and FMA are the caller's contract.
+        unsafe {
+            let v = _mm256_fmadd_ps(v, self.scale[half], self.shift[half]);
+            let e = _mm256_mul_ps(
+                self.alpha,
+                _mm256_sub_ps(exp_nonpositive(v), _mm256_set1_ps(1.0)),
+            );
+            let pos = _mm256_cmp_ps::<_CMP_GT_OQ>(v, _mm256_setzero_ps());
+            _mm256_blendv_ps(e, v, pos)
+        }
+    }
+
+    /// The pre-activated 16-feature row at `src`, stored to `dst`.
+    ///
+    /// # Safety
+    /// AVX2 must be available; `src .. src + 16` readable, `dst .. dst + 16` writable.
+    #[inline(always)]
+    unsafe fn row(&self, src: *const f32, dst: *mut f32) {
+        // SAFETY: the caller's contract.
+        unsafe {
+            _mm256_storeu_ps(dst, self.apply(_mm256_loadu_ps(src), 0));
+            _mm256_storeu_ps(dst.add(8), self.apply(_mm256_loadu_ps(src.add(8)), 1));
+        }
+    }
+}
+
+/// `out[b] = Kᵀ t[b]` for `R` pre-activated rows `t: [R, 16]` and the kernel `K: [16, 16]`
+/// at `wp`, each kernel row loaded once for the `R` rows; per output half two partial sums
+/// (even and odd inputs), added at the end (the order is the same for every `R`).
+///
+/// # Safety
+/// AVX2 must be available; `wp .. wp + 256` and `tp .. tp + 16R` readable, `out .. out + 16R`
+/// writable.
+#[inline(always)]
+unsafe fn kernel_rows<const R: usize, W: Load8>(wp: *const W, tp: *const f32, out: *mut f32) {
+    // SAFETY: every pointer stays within the ranges the caller guarantees; the empty asm only
+    // names `tp` (it reads and writes nothing).
+    unsafe {
+        // Keeps the compiler from forwarding the scratch stores into register shuffles.
+        std::arch::asm!("/* {0} */", in(reg) tp, options(nostack, preserves_flags));
+        // acc[r][half][parity]
+        let mut acc = [[[_mm256_setzero_ps(); 2]; 2]; R];
+        for i in (0..16).step_by(2) {
+            let k0 = [W::load8(wp.add(i * 16)), W::load8(wp.add(i * 16 + 8))];
+            let k1 = [W::load8(wp.add(i * 16 + 16)), W::load8(wp.add(i * 16 + 24))];
+            for (r, a) in acc.iter_mut().enumerate() {
+                let t0 = _mm256_broadcast_ss(&*tp.add(r * 16 + i));
+                let t1 = _mm256_broadcast_ss(&*tp.add(r * 16 + i + 1));
+                for half in 0..2 {
+                    a[half][0] = _mm256_fmadd_ps(t0, k0[half], a[half][0]);
+                    a[half][1] = _mm256_fmadd_ps(t1, k1[half], a[half][1]);
+                }
+            }
+        }
+        for (r, a) in acc.iter().enumerate() {
+            for (half, [p0, p1]) in a.iter().enumerate() {
+                _mm256_storeu_ps(out.add(r * 16 + half * 8), _mm256_add_ps(*p0, *p1));
+            }
+        }
+    }
+}
+
+/// [`kernel_rows`] over `c ≤ CHUNK` rows, in blocks of [`PRODUCT_ROWS`]. A kernel whose loads
+/// widen (bf16) and that serves more than one block is widened once into an f32 scratch
+/// first: the widening is exact, so the rows are the same either way, and a batch no longer
+/// pays it per block (it made bf16 batches slower than f32 ones).
+///
+/// # Safety
+/// As [`kernel_rows`] with `16c` values of `t` and `out`.
+#[inline(always)]
+unsafe fn kernel_chunk<W: Load8>(wp: *const W, tp: *const f32, c: usize, out: *mut f32) {
+    if W::WIDENS && c > PRODUCT_ROWS {
+        let mut k = [0f32; 256];
+        // SAFETY: `wp .. wp + 256` is readable (the caller's contract) and `k` holds 256
+        // values; the rows are then as in the arm below, with an f32 kernel.
+        unsafe {
+            for i in (0..256).step_by(8) {
+                _mm256_storeu_ps(k.as_mut_ptr().add(i), W::load8(wp.add(i)));
+            }
+            return kernel_blocks(k.as_ptr(), tp, c, out);
+        }
+    }
+    // SAFETY: the caller's contract.
+    unsafe { kernel_blocks(wp, tp, c, out) }
+}
+
+/// [`kernel_rows`] over `c` rows in blocks of [`PRODUCT_ROWS`] (then one row).
+///
+/// # Safety
+/// As [`kernel_chunk`].
+#[inline(always)]
+unsafe fn kernel_blocks<W: Load8>(wp: *const W, tp: *const f32, c: usize, out: *mut f32) {
+    // SAFETY: each block reads rows `b .. b + R ≤ c` of `t` and writes the same rows of `out`.
+    unsafe {
+        let mut b = 0;
+        while b + PRODUCT_ROWS <= c {
+            kernel_rows::<PRODUCT_ROWS, W>(wp, tp.add(b * 16), out.add(b * 16));
+            b += PRODUCT_ROWS;
+        }
+        if b < c {
+            kernel_rows::<1, W>(wp, tp.add(b * 16), out.add(b * 16));
+        }
+    }
+}
+
+/// h[r, b] = K_lᵀ pre(x[l, b]) for the nodes l = `first + r` of `h: [rows, B, 16]`, with
+/// 16 input and 16 output features.
+///
+/// # Safety
+/// AVX2 and FMA must be available.
+#[target_feature(enable = "avx2,fma")]
+pub(crate) unsafe fn product16<W: Load8>(
+    first: usize,
+    batch: usize,
+    x: &[f32],
+    w: &[W],
+    pre: Option<&PreAct>,
+    h: &mut [f32],
+) {
+    let rows = h.len() / (16 * batch);
+    assert!(x.len() >= (first + rows) * batch * 16 && w.len() >= (first + rows) * 256);
+    let mut t = [0f32; CHUNK * 16];
+    let tp = t.as_mut_ptr();
+    let xp = x.as_ptr();
+    let hp = h.as_mut_ptr();
+    // SAFETY: AVX2 is this function's contract. Node l < first + rows reads x rows
+    // `(l·B + b)·16 .. + 16` and kernel `l·256 .. + 256`, in bounds by the assertion; the
+    // scratch `t` holds CHUNK rows and `c ≤ CHUNK`; h rows `(r·B + b0)·16 .. + 16c` lie within
+    // `h.len() = rows·B·16`.
+    unsafe {
+        let pre = Pre::new(pre);
+        for r in 0..rows {
+            let l = first + r;
+            for b0 in (0..batch).step_by(CHUNK) {
+                let c = CHUNK.min(batch - b0);
+                for b in 0..c {
+                    pre.row(xp.add((l * batch + b0 + b) * 16), tp.add(b * 16));
+                }
+                let out = hp.add((r * batch + b0) * 16);
+                kernel_chunk(w.as_ptr().add(l * 256), tp, c, out);
+            }
+        }
+    }
+}
+
+/// Rows `j0 .. j0 + R` (R ≤ [`MIX_ROWS`]) of output node k, each half with two partial sums
+/// over alternate neighbours: stored to `y` when `store`, and pre-activated for the next layer
+/// into `next: [R, 16]` when given.
+///
+/// # Safety
+/// AVX2 must be available; `nb` and `a` must have the same length, every `nb[q]` must be a
+/// node whose block `h + nb[q]·width + (j0 .. j0 + R)·16` is readable, the rows
+/// `y + (j0 .. j0 + R)·16` readable (when `add`) and writable (when `store`), and `next`'s
+/// `R·16` values writable.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+unsafe fn mix_rows<const R: usize>(
+    nb: &[u32],
+    a: &[f32],
+    width: usize,
+    j0: usize,
+    h: *const f32,
+    bias: [__m256; 2],
+    y: *mut f32,
+    add: bool,
+    store: bool,
+    next: Option<(&Pre, *mut f32)>,
+) {
+    // SAFETY: the unchecked indices stay below `nb.len() = a.len()`; every pointer stays in
+    // the ranges the caller guarantees; AVX2 and FMA are the caller's contract.
+    unsafe {
+        // acc[row][half][parity]
+        let mut acc = [[[_mm256_setzero_ps(); 2]; 2]; R];
+        let h = h.add(j0 * 16);
+        let pairs = nb.len() / 2;
+        for q in 0..pairs {
+            let (l0, l1) = (*nb.get_unchecked(2 * q), *nb.get_unchecked(2 * q + 1));
+            let s0 = _mm256_broadcast_ss(a.get_unchecked(2 * q));
+            let s1 = _mm256_broadcast_ss(a.get_unchecked(2 * q + 1));
+            let h0 = h.add(l0 as usize * width);
+            let h1 = h.add(l1 as usize * width);
+            for (j, accj) in acc.iter_mut().enumerate() {
+                for (half, ah) in accj.iter_mut().enumerate() {
+                    let o = j * 16 + half * 8;
+                    ah[0] = _mm256_fmadd_ps(s0, _mm256_loadu_ps(h0.add(o)), ah[0]);
+                    ah[1] = _mm256_fmadd_ps(s1, _mm256_loadu_ps(h1.add(o)), ah[1]);
+                }
+            }
+        }
+        if nb.len() % 2 == 1 {
+            let q = nb.len() - 1;
+            let s0 = _mm256_broadcast_ss(a.get_unchecked(q));
+            let h0 = h.add(*nb.get_unchecked(q) as usize * width);
+            for (j, accj) in acc.iter_mut().enumerate() {
+                for (half, ah) in accj.iter_mut().enumerate() {
+                    let o = j * 16 + half * 8;
+                    ah[0] = _mm256_fmadd_ps(s0, _mm256_loadu_ps(h0.add(o)), ah[0]);
+                }
+            }
+        }
+        for (j, accj) in acc.iter().enumerate() {
+            for (half, [a0, a1]) in accj.iter().enumerate() {
+                let s = _mm256_add_ps(*a0, *a1);
+                let yp = y.add((j0 + j) * 16 + half * 8);
+                let o = if add {
+                    _mm256_add_ps(_mm256_add_ps(_mm256_loadu_ps(yp), bias[half]), s)
+                } else {
+                    _mm256_add_ps(bias[half], s)
+                };
+                if store {
+                    _mm256_storeu_ps(yp, o);
+                }
+                if let Some((pre, tp)) = next {
+                    _mm256_storeu_ps(tp.add(j * 16 + half * 8), pre.apply(o, half));
+                }
+            }
+        }
+    }
+}
+
+/// [`mix_rows`] for the `c` rows left (all [`MIX_ROWS`] from there up).
+///
+/// # Safety
+/// As [`mix_rows`] with R = min(c, MIX_ROWS).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+unsafe fn rows_of(
+    c: usize,
+    nb: &[u32],
+    a: &[f32],
+    width: usize,
+    j0: usize,
+    h: *const f32,
+    b: [__m256; 2],
+    y: *mut f32,
+    add: bool,
+    store: bool,
+    next: Option<(&Pre, *mut f32)>,
+) {
+    // SAFETY: the caller's contract is `mix_rows`'s for this R.
+    unsafe {
+        match c {
+            1 => mix_rows::<1>(nb, a, width, j0, h, b, y, add, store, next),
+            _ => mix_rows::<MIX_ROWS>(nb, a, width, j0, h, b, y, add, store, next),
+        }
+    }
+}
+
+/// The layer after a neighbour sum, fused into it: its kernels `[N, 16, 16]`, the
+/// pre-activation of its input and its product's output `[rows, B, 16]`.
+pub(crate) struct Next<'a, W> {
+    pub w: &'a [W],
+    pub pre: Option<&'a PreAct>,
+    pub h: &'a mut [f32],
+}
+
+/// y[r, b] (=, or += when `add`) b_k + Σ_l a_kl h[l, b] for the nodes k = `first + r` of
+/// `y: [rows, B, 16]` (not written unless `store`). With `next`, node k's rows then go
+/// straight through the next layer's pre-activation and product:
+/// `next.h[r, b] = K'_kᵀ pre'(y[r, b])`.
+///
+/// # Safety
+/// AVX2 and FMA must be available. The neighbour ids are not re-checked on every pass: a
+/// [`SagcTopology`] only holds a graph that `SagcTopology::sparse` validated (every id < N).
+#[target_feature(enable = "avx2,fma")]
+#[allow(clippy::too_many_arguments)]
+pub(crate) unsafe fn mix16<W: Load8>(
+    first: usize,
+    batch: usize,
+    topology: &SagcTopology,
+    bias: &[f32],
+    h: &[f32],
+    y: &mut [f32],
+    add: bool,
+    store: bool,
+    next: Option<Next<'_, W>>,
+) {
+    let Some(graph) = topology.graph() else {
+        return;
+    };
+    let width = 16 * batch;
+    let rows = y.len() / width;
+    let n = graph.num_nodes();
+    assert!(h.len() >= n * width && bias.len() >= (first + rows) * 16);
+    assert!(first + rows <= n);
+    let hp = h.as_ptr();
+    let yp = y.as_mut_ptr();
+    let bias_of = |k: usize| {
+        // SAFETY: row k < first + rows of `bias` is in bounds by the assertion; AVX2 is this
+        // function's contract.
+        unsafe {
+            let p = bias.as_ptr().add(k * 16);
+            [_mm256_loadu_ps(p), _mm256_loadu_ps(p.add(8))]
+        }
+    };
+    match next {
+        None => {
+            // One block of sample rows over all the nodes, then the next: consecutive nodes
+            // share most neighbours, so their blocks are still in L1.
+            for j0 in (0..batch).step_by(MIX_ROWS) {
+                for r in 0..rows {
+                    let k = first + r;
+                    let (nb, a) = graph.row(k);
+                    // SAFETY: AVX2 is this function's contract; y row r < rows is in bounds by
+                    // the assertions; every neighbour id is < N (a validated graph) and h holds
+                    // N·width values.
+                    unsafe {
+                        let yk = yp.add(r * width);
+                        let b = bias_of(k);
+                        rows_of(batch - j0, nb, a, width, j0, hp, b, yk, add, store, None);
+                    }
+                }
+            }
+        }
+        Some(next) => {
+            assert!(next.w.len() >= (first + rows) * 256 && next.h.len() >= rows * width);
+            let mut t = [0f32; CHUNK * 16];
+            let tp = t.as_mut_ptr();
+            let hn = next.h.as_mut_ptr();
+            // SAFETY: as in the arm above; the scratch `t` holds the CHUNK rows each pass
+            // writes, the next kernel `k·256 .. + 256` and output rows `(r·B + b0)·16 .. + 16c`
+            // are in bounds by the assertion.
+            unsafe {
+                let pre = Pre::new(next.pre);
+                for r in 0..rows {
+                    let k = first + r;
+                    let (nb, a) = graph.row(k);
+                    let b = bias_of(k);
+                    let yk = yp.add(r * width);
+                    for b0 in (0..batch).step_by(CHUNK) {
+                        let c = CHUNK.min(batch - b0);
+                        for j0 in (b0..b0 + c).step_by(MIX_ROWS) {
+                            let tj = Some((&pre, tp.add((j0 - b0) * 16)));
+                            rows_of(b0 + c - j0, nb, a, width, j0, hp, b, yk, add, store, tj);
+                        }
+                        let out = hn.add((r * batch + b0) * 16);
+                        kernel_chunk(next.w.as_ptr().add(k * 256), tp, c, out);
+                    }
+                }
+            }
+        }
+    }
+}
