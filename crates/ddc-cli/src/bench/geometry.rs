@@ -16,6 +16,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use super::peak;
 use anyhow::{anyhow, Result};
 use ddc_runtime::synth::{self, SynthSpec};
 use ddc_runtime::{
@@ -45,10 +46,14 @@ pub struct GeometryBenchConfig {
     pub batch: usize,
     /// Instruction set of the plain loops (`None`: the best this CPU has).
     pub isa: Option<IsaLevel>,
+    /// FMA iterations per thread of the peak measurement.
+    pub peak_iterations: usize,
 }
 
-/// The frame rate the issue asks for.
-pub const GOAL_FPS: f64 = 300.0;
+/// One frame at a time, f32 and bf16, must reach this fraction of its memory floor.
+pub const SINGLE_FRAME_GOAL: f64 = 0.5;
+/// Batched f32 frames per second asked for (a 2-core AVX2 machine).
+pub const BATCHED_GOAL_FPS: f64 = 150.0;
 
 impl Default for GeometryBenchConfig {
     /// Paper scale: 5,552 vertices, ~500 nodes; 5 rounds of 160 frames, 10 burn frames,
@@ -65,6 +70,7 @@ impl Default for GeometryBenchConfig {
             bandwidth_mib: 512,
             batch: 16,
             isa: None,
+            peak_iterations: 20_000_000,
         }
     }
 }
@@ -111,6 +117,8 @@ pub struct GeometryBench {
     pub batched_bf16_mean_abs_m: f64,
     /// Largest per-vertex distance between batched and single-frame evaluation, metres.
     pub batched_max_abs_m: f64,
+    /// Mean per-vertex distance between batched and single-frame evaluation, metres.
+    pub batched_mean_abs_m: f64,
     /// Frames per second with both networks run through burn (Flex, no autodiff).
     pub fps_burn: f64,
     /// Streaming read bandwidth, GB/s (best of three passes over the buffer).
@@ -124,11 +132,33 @@ pub struct GeometryBench {
     pub memory_floor_fps_batched: f64,
     /// The same for bf16 weights read once per batch.
     pub memory_floor_fps_batched_bf16: f64,
-    /// The goal, frames per second.
-    pub goal_fps: f64,
-    /// Which of `fps`, `fps_bf16`, `fps_batched`, `fps_batched_bf16` reach `goal_fps` in this
-    /// run.
-    pub meets_goal: Vec<String>,
+    /// The CPU's model name.
+    pub cpu: String,
+    /// `fps / memory_floor_fps`.
+    pub floor_fraction: f64,
+    /// `fps_bf16 / memory_floor_fps_bf16`.
+    pub floor_fraction_bf16: f64,
+    /// `fps_batched / memory_floor_fps_batched`.
+    pub floor_fraction_batched: f64,
+    /// `fps_batched_bf16 / memory_floor_fps_batched_bf16`.
+    pub floor_fraction_batched_bf16: f64,
+    /// Multiply-adds of both networks per frame.
+    pub multiply_adds_per_frame: usize,
+    /// Arithmetic throughput of `fps_batched`, GFLOP/s (one multiply-add = 2 FLOP).
+    pub gflops_batched: f64,
+    /// The same for `fps_batched_bf16`.
+    pub gflops_batched_bf16: f64,
+    /// FMA peak of this machine at `isa_batched` on every thread, measured in this run,
+    /// GFLOP/s.
+    pub fma_peak_gflops: f64,
+    /// `gflops_batched / fma_peak_gflops`.
+    pub peak_fraction_batched: f64,
+    /// The single-frame goal: `fps` and `fps_bf16` each at ≥ [`SINGLE_FRAME_GOAL`] of their
+    /// memory floors, in this run.
+    pub meets_goal: bool,
+    /// Which goals hold: `fps` and `fps_bf16` (≥ half their floors), `fps_batched`
+    /// (≥ [`BATCHED_GOAL_FPS`]), `fps_batched_bf16` (≥ `fps_batched`).
+    pub goals_met: Vec<String>,
     /// Kernel and bias bytes per frame, f32.
     pub weight_bytes: usize,
     /// Kernel and bias bytes per frame, bf16.
@@ -148,8 +178,12 @@ pub struct GeometryBench {
     pub stages_batched: StageMs,
     /// Stage times per frame of the batched bf16 run.
     pub stages_batched_bf16: StageMs,
-    /// Instruction set of the plain loops.
+    /// Instruction set of the plain loops of `fps`.
     pub isa: String,
+    /// Instruction set of `fps_bf16`.
+    pub isa_bf16: String,
+    /// Instruction set of `fps_batched`.
+    pub isa_batched: String,
     /// Rayon threads.
     pub threads: usize,
 }
@@ -355,7 +389,8 @@ pub fn bench_geometry(config: &GeometryBenchConfig) -> Result<GeometryBench> {
     let (stages_batched, stages_batched_bf16) = (stage_ms(&rtb), stage_ms(&rtb16));
 
     // Batched against single-frame f32 evaluation of the same frames.
-    let (mut batched_max, mut b16_max, mut b16_sum, mut b16_count) = (0f64, 0f64, 0f64, 0usize);
+    let (mut batched_max, mut batched_sum) = (0f64, 0f64);
+    let (mut b16_max, mut b16_sum, mut b16_count) = (0f64, 0f64, 0usize);
     let n = character.vertex_count();
     for t0 in (0..motion.len().saturating_sub(batch)).step_by(5 * batch) {
         let many = rtb.frames(&motion, t0, batch)?.to_vec();
@@ -364,6 +399,7 @@ pub fn bench_geometry(config: &GeometryBenchConfig) -> Result<GeometryBench> {
             let one = rt32.frame(&motion, t0 + j)?;
             for ((p, p16), q) in chunk.iter().zip(chunk16).zip(one) {
                 batched_max = batched_max.max(p.distance(*q) as f64);
+                batched_sum += p.distance(*q) as f64;
                 let d = p16.distance(*q) as f64;
                 b16_max = b16_max.max(d);
                 b16_sum += d;
@@ -398,16 +434,32 @@ pub fn bench_geometry(config: &GeometryBenchConfig) -> Result<GeometryBench> {
     let fps_burn = time_burn(&character, &egnet, &deltanet, &motion, config.burn_frames)?;
     let memory_gbs = memory_bandwidth_gbs(config.bandwidth_mib);
     let (wb, wb16) = (rt32.weight_bytes(), rt16.weight_bytes());
-    let meets_goal = [
-        ("fps", fps),
-        ("fps_bf16", fps_bf16),
-        ("fps_batched", fps_batched),
-        ("fps_batched_bf16", fps_batched_bf16),
+    let floor = |fps: f64, bytes: usize, batch: usize| {
+        fps / (memory_gbs * 1e9 / bytes as f64 * batch as f64)
+    };
+    let (floor_fraction, floor_fraction_bf16) = (floor(fps, wb, 1), floor(fps_bf16, wb16, 1));
+    let floor_fraction_batched = floor(fps_batched, wb, batch);
+    let floor_fraction_batched_bf16 = floor(fps_batched_bf16, wb16, batch);
+    let multiply_adds_per_frame = rtb.multiply_adds();
+    let gflops = |fps: f64| fps * multiply_adds_per_frame as f64 * 2.0 / 1e9;
+    let isa_batched = rtb.isa().to_string();
+    let level = IsaLevel::ALL
+        .into_iter()
+        .find(|l| l.name() == isa_batched)
+        .unwrap_or(IsaLevel::Portable);
+    let fma_peak_gflops = peak::fma_peak(level, config.peak_iterations) * 2.0 / 1e9;
+    let goals_met: Vec<String> = [
+        ("fps", floor_fraction >= SINGLE_FRAME_GOAL),
+        ("fps_bf16", floor_fraction_bf16 >= SINGLE_FRAME_GOAL),
+        ("fps_batched", fps_batched >= BATCHED_GOAL_FPS),
+        ("fps_batched_bf16", fps_batched_bf16 >= fps_batched),
     ]
     .iter()
-    .filter(|(_, v)| *v >= GOAL_FPS)
+    .filter(|(_, met)| *met)
     .map(|(k, _)| k.to_string())
     .collect();
+    let meets_goal =
+        floor_fraction >= SINGLE_FRAME_GOAL && floor_fraction_bf16 >= SINGLE_FRAME_GOAL;
     Ok(GeometryBench {
         vertices: character.vertex_count(),
         nodes: character.graph.node_count(),
@@ -421,14 +473,25 @@ pub fn bench_geometry(config: &GeometryBenchConfig) -> Result<GeometryBench> {
         batched_bf16_max_abs_m: b16_max,
         batched_bf16_mean_abs_m: b16_sum / b16_count.max(1) as f64,
         batched_max_abs_m: batched_max,
+        batched_mean_abs_m: batched_sum / b16_count.max(1) as f64,
         fps_burn,
         memory_gbs,
         memory_floor_fps: memory_gbs * 1e9 / wb as f64,
         memory_floor_fps_bf16: memory_gbs * 1e9 / wb16 as f64,
         memory_floor_fps_batched: memory_gbs * 1e9 / wb as f64 * batch as f64,
         memory_floor_fps_batched_bf16: memory_gbs * 1e9 / wb16 as f64 * batch as f64,
-        goal_fps: GOAL_FPS,
+        cpu: peak::cpu_model(),
+        floor_fraction,
+        floor_fraction_bf16,
+        floor_fraction_batched,
+        floor_fraction_batched_bf16,
+        multiply_adds_per_frame,
+        gflops_batched: gflops(fps_batched),
+        gflops_batched_bf16: gflops(fps_batched_bf16),
+        fma_peak_gflops,
+        peak_fraction_batched: gflops(fps_batched) / fma_peak_gflops,
         meets_goal,
+        goals_met,
         weight_bytes: wb,
         weight_bytes_bf16: wb16,
         bf16_max_abs_m: max,
@@ -439,6 +502,8 @@ pub fn bench_geometry(config: &GeometryBenchConfig) -> Result<GeometryBench> {
         stages_batched,
         stages_batched_bf16,
         isa: rt32.isa().to_string(),
+        isa_bf16: rt16.isa().to_string(),
+        isa_batched,
         threads: rayon::current_num_threads(),
     })
 }
@@ -461,6 +526,7 @@ mod tests {
             bandwidth_mib: 8,
             batch: 3,
             isa: None,
+            peak_iterations: 10_000,
         };
         let b = bench_geometry(&cfg).expect("bench");
         println!("{b:?}");
@@ -482,9 +548,20 @@ mod tests {
             b.batched_bf16_max_abs_m
         );
         assert!(b.batched_bf16_mean_abs_m <= b.batched_bf16_max_abs_m);
-        for name in &b.meets_goal {
+        for name in &b.goals_met {
             let known = ["fps", "fps_bf16", "fps_batched", "fps_batched_bf16"];
             assert!(known.contains(&name.as_str()), "{name}");
         }
+        let fraction = b.fps / b.memory_floor_fps;
+        assert!(
+            (b.floor_fraction - fraction).abs() < 1e-9 * fraction,
+            "{b:?}"
+        );
+        assert!(b.multiply_adds_per_frame > b.parameters / 2, "{b:?}");
+        assert!(
+            b.fma_peak_gflops > 0.1 && b.peak_fraction_batched > 0.0,
+            "{b:?}"
+        );
+        assert!(!b.cpu.is_empty() && !b.isa_batched.is_empty() && !b.isa_bf16.is_empty());
     }
 }

@@ -11,6 +11,7 @@
 
 pub mod checkpoint;
 pub mod geometry;
+pub mod peak;
 pub mod raster;
 pub mod sagc;
 pub mod shade;

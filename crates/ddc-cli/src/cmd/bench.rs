@@ -79,26 +79,34 @@ pub fn run(args: &Args) -> Result<()> {
             };
             let r = geometry::bench_geometry(&config)?;
             report::print(&to_map(serde_json::to_value(&r)?), *json);
-            let verdict = if r.meets_goal.is_empty() {
-                "met by none of fps, fps_bf16, fps_batched, fps_batched_bf16".to_string()
-            } else {
-                format!("met by {}", r.meets_goal.join(", "))
-            };
             eprintln!(
-                "goal {} fps: {verdict} (fps {:.0} f32, fps_bf16 {:.0}, fps_batched {:.0} f32 and \
-                 fps_batched_bf16 {:.0} on {} with {} frames per batch; memory floor {:.0} / \
-                 {:.0} bf16 / {:.0} batched / {:.0} batched bf16)",
-                r.goal_fps,
+                "{}: one frame {:.0} fps f32 ({:.0} % of its memory floor {:.0}, {}), {:.0} fps \
+                 bf16 ({:.0} % of {:.0}, {}); batches of {}: {:.0} fps f32 ({}, {:.1} GFLOP/s, \
+                 {:.0} % of the FMA peak {:.0}), {:.0} fps bf16 ({}); single-frame goal (half \
+                 the floor) {}; goals met: {}",
+                r.cpu,
                 r.fps,
+                100.0 * r.floor_fraction,
+                r.memory_floor_fps,
+                r.isa,
                 r.fps_bf16,
+                100.0 * r.floor_fraction_bf16,
+                r.memory_floor_fps_bf16,
+                r.isa_bf16,
+                r.batch,
                 r.fps_batched,
+                r.isa_batched,
+                r.gflops_batched,
+                100.0 * r.peak_fraction_batched,
+                r.fma_peak_gflops,
                 r.fps_batched_bf16,
                 r.isa_batched_bf16,
-                r.batch,
-                r.memory_floor_fps,
-                r.memory_floor_fps_bf16,
-                r.memory_floor_fps_batched,
-                r.memory_floor_fps_batched_bf16
+                if r.meets_goal { "met" } else { "not met" },
+                if r.goals_met.is_empty() {
+                    "none".to_string()
+                } else {
+                    r.goals_met.join(", ")
+                }
             );
         }
         Which::Checkpoint { json, rounds } => {

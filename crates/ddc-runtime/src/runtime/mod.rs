@@ -345,6 +345,11 @@ impl GeometryRuntime {
         self.egnet.isa()
     }
 
+    /// Multiply-adds of both networks per frame ([`PlainSagcn::multiply_adds`]).
+    pub fn multiply_adds(&self) -> usize {
+        self.egnet.multiply_adds() + self.deltanet.as_ref().map_or(0, PlainSagcn::multiply_adds)
+    }
+
     /// The instruction set of DeltaNet's loops (EGNet's without DeltaNet): `"avx512+amx"`
     /// where its 16 → 16 layers run on tiles.
     pub fn deltanet_isa(&self) -> &'static str {

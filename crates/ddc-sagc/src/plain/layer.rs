@@ -88,6 +88,17 @@ impl Layer {
         k + self.bias.len() * 4
     }
 
+    /// Multiply-adds per sample: the product (N·H·H') and the neighbour sum (one per
+    /// neighbour and output feature; the dense block sums each node once).
+    pub(super) fn multiply_adds(&self) -> usize {
+        let n = self.nodes();
+        let mix = match self.topology.graph() {
+            Some(g) => g.nnz() * self.fout,
+            None => n * self.fout,
+        };
+        n * self.fin * self.fout + mix
+    }
+
     /// Whether [`Self::run`] can fuse `next`'s product into this layer's neighbour sum.
     fn fuses(&self, isa: Isa, next: &Layer) -> bool {
         dispatch::fused(isa)

@@ -242,6 +242,16 @@ impl PlainSagcn {
             + self.dense.as_ref().map_or(0, Layer::weight_bytes)
     }
 
+    /// Multiply-adds per sample (each layer's product and neighbour sum; the pre-activations'
+    /// arithmetic not counted).
+    pub fn multiply_adds(&self) -> usize {
+        let blocks = self.before.iter().chain(&self.after);
+        let b: usize = blocks.flatten().map(Layer::multiply_adds).sum();
+        b + self.first.multiply_adds()
+            + self.last.multiply_adds()
+            + self.dense.as_ref().map_or(0, Layer::multiply_adds)
+    }
+
     /// The instruction set the loops run with: `"avx512+amx"` where the residual blocks run on
     /// AMX tiles, else `"avx512"`, `"avx2"` or `"portable"` ([`IsaLevel::name`]).
     pub fn isa(&self) -> &'static str {
