@@ -17,6 +17,7 @@
 //! | [`deform`] | Euler angles, embedded deformation (Eq. 2, `eq:vnr`) |
 //! | [`character`] | the [`Character`] bundle and its posing functions (Eq. 1, `eq:character`) |
 //! | [`load`] | [`Character::load`] for `.character` and `.glb`/`.gltf` files |
+//! | [`retarget`] | BVH / glTF clips of other rigs onto a character's DOFs (joint-name maps) |
 
 #![warn(missing_docs)]
 
@@ -28,6 +29,7 @@ pub mod geodesic;
 pub mod graph;
 pub mod kinematics;
 pub mod load;
+pub mod retarget;
 pub mod rigidity;
 pub mod rings;
 pub mod skinning;

@@ -1,0 +1,131 @@
+//! A source clip as world rotations and positions of named joints, whatever file it came from.
+
+use super::RetargetError;
+use crate::kinematics::global_transforms;
+use ddc_formats::bvh::BvhClip;
+use ddc_formats::gltf_import::{node_globals, GltfCharacter};
+use glam::{Affine3A, Quat, Vec3};
+
+/// A joint's world rotation and position.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointPose {
+    /// World rotation (unit).
+    pub rotation: Quat,
+    /// World position, the clip's units.
+    pub position: Vec3,
+}
+
+impl JointPose {
+    fn from_affine(a: &Affine3A) -> JointPose {
+        let (_, rotation, position) = a.to_scale_rotation_translation();
+        JointPose {
+            rotation: rotation.normalize(),
+            position,
+        }
+    }
+}
+
+/// A clip on its own skeleton: `S` named joints, `F` frames. Units are the file's (the
+/// retargeting is scale-free: root motion is scaled by the leg-length ratio).
+#[derive(Debug, Clone)]
+pub struct SourceClip {
+    /// The file it came from (named in errors and reports).
+    pub file: String,
+    /// Joint names as the file spells them: `[S]`.
+    pub names: Vec<String>,
+    /// Parent joint of each joint: `[S]`.
+    pub parents: Vec<Option<usize>>,
+    /// The rest pose: `[S]`.
+    pub rest: Vec<JointPose>,
+    /// The poses: `[F][S]`.
+    pub frames: Vec<Vec<JointPose>>,
+    /// Frames per second.
+    pub fps: f32,
+}
+
+impl SourceClip {
+    /// A BVH clip (any channel order; rest = all channels zero).
+    pub fn from_bvh(file: &str, clip: &BvhClip) -> Result<SourceClip, RetargetError> {
+        let pose = |dofs: &[f32]| -> Result<Vec<JointPose>, RetargetError> {
+            let g = global_transforms(&clip.skeleton, dofs).map_err(|e| RetargetError::Source {
+                file: file.to_string(),
+                message: e.to_string(),
+            })?;
+            Ok(clip
+                .joint_of_bvh_node
+                .iter()
+                .map(|&j| JointPose::from_affine(&g[j]))
+                .collect())
+        };
+        let rest = pose(&vec![0.0; clip.skeleton.dofs.len()])?;
+        let frames = clip
+            .motion
+            .frames
+            .iter()
+            .map(|f| pose(f))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(SourceClip {
+            file: file.to_string(),
+            names: clip.node_names.clone(),
+            parents: clip.node_parents.clone(),
+            rest,
+            frames,
+            fps: clip.motion.fps,
+        })
+    }
+
+    /// Clip `clip` of a glTF file: its skin joints (names with any `prefix:` namespace kept;
+    /// matching strips it), rest = the nodes' rest TRS.
+    pub fn from_gltf(
+        file: &str,
+        gltf: &GltfCharacter,
+        clip: usize,
+    ) -> Result<SourceClip, RetargetError> {
+        let poses = gltf
+            .clip_node_poses
+            .get(clip)
+            .ok_or_else(|| RetargetError::Source {
+                file: file.to_string(),
+                message: format!("no clip {clip} (the file has {})", gltf.clips.len()),
+            })?;
+        let joints = &gltf.joint_nodes;
+        let parents = joints
+            .iter()
+            .map(|&n| {
+                let mut p = gltf.nodes.get(n).and_then(|x| x.parent);
+                let mut steps = 0;
+                while let Some(q) = p {
+                    if let Some(i) = joints.iter().position(|&j| j == q) {
+                        return Some(i);
+                    }
+                    steps += 1;
+                    if steps > gltf.nodes.len() {
+                        break;
+                    }
+                    p = gltf.nodes.get(q).and_then(|x| x.parent);
+                }
+                None
+            })
+            .collect();
+        let pick = |g: Vec<glam::Mat4>| -> Vec<JointPose> {
+            joints
+                .iter()
+                .map(|&n| JointPose::from_affine(&Affine3A::from_mat4(g[n])))
+                .collect()
+        };
+        let rest_locals: Vec<_> = gltf.nodes.iter().map(|n| n.rest).collect();
+        let rest = pick(node_globals(&gltf.nodes, &rest_locals));
+        let frames = poses
+            .iter()
+            .map(|locals| pick(node_globals(&gltf.nodes, locals)))
+            .collect();
+        Ok(SourceClip {
+            file: file.to_string(),
+            names: joints.iter().map(|&n| gltf.nodes[n].name.clone()).collect(),
+            parents,
+            rest,
+            frames,
+            fps: gltf.clips.get(clip).map_or(30.0, |(_, m)| m.fps),
+        })
+    }
+}
