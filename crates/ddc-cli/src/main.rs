@@ -31,6 +31,10 @@ enum Command {
     Demo(cmd::demo::Args),
     /// Compare two images: IoU, MSE (0–255 scale) and SSIM.
     Compare(cmd::compare::Args),
+    /// Render the trained character driven by any motion: PNG frames (and an mp4 with ffmpeg).
+    Animate(cmd::animate::Args),
+    /// Export the trained character driven by a motion: OBJ/PLY sequences, glTF, or a bundle.
+    Export(cmd::export::Args),
     /// Benchmarks that print a ratio against a baseline run in the same process.
     Bench(cmd::bench::Args),
 }
@@ -45,6 +49,8 @@ fn main() -> ExitCode {
         Command::Eval(args) => cmd::eval::run(&args),
         Command::Demo(args) => cmd::demo::run(&args),
         Command::Compare(args) => cmd::compare::run(&args),
+        Command::Animate(args) => cmd::animate::run(&args),
+        Command::Export(args) => cmd::export::run(&args),
         Command::Bench(args) => cmd::bench::run(&args),
     };
     match result {

@@ -8,6 +8,7 @@
 pub mod bvh;
 pub mod capture;
 pub mod gltf_import;
+pub mod gltf_morph;
 pub mod obj;
 pub mod ply;
 pub mod skeletool;

@@ -1,10 +1,13 @@
+pub mod animate;
 pub mod bench;
 pub mod checks;
 pub mod compare;
 pub mod demo;
 pub mod eval;
+pub mod export;
 pub mod inspect;
 pub mod motion_arg;
 pub mod pose;
 pub mod synth;
 pub mod train;
+pub mod trained;

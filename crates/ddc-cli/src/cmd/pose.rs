@@ -14,9 +14,6 @@ use ddc_character::skinning::Skinning;
 use ddc_character::Character;
 use ddc_core::{Mesh, Motion};
 use ddc_formats::{obj, ply};
-use ddc_runtime::{GeometryRuntime, NetSource, RuntimeOptions};
-use ddc_train::pipeline::{open_training_capture, trained_weights};
-use ddc_train::run::RunDir;
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Args)]
@@ -106,48 +103,18 @@ fn skinned_pose(path: &Path, motion: &Motion, frame: usize, skinning: SkinningAr
 
 /// The trained character of `run` at `frame` of `motion`, through the runtime.
 fn trained_pose(run: &Path, data: Option<&Path>, motion: &Motion, frame: usize) -> Result<Mesh> {
-    let run = RunDir::open(run)?;
-    let data = match data {
-        Some(d) => d.to_path_buf(),
-        None if !run.config().data.capture.is_empty() => PathBuf::from(&run.config().data.capture),
-        None => bail!(
-            "{}: the run does not name its capture: give --data",
-            run.root().display()
-        ),
-    };
-    let capture = open_training_capture(&data, &run)?;
-    let Some(weights) = trained_weights(&capture, &run)? else {
-        bail!(
-            "{}: no eg checkpoint (train stage eg first)",
-            run.root().display()
-        );
-    };
-    let options = RuntimeOptions {
-        normalise: run.config().inputs.normalise(),
-        ..RuntimeOptions::default()
-    };
-    let first = frame.saturating_sub(options.frames_before);
+    let trained = super::trained::TrainedRun::open(run, data)?;
+    let character = &trained.weights.character;
+    let first = frame.saturating_sub(trained.options.frames_before);
     let window = (first..=frame)
-        .map(|f| frame_dofs(&weights.character, motion, f))
+        .map(|f| frame_dofs(character, motion, f))
         .collect::<Result<Vec<_>>>()?;
-    let mut runtime = GeometryRuntime::new(
-        weights.character.clone(),
-        NetSource::Weights(&weights.egnet),
-        weights.deltanet.as_ref().map(NetSource::Weights),
-        options,
-    )?;
-    let mut mesh = weights.character.mesh.clone();
+    let mut runtime = trained.runtime()?;
+    let mut mesh = character.mesh.clone();
     mesh.positions = runtime.frame(&window, window.len() - 1)?.to_vec();
     if !mesh.normals.is_empty() {
         mesh.normals = mesh.vertex_normals(&mesh.positions);
     }
-    eprintln!(
-        "trained character: EGNet{}",
-        if weights.deltanet.is_some() {
-            " + DeltaNet"
-        } else {
-            " (no delta checkpoint)"
-        }
-    );
+    eprintln!("trained character: {}", trained.networks());
     Ok(mesh)
 }

@@ -1,0 +1,275 @@
+//! `ddc animate --run RUN --motion FILE [--camera K | --orbit DEG_PER_S] [--size WxH] --out DIR`:
+//! PNG frames of the trained character driven by any motion (retargeted when it is not on the
+//! character's own skeleton), and `DIR/animation.mp4` when `ffmpeg` is on the PATH.
+//!
+//! Appearance: a run with a `tex` stage (TexNet, the dynamic texture) would render that texture
+//! unlit, as it was trained — there is no TexNet yet, so every run renders its static texture
+//! under the camera's fitted light: a training camera's own row of the light table, the mean of
+//! the rows for a view of no capture camera (`--orbit`). The one place the dynamic texture plugs
+//! in is [`Appearance::of_run`].
+
+use super::trained::{drive_motion, pose_frames, TrainedRun};
+use anyhow::{bail, Context, Result};
+use ddc_core::glam::{Mat3, Mat4, Vec3};
+use ddc_core::Camera;
+use ddc_render::{render_rgb, Albedo, RenderOptions, RgbImage, ShLighting, Surface};
+use std::path::{Path, PathBuf};
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// A run folder written by `ddc train`.
+    #[arg(long)]
+    run: PathBuf,
+    /// The run's capture folder (default: the one the run was trained on).
+    #[arg(long)]
+    data: Option<PathBuf>,
+    /// `FILE.motion`, `FILE.bvh`, or `FILE.glb[#CLIP]`; other rigs are retargeted.
+    #[arg(long)]
+    motion: String,
+    /// A TOML joint map (`[joints] "source" = "bone"`) laid over the built-in maps.
+    #[arg(long)]
+    map: Option<PathBuf>,
+    /// View through training camera K of the capture (default 0).
+    #[arg(long, conflicts_with = "orbit")]
+    camera: Option<usize>,
+    /// Orbit the character at this many degrees per second (a view of no capture camera).
+    #[arg(long, allow_negative_numbers = true)]
+    orbit: Option<f32>,
+    /// Image size `WxH` (default: the camera's training resolution).
+    #[arg(long, value_parser = parse_size)]
+    size: Option<(u32, u32)>,
+    /// Metres per BVH unit (retargeting is scale-free; only `.bvh` poses read it).
+    #[arg(long, default_value_t = ddc_formats::bvh::CENTIMETRES, value_parser = super::checks::bvh_scale)]
+    bvh_scale: f32,
+    /// Output folder (must not exist or be empty): `frame_00000.png`, …, `animation.mp4`.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+/// Parses `WxH` (each side 16–8192).
+pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("--size {s:?}: expected WxH, e.g. 640x480"))?;
+    let side = |v: &str| -> Result<u32, String> {
+        let n: u32 = v
+            .trim()
+            .parse()
+            .map_err(|_| format!("--size {s:?}: {v:?} is not a whole number"))?;
+        if !(16..=8192).contains(&n) {
+            return Err(format!("--size {s:?}: {n} outside 16–8192"));
+        }
+        Ok(n)
+    };
+    Ok((side(w)?, side(h)?))
+}
+
+/// How the character looks in a view.
+enum Appearance<'a> {
+    /// The static texture under a lighting.
+    Static {
+        texture: RgbImage,
+        light: ShLighting,
+        _run: &'a TrainedRun,
+    },
+}
+
+impl<'a> Appearance<'a> {
+    /// The appearance of `run` in a view of training camera `camera` (`None`: no capture
+    /// camera). Where a `tex` checkpoint (TexNet) would give the dynamic texture, unlit.
+    fn of_run(run: &'a TrainedRun, camera: Option<usize>) -> Result<Appearance<'a>> {
+        if run.run.checkpoint_dir("tex").is_dir() {
+            eprintln!("note: the run has a tex checkpoint, which this version cannot read yet: rendering the static texture");
+        }
+        let Some(tex) = run.weights.character.texture.as_ref() else {
+            bail!("the capture's character has no static texture");
+        };
+        let texture = RgbImage {
+            width: tex.width(),
+            height: tex.height(),
+            data: tex.pixels().map(|p| p.0.map(|c| c as f32 / 255.0)).collect(),
+        };
+        let light = match (&run.lighting, camera) {
+            (Some(t), Some(k)) if t.len() == run.capture.cameras().len() && k < t.len() => {
+                ShLighting::from_flat(&t[k])
+            }
+            (Some(t), _) if !t.is_empty() => {
+                let mut mean = [0.0f32; 27];
+                for row in t {
+                    for (m, v) in mean.iter_mut().zip(row) {
+                        *m += v / t.len() as f32;
+                    }
+                }
+                ShLighting::from_flat(&mean)
+            }
+            _ => {
+                eprintln!("note: the run has no light checkpoint: identity lighting");
+                ShLighting::identity()
+            }
+        };
+        Ok(Appearance::Static {
+            texture,
+            light,
+            _run: run,
+        })
+    }
+}
+
+/// World→camera extrinsics (OpenCV axes) of a camera at `eye` looking at `at`, y up.
+fn look_at(eye: Vec3, at: Vec3) -> Mat4 {
+    let f = (at - eye).normalize_or(Vec3::NEG_Z);
+    let r = f.cross(Vec3::Y).normalize_or(Vec3::X);
+    let d = f.cross(r);
+    let rot = Mat3::from_cols(r, d, f).transpose();
+    let t = -(rot * eye);
+    Mat4::from_cols(
+        rot.x_axis.extend(0.0),
+        rot.y_axis.extend(0.0),
+        rot.z_axis.extend(0.0),
+        t.extend(1.0),
+    )
+}
+
+pub fn run(args: &Args) -> Result<()> {
+    let out = &args.out;
+    if out.exists() && std::fs::read_dir(out).map(|mut d| d.next().is_some()).unwrap_or(true) {
+        bail!("{}: the output folder exists and is not empty", out.display());
+    }
+    let run = TrainedRun::open(&args.run, args.data.as_deref())?;
+    let cams = run.capture.cameras();
+    let k = args.camera.unwrap_or(0);
+    if k >= cams.len() {
+        bail!(
+            "--camera {k}: the capture has {} training cameras (0–{})",
+            cams.len(),
+            cams.len().saturating_sub(1)
+        );
+    }
+    let mut base = cams[k].camera.clone();
+    if let Some((w, h)) = args.size {
+        base = base.rescaled(w, h);
+    }
+    let appearance = Appearance::of_run(&run, args.orbit.is_none().then_some(k))?;
+    let motion = drive_motion(&run, &args.motion, args.map.as_deref(), args.bvh_scale)?;
+    let fps = if motion.fps > 0.0 { motion.fps } else { run.fps() };
+    // Orbit: the mean distance and height of the capture's cameras around the origin.
+    let n = cams.len() as f32;
+    let radius = cams
+        .iter()
+        .map(|c| {
+            let p = c.camera.center();
+            (p.x * p.x + p.z * p.z).sqrt()
+        })
+        .sum::<f32>()
+        / n;
+    let height = cams.iter().map(|c| c.camera.center().y).sum::<f32>() / n;
+    let c0 = base.center();
+    let azimuth0 = c0.x.atan2(c0.z);
+
+    // Frames go to a sibling temporary folder renamed at the end: no half-written output.
+    let parent = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    std::fs::create_dir_all(parent).with_context(|| format!("create {}", parent.display()))?;
+    let tmp = tempfile::Builder::new()
+        .prefix(".animate-")
+        .tempdir_in(parent)
+        .with_context(|| format!("temporary folder in {}", parent.display()))?;
+    let bar = crate::progress::bar("animate", motion.frame_count() as u64);
+    let character = &run.weights.character;
+    let mesh = &character.mesh;
+    let Appearance::Static { texture, light, .. } = &appearance;
+    pose_frames(&run, &motion, |t, verts| {
+        let camera = match args.orbit {
+            None => base.clone(),
+            Some(deg) => {
+                let (lo, hi) = verts.iter().fold(
+                    (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+                    |(lo, hi), v| (lo.min(*v), hi.max(*v)),
+                );
+                let at = (lo + hi) * 0.5;
+                let a = azimuth0 + (deg * t as f32 / fps).to_radians();
+                let eye = Vec3::new(at.x + radius * a.sin(), height, at.z + radius * a.cos());
+                Camera {
+                    extrinsic: look_at(eye, at),
+                    ..base.clone()
+                }
+            }
+        };
+        let normals = mesh.vertex_normals(verts);
+        let surface = Surface {
+            positions: verts,
+            faces: &mesh.faces,
+            normals: &normals,
+            albedo: if mesh.has_uvs() {
+                Albedo::Texture {
+                    uvs: &mesh.uvs,
+                    face_uvs: &mesh.face_uvs,
+                    texture,
+                }
+            } else {
+                Albedo::Constant([0.5; 3])
+            },
+        };
+        let opts = RenderOptions {
+            supersample: 2,
+            ..RenderOptions::default()
+        };
+        let shaded = render_rgb(&camera, &surface, light, &opts);
+        ddc_render::io::write_rgb_png(&tmp.path().join(format!("frame_{t:05}.png")), &shaded.rgb)?;
+        bar.inc(1);
+        Ok(())
+    })?;
+    bar.finish_and_clear();
+    let video = encode_mp4(tmp.path(), fps);
+    if out.exists() {
+        std::fs::remove_dir(out).with_context(|| format!("replace {}", out.display()))?;
+    }
+    let kept = tmp.keep();
+    std::fs::rename(&kept, out).with_context(|| format!("move frames to {}", out.display()))?;
+    eprintln!(
+        "wrote {} frames ({}×{}, {}, {}) to {}{}",
+        motion.frame_count(),
+        base.width,
+        base.height,
+        run.networks(),
+        match args.orbit {
+            Some(d) => format!("orbit {d}°/s, mean light"),
+            None => format!("camera {k}, its fitted light"),
+        },
+        out.display(),
+        match video {
+            Ok(true) => " and animation.mp4",
+            Ok(false) => " (no ffmpeg on the PATH: no animation.mp4)",
+            Err(_) => " (ffmpeg failed: no animation.mp4)",
+        }
+    );
+    if let Err(e) = video {
+        eprintln!("warning: {e:#}");
+    }
+    Ok(())
+}
+
+/// `dir/animation.mp4` from `dir/frame_%05d.png` with ffmpeg; `Ok(false)` without ffmpeg.
+fn encode_mp4(dir: &Path, fps: f32) -> Result<bool> {
+    let tmp = dir.join(".animation.tmp.mp4");
+    let status = std::process::Command::new("ffmpeg")
+        .args(["-y", "-loglevel", "error", "-framerate"])
+        .arg(format!("{fps}"))
+        .arg("-i")
+        .arg(dir.join("frame_%05d.png"))
+        .args(["-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-pix_fmt", "yuv420p", "-f", "mp4"])
+        .arg(&tmp)
+        .stdin(std::process::Stdio::null())
+        .status();
+    match status {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(false),
+        Err(e) => Err(e).context("run ffmpeg"),
+        Ok(s) if !s.success() => {
+            let _ = std::fs::remove_file(&tmp);
+            bail!("ffmpeg exited with {s}")
+        }
+        Ok(_) => {
+            std::fs::rename(&tmp, dir.join("animation.mp4")).context("rename animation.mp4")?;
+            Ok(true)
+        }
+    }
+}
