@@ -7,7 +7,10 @@ use std::process::Command;
 use std::sync::OnceLock;
 
 fn ddc(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_ddc")).args(args).output().expect("run ddc");
+    let out = Command::new(env!("CARGO_BIN_EXE_ddc"))
+        .args(args)
+        .output()
+        .expect("run ddc");
     (
         out.status.success(),
         String::from_utf8_lossy(&out.stdout).into_owned(),
@@ -29,7 +32,15 @@ fn tiny_run() -> &'static (tempfile::TempDir, PathBuf, PathBuf) {
         let dir = tempfile::tempdir().unwrap();
         let cap = dir.path().join("capture");
         let run = dir.path().join("run");
-        let (ok, _, e) = ddc(&["synth", "--preset", "tiny", "--seed", "3", "--out", cap.to_str().unwrap()]);
+        let (ok, _, e) = ddc(&[
+            "synth",
+            "--preset",
+            "tiny",
+            "--seed",
+            "3",
+            "--out",
+            cap.to_str().unwrap(),
+        ]);
         assert!(ok, "synth: {e}");
         let config = dir.path().join("short.toml");
         std::fs::write(
@@ -39,8 +50,13 @@ fn tiny_run() -> &'static (tempfile::TempDir, PathBuf, PathBuf) {
         )
         .unwrap();
         let (ok, _, e) = ddc(&[
-            "train", "--data", cap.to_str().unwrap(), "--out", run.to_str().unwrap(),
-            "--config", config.to_str().unwrap(),
+            "train",
+            "--data",
+            cap.to_str().unwrap(),
+            "--out",
+            run.to_str().unwrap(),
+            "--config",
+            config.to_str().unwrap(),
         ]);
         assert!(ok, "train: {e}");
         (dir, cap, run)
@@ -60,12 +76,42 @@ fn export_gltf_reimports_with_the_obj_sequence_positions_and_passes_the_web_chec
     let glb = out.path().join("walk.glb");
     let objs = out.path().join("walk-obj");
     let walk = cmu_walk();
-    let (ok, _, e) = ddc(&["export", "--run", run, "--motion", &walk, "--format", "gltf", "--out", glb.to_str().unwrap()]);
+    let (ok, _, e) = ddc(&[
+        "export",
+        "--run",
+        run,
+        "--motion",
+        &walk,
+        "--format",
+        "gltf",
+        "--out",
+        glb.to_str().unwrap(),
+    ]);
     assert!(ok, "export gltf: {e}");
     assert!(e.contains("retargeted") && e.contains("cmu"), "{e}");
-    let (ok, _, e) = ddc(&["export", "--run", run, "--motion", &walk, "--format", "obj", "--out", objs.to_str().unwrap()]);
+    let (ok, _, e) = ddc(&[
+        "export",
+        "--run",
+        run,
+        "--motion",
+        &walk,
+        "--format",
+        "obj",
+        "--out",
+        objs.to_str().unwrap(),
+    ]);
     assert!(ok, "export obj: {e}");
-    let (ok, _, e) = ddc(&["export", "--run", run, "--motion", &walk, "--format", "ply", "--out", out.path().join("walk-ply").to_str().unwrap()]);
+    let (ok, _, e) = ddc(&[
+        "export",
+        "--run",
+        run,
+        "--motion",
+        &walk,
+        "--format",
+        "ply",
+        "--out",
+        out.path().join("walk-ply").to_str().unwrap(),
+    ]);
     assert!(ok, "export ply: {e}");
     assert!(objs.join("texture.png").is_file());
 
@@ -75,7 +121,7 @@ fn export_gltf_reimports_with_the_obj_sequence_positions_and_passes_the_web_chec
     let mut expected = Vec::new();
     let mut worst = (0usize, 0usize, 0.0f32);
     for (k, got) in clip.frames.iter().enumerate() {
-        let mesh = ddc_formats::obj::read_obj(objs.join(format!("frame_{k:05}.obj"))).unwrap();
+        let mesh = ddc_formats::obj::read_obj(&objs.join(format!("frame_{k:05}.obj"))).unwrap();
         let (verts, _) = ddc_formats::gltf_morph::corner_vertices(&mesh);
         assert_eq!(verts.len(), got.len(), "frame {k}: glTF vertex count");
         for (i, (&(v, _), p)) in verts.iter().zip(got).enumerate() {
@@ -88,7 +134,13 @@ fn export_gltf_reimports_with_the_obj_sequence_positions_and_passes_the_web_chec
         }
     }
     println!("glTF re-import vs OBJ sequence: max |Δ| {:.2e} m (frame {}, vertex {}) over {frames} frames", worst.2, worst.0, worst.1);
-    assert!(worst.2 <= 1e-5, "frame {} vertex {}: |Δ| {} m", worst.0, worst.1, worst.2);
+    assert!(
+        worst.2 <= 1e-5,
+        "frame {} vertex {}: |Δ| {} m",
+        worst.0,
+        worst.1,
+        worst.2
+    );
 
     // The Khronos validator and three.js playback (node + Chromium).
     let web = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/web-export");
@@ -98,8 +150,14 @@ fn export_gltf_reimports_with_the_obj_sequence_positions_and_passes_the_web_chec
         Some("node is not on the PATH".to_string())
     } else if !Path::new(&chromium).is_file() {
         Some(format!("{chromium} is missing (apt-get install chromium)"))
-    } else if !web.join("node_modules/gltf-validator").is_dir() || !web.join("node_modules/three").is_dir() || !web.join("node_modules/playwright-core").is_dir() {
-        Some(format!("node packages missing: run `npm ci` in {}", web.display()))
+    } else if !web.join("node_modules/gltf-validator").is_dir()
+        || !web.join("node_modules/three").is_dir()
+        || !web.join("node_modules/playwright-core").is_dir()
+    {
+        Some(format!(
+            "node packages missing: run `npm ci` in {}",
+            web.display()
+        ))
     } else {
         None
     };
@@ -113,13 +171,24 @@ fn export_gltf_reimports_with_the_obj_sequence_positions_and_passes_the_web_chec
     let verts = expected.len() / 3 / frames;
     let o = Command::new("node")
         .current_dir(&web)
-        .args([web.join("check.mjs").to_str().unwrap(), glb.to_str().unwrap(), exp.to_str().unwrap(), &frames.to_string(), &verts.to_string()])
+        .args([
+            web.join("check.mjs").to_str().unwrap(),
+            glb.to_str().unwrap(),
+            exp.to_str().unwrap(),
+            &frames.to_string(),
+            &verts.to_string(),
+        ])
         .env("DDC_CHROMIUM", &chromium)
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(o.status.success(), "check.mjs: {stdout}\n{}", String::from_utf8_lossy(&o.stderr));
-    let v: serde_json::Value = serde_json::from_str(stdout.trim().lines().last().unwrap_or("")).unwrap();
+    assert!(
+        o.status.success(),
+        "check.mjs: {stdout}\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(stdout.trim().lines().last().unwrap_or("")).unwrap();
     println!("glTF validator: {} errors, {} warnings; three.js GLTFLoader playback: max |Δ| {} m over {} frames", v["errors"], v["warnings"], v["max_diff"], v["frames"]);
     assert_eq!(v["errors"], 0, "{v}");
     assert_eq!(v["frames"], frames, "{v}");
@@ -137,19 +206,60 @@ fn animate_writes_one_png_per_frame_and_rejects_bad_arguments_without_output() {
         .find(|p| p.extension().is_some_and(|e| e == "motion"))
         .expect("a training motion");
     let out = dir.path().join("anim");
-    let (ok, _, e) = ddc(&["animate", "--run", run, "--motion", motion.to_str().unwrap(), "--camera", "1", "--size", "40x30", "--out", out.to_str().unwrap()]);
+    let (ok, _, e) = ddc(&[
+        "animate",
+        "--run",
+        run,
+        "--motion",
+        motion.to_str().unwrap(),
+        "--camera",
+        "1",
+        "--size",
+        "40x30",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(ok, "animate: {e}");
-    let pngs = std::fs::read_dir(&out).unwrap().filter(|e| e.as_ref().unwrap().path().extension().is_some_and(|x| x == "png")).count();
-    let frames = ddc_formats::skeletool::read_motion(&motion).unwrap().frame_count();
+    let pngs = std::fs::read_dir(&out)
+        .unwrap()
+        .filter(|e| {
+            e.as_ref()
+                .unwrap()
+                .path()
+                .extension()
+                .is_some_and(|x| x == "png")
+        })
+        .count();
+    let frames = ddc_formats::skeletool::read_motion(&motion)
+        .unwrap()
+        .frame_count();
     assert_eq!(pngs, frames, "{e}");
     let img = image::open(out.join("frame_00000.png")).unwrap();
     assert_eq!((img.width(), img.height()), (40, 30));
-    assert!(img.to_rgb8().pixels().any(|p| p.0 != [0, 0, 0]), "frame 0 is black");
+    assert!(
+        img.to_rgb8().pixels().any(|p| p.0 != [0, 0, 0]),
+        "frame 0 is black"
+    );
     println!("animate: {pngs} frames; {}", e.lines().last().unwrap_or(""));
 
     let orbit = dir.path().join("orbit");
-    let (ok, _, e) = ddc(&["animate", "--run", run, "--motion", &cmu_walk(), "--orbit", "90", "--size", "32x24", "--out", orbit.to_str().unwrap()]);
-    assert!(ok && orbit.join("frame_00000.png").is_file(), "animate --orbit: {e}");
+    let (ok, _, e) = ddc(&[
+        "animate",
+        "--run",
+        run,
+        "--motion",
+        &cmu_walk(),
+        "--orbit",
+        "90",
+        "--size",
+        "32x24",
+        "--out",
+        orbit.to_str().unwrap(),
+    ]);
+    assert!(
+        ok && orbit.join("frame_00000.png").is_file(),
+        "animate --orbit: {e}"
+    );
 
     for (args, needle) in [
         (vec!["--camera", "99"], "--camera 99"),
@@ -157,7 +267,15 @@ fn animate_writes_one_png_per_frame_and_rejects_bad_arguments_without_output() {
         (vec!["--size", "axb"], "--size"),
     ] {
         let bad = dir.path().join("bad");
-        let mut a = vec!["animate", "--run", run, "--motion", motion.to_str().unwrap(), "--out", bad.to_str().unwrap()];
+        let mut a = vec![
+            "animate",
+            "--run",
+            run,
+            "--motion",
+            motion.to_str().unwrap(),
+            "--out",
+            bad.to_str().unwrap(),
+        ];
         a.extend(args);
         let (ok, _, e) = ddc(&a);
         assert!(!ok && e.contains(needle), "{needle}: {e}");
@@ -173,12 +291,49 @@ fn export_rejects_a_bad_map_or_format_naming_it_and_writes_nothing() {
     std::fs::write(&map, "[joints]\nLeftUpLeg = \"NoSuchBone\"\n").unwrap();
     let out = dir.path().join("bad.glb");
     let walk = cmu_walk();
-    let (ok, _, e) = ddc(&["export", "--run", run, "--motion", &walk, "--map", map.to_str().unwrap(), "--format", "gltf", "--out", out.to_str().unwrap()]);
-    assert!(!ok && e.contains("NoSuchBone") && e.contains("LeftUpLeg"), "{e}");
+    let (ok, _, e) = ddc(&[
+        "export",
+        "--run",
+        run,
+        "--motion",
+        &walk,
+        "--map",
+        map.to_str().unwrap(),
+        "--format",
+        "gltf",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        !ok && e.contains("NoSuchBone") && e.contains("LeftUpLeg"),
+        "{e}"
+    );
     std::fs::write(&map, "[joints]\nNoSuchJoint = \"LeftHip\"\n").unwrap();
-    let (ok, _, e) = ddc(&["export", "--run", run, "--motion", &walk, "--map", map.to_str().unwrap(), "--format", "gltf", "--out", out.to_str().unwrap()]);
+    let (ok, _, e) = ddc(&[
+        "export",
+        "--run",
+        run,
+        "--motion",
+        &walk,
+        "--map",
+        map.to_str().unwrap(),
+        "--format",
+        "gltf",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(!ok && e.contains("NoSuchJoint"), "{e}");
-    let (ok, _, e) = ddc(&["export", "--run", run, "--motion", &walk, "--format", "fbx", "--out", out.to_str().unwrap()]);
+    let (ok, _, e) = ddc(&[
+        "export",
+        "--run",
+        run,
+        "--motion",
+        &walk,
+        "--format",
+        "fbx",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(!ok && e.contains("fbx"), "{e}");
     assert!(!out.exists(), "output written");
 }

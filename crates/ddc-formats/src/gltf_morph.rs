@@ -61,7 +61,14 @@ impl Bin {
         self.views.len() - 1
     }
 
-    fn floats(&mut self, values: &[f32], kind: &str, comps: usize, target: Option<u32>, bounds: bool) -> usize {
+    fn floats(
+        &mut self,
+        values: &[f32],
+        kind: &str,
+        comps: usize,
+        target: Option<u32>,
+        bounds: bool,
+    ) -> usize {
         let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
         let view = self.view(&bytes, target);
         let mut a = serde_json::json!({
@@ -98,19 +105,41 @@ pub fn write_morph_glb(
         return Err(err(path, "frames", "no frames to export"));
     }
     if let Some(i) = frames.iter().position(|f| f.len() != n) {
-        return Err(err(path, "frames", format!("frame {i} has {} positions, the mesh {n}", frames[i].len())));
+        return Err(err(
+            path,
+            "frames",
+            format!("frame {i} has {} positions, the mesh {n}", frames[i].len()),
+        ));
     }
     if !(fps.is_finite() && fps > 0.0) {
-        return Err(err(path, "fps", format!("{fps} is not a positive frame rate")));
+        return Err(err(
+            path,
+            "fps",
+            format!("{fps} is not a positive frame rate"),
+        ));
     }
     let (verts, faces) = corner_vertices(mesh);
-    let mut bin = Bin { data: Vec::new(), views: Vec::new(), accessors: Vec::new() };
-    let base: Vec<f32> = verts.iter().flat_map(|&(v, _)| frames[0][v as usize].to_array()).collect();
+    let mut bin = Bin {
+        data: Vec::new(),
+        views: Vec::new(),
+        accessors: Vec::new(),
+    };
+    let base: Vec<f32> = verts
+        .iter()
+        .flat_map(|&(v, _)| frames[0][v as usize].to_array())
+        .collect();
     let pos = bin.floats(&base, "VEC3", 3, Some(34962), true);
     let normals = mesh.vertex_normals(&frames[0]);
     let nrm: Vec<f32> = verts
         .iter()
-        .flat_map(|&(v, _)| normals.get(v as usize).copied().unwrap_or(Vec3::Y).normalize_or(Vec3::Y).to_array())
+        .flat_map(|&(v, _)| {
+            normals
+                .get(v as usize)
+                .copied()
+                .unwrap_or(Vec3::Y)
+                .normalize_or(Vec3::Y)
+                .to_array()
+        })
         .collect();
     let nrm = bin.floats(&nrm, "VEC3", 3, Some(34962), false);
     let mut attributes = serde_json::json!({ "POSITION": pos, "NORMAL": nrm });
@@ -124,7 +153,11 @@ pub fn write_morph_glb(
             .collect();
         attributes["TEXCOORD_0"] = bin.floats(&uv, "VEC2", 2, Some(34962), false).into();
     }
-    let idx: Vec<u8> = faces.iter().flatten().flat_map(|i| i.to_le_bytes()).collect();
+    let idx: Vec<u8> = faces
+        .iter()
+        .flatten()
+        .flat_map(|i| i.to_le_bytes())
+        .collect();
     let iv = bin.view(&idx, Some(34963));
     bin.accessors.push(serde_json::json!({
         "bufferView": iv, "componentType": 5125, "count": faces.len() * 3, "type": "SCALAR"
@@ -136,7 +169,8 @@ pub fn write_morph_glb(
             .iter()
             .flat_map(|&(v, _)| (f[v as usize] - frames[0][v as usize]).to_array())
             .collect();
-        targets.push(serde_json::json!({ "POSITION": bin.floats(&d, "VEC3", 3, Some(34962), true) }));
+        targets
+            .push(serde_json::json!({ "POSITION": bin.floats(&d, "VEC3", 3, Some(34962), true) }));
     }
     let k = frames.len();
     let times: Vec<f32> = (0..k).map(|i| i as f32 / fps).collect();
@@ -189,7 +223,8 @@ pub fn write_morph_glb(
         json.push(b' ');
     }
     let total = 12 + 8 + json.len() + 8 + bin.data.len();
-    let total = u32::try_from(total).map_err(|_| err(path, "size", "over 4 GiB: export fewer frames"))?;
+    let total =
+        u32::try_from(total).map_err(|_| err(path, "size", "over 4 GiB: export fewer frames"))?;
     let mut out = Vec::with_capacity(total as usize);
     out.extend_from_slice(b"glTF");
     out.extend_from_slice(&2u32.to_le_bytes());
@@ -216,8 +251,14 @@ pub struct MorphClip {
 /// Reads the first mesh's morph targets and the first `weights` animation of a glTF file.
 pub fn read_morph_glb(path: &Path) -> Result<MorphClip, InputError> {
     let (doc, buffers, _) = gltf::import(path).map_err(|e| err(path, "glTF", e.to_string()))?;
-    let mesh = doc.meshes().next().ok_or_else(|| err(path, "meshes", "no mesh"))?;
-    let prim = mesh.primitives().next().ok_or_else(|| err(path, "primitives", "no primitive"))?;
+    let mesh = doc
+        .meshes()
+        .next()
+        .ok_or_else(|| err(path, "meshes", "no mesh"))?;
+    let prim = mesh
+        .primitives()
+        .next()
+        .ok_or_else(|| err(path, "primitives", "no primitive"))?;
     let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
     let base: Vec<Vec3> = reader
         .read_positions()
@@ -226,22 +267,39 @@ pub fn read_morph_glb(path: &Path) -> Result<MorphClip, InputError> {
         .collect();
     let targets: Vec<Vec<Vec3>> = reader
         .read_morph_targets()
-        .map(|(p, _, _)| p.map(|it| it.map(Vec3::from_array).collect()).unwrap_or_default())
+        .map(|(p, _, _)| {
+            p.map(|it| it.map(Vec3::from_array).collect())
+                .unwrap_or_default()
+        })
         .collect();
-    let anim = doc.animations().next().ok_or_else(|| err(path, "animations", "no animation"))?;
+    let anim = doc
+        .animations()
+        .next()
+        .ok_or_else(|| err(path, "animations", "no animation"))?;
     let channel = anim
         .channels()
         .find(|c| c.target().property() == gltf::animation::Property::MorphTargetWeights)
         .ok_or_else(|| err(path, "animations", "no weights channel"))?;
     let cr = channel.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
-    let times: Vec<f32> = cr.read_inputs().ok_or_else(|| err(path, "input", "no times"))?.collect();
+    let times: Vec<f32> = cr
+        .read_inputs()
+        .ok_or_else(|| err(path, "input", "no times"))?
+        .collect();
     let weights: Vec<f32> = match cr.read_outputs() {
         Some(gltf::animation::util::ReadOutputs::MorphTargetWeights(w)) => w.into_f32().collect(),
         _ => return Err(err(path, "output", "no morph target weights")),
     };
     let t = targets.len();
     if weights.len() != times.len() * t {
-        return Err(err(path, "output", format!("{} weights for {} times × {t} targets", weights.len(), times.len())));
+        return Err(err(
+            path,
+            "output",
+            format!(
+                "{} weights for {} times × {t} targets",
+                weights.len(),
+                times.len()
+            ),
+        ));
     }
     let frames = (0..times.len())
         .map(|k| {

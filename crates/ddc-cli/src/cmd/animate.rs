@@ -87,7 +87,10 @@ impl<'a> Appearance<'a> {
         let texture = RgbImage {
             width: tex.width(),
             height: tex.height(),
-            data: tex.pixels().map(|p| p.0.map(|c| c as f32 / 255.0)).collect(),
+            data: tex
+                .pixels()
+                .map(|p| p.0.map(|c| c as f32 / 255.0))
+                .collect(),
         };
         let light = match (&run.lighting, camera) {
             (Some(t), Some(k)) if t.len() == run.capture.cameras().len() && k < t.len() => {
@@ -132,8 +135,15 @@ fn look_at(eye: Vec3, at: Vec3) -> Mat4 {
 
 pub fn run(args: &Args) -> Result<()> {
     let out = &args.out;
-    if out.exists() && std::fs::read_dir(out).map(|mut d| d.next().is_some()).unwrap_or(true) {
-        bail!("{}: the output folder exists and is not empty", out.display());
+    if out.exists()
+        && std::fs::read_dir(out)
+            .map(|mut d| d.next().is_some())
+            .unwrap_or(true)
+    {
+        bail!(
+            "{}: the output folder exists and is not empty",
+            out.display()
+        );
     }
     let run = TrainedRun::open(&args.run, args.data.as_deref())?;
     let cams = run.capture.cameras();
@@ -151,7 +161,11 @@ pub fn run(args: &Args) -> Result<()> {
     }
     let appearance = Appearance::of_run(&run, args.orbit.is_none().then_some(k))?;
     let motion = drive_motion(&run, &args.motion, args.map.as_deref(), args.bvh_scale)?;
-    let fps = if motion.fps > 0.0 { motion.fps } else { run.fps() };
+    let fps = if motion.fps > 0.0 {
+        motion.fps
+    } else {
+        run.fps()
+    };
     // Orbit: the mean distance and height of the capture's cameras around the origin.
     let n = cams.len() as f32;
     let radius = cams
@@ -167,7 +181,10 @@ pub fn run(args: &Args) -> Result<()> {
     let azimuth0 = c0.x.atan2(c0.z);
 
     // Frames go to a sibling temporary folder renamed at the end: no half-written output.
-    let parent = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let parent = out
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     std::fs::create_dir_all(parent).with_context(|| format!("create {}", parent.display()))?;
     let tmp = tempfile::Builder::new()
         .prefix(".animate-")
@@ -256,7 +273,14 @@ fn encode_mp4(dir: &Path, fps: f32) -> Result<bool> {
         .arg(format!("{fps}"))
         .arg("-i")
         .arg(dir.join("frame_%05d.png"))
-        .args(["-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-pix_fmt", "yuv420p", "-f", "mp4"])
+        .args([
+            "-vf",
+            "pad=ceil(iw/2)*2:ceil(ih/2)*2",
+            "-pix_fmt",
+            "yuv420p",
+            "-f",
+            "mp4",
+        ])
         .arg(&tmp)
         .stdin(std::process::Stdio::null())
         .status();

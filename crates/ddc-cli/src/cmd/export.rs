@@ -65,21 +65,35 @@ pub fn run(args: &Args) -> Result<()> {
         Format::Gltf => {
             let ext = super::motion_arg::extension(out);
             if ext != "glb" {
-                bail!("{}: --format gltf writes a binary glTF: --out must end in .glb", out.display());
+                bail!(
+                    "{}: --format gltf writes a binary glTF: --out must end in .glb",
+                    out.display()
+                );
             }
             if out.is_dir() {
                 bail!("{}: is a folder", out.display());
             }
         }
         Format::Obj | Format::Ply => {
-            if out.exists() && std::fs::read_dir(out).map(|mut d| d.next().is_some()).unwrap_or(true) {
-                bail!("{}: the output folder exists and is not empty", out.display());
+            if out.exists()
+                && std::fs::read_dir(out)
+                    .map(|mut d| d.next().is_some())
+                    .unwrap_or(true)
+            {
+                bail!(
+                    "{}: the output folder exists and is not empty",
+                    out.display()
+                );
             }
         }
     }
     let run = TrainedRun::open(&args.run, args.data.as_deref())?;
     let motion = drive_motion(&run, &args.motion, args.map.as_deref(), args.bvh_scale)?;
-    let fps = if motion.fps > 0.0 { motion.fps } else { run.fps() };
+    let fps = if motion.fps > 0.0 {
+        motion.fps
+    } else {
+        run.fps()
+    };
     let bar = crate::progress::bar("pose", motion.frame_count() as u64);
     let mut frames: Vec<Vec<Vec3>> = Vec::with_capacity(motion.frame_count());
     pose_frames(&run, &motion, |_, v| {
@@ -95,8 +109,12 @@ pub fn run(args: &Args) -> Result<()> {
             gltf_morph::write_morph_glb(out, mesh, png.as_deref(), &frames, fps)?;
         }
         Format::Obj | Format::Ply => {
-            let parent = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-            std::fs::create_dir_all(parent).with_context(|| format!("create {}", parent.display()))?;
+            let parent = out
+                .parent()
+                .filter(|p| !p.as_os_str().is_empty())
+                .unwrap_or(Path::new("."));
+            std::fs::create_dir_all(parent)
+                .with_context(|| format!("create {}", parent.display()))?;
             let tmp = tempfile::Builder::new()
                 .prefix(".export-")
                 .tempdir_in(parent)
@@ -125,7 +143,8 @@ pub fn run(args: &Args) -> Result<()> {
                 std::fs::remove_dir(out).with_context(|| format!("replace {}", out.display()))?;
             }
             let kept = tmp.keep();
-            std::fs::rename(&kept, out).with_context(|| format!("move the meshes to {}", out.display()))?;
+            std::fs::rename(&kept, out)
+                .with_context(|| format!("move the meshes to {}", out.display()))?;
         }
     }
     eprintln!(

@@ -10,7 +10,9 @@ use ddc_core::Motion;
 use ddc_formats::{bvh, gltf_import};
 use ddc_runtime::{GeometryRuntime, NetSource, RuntimeOptions};
 use ddc_train::capture::Capture;
-use ddc_train::pipeline::{latest_lighting, open_training_capture, trained_weights, TrainedWeights};
+use ddc_train::pipeline::{
+    latest_lighting, open_training_capture, trained_weights, TrainedWeights,
+};
 use ddc_train::run::RunDir;
 use std::path::{Path, PathBuf};
 
@@ -161,10 +163,16 @@ pub fn drive_motion(
         r.rotation_error_max
     );
     if !r.unmapped_source.is_empty() {
-        eprintln!("warning: joints the map does not know (they drive nothing): {}", r.unmapped_source.join(", "));
+        eprintln!(
+            "warning: joints the map does not know (they drive nothing): {}",
+            r.unmapped_source.join(", ")
+        );
     }
     if !r.undriven_target.is_empty() {
-        eprintln!("warning: bones nothing drives (held at rest): {}", r.undriven_target.join(", "));
+        eprintln!(
+            "warning: bones nothing drives (held at rest): {}",
+            r.undriven_target.join(", ")
+        );
     }
     for (dof, n) in &r.clamped {
         eprintln!("note: {dof} held at its limit in {n} frames");
@@ -178,7 +186,9 @@ fn own_dofs(run: &TrainedRun, motion: Motion) -> Result<Motion> {
         .frames
         .iter()
         .enumerate()
-        .map(|(i, f)| match_dofs(skeleton, &motion.dof_names, f).with_context(|| format!("frame {i}")))
+        .map(|(i, f)| {
+            match_dofs(skeleton, &motion.dof_names, f).with_context(|| format!("frame {i}"))
+        })
         .collect::<Result<Vec<_>>>()?;
     if frames.is_empty() {
         bail!("the motion has no frames");
