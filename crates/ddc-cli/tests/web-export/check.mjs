@@ -37,7 +37,11 @@ window.run = async () => {
   gltf.scene.traverse((o) => { if (o.isMesh && !mesh) mesh = o; });
   const clip = gltf.animations[0];
   const mixer = new THREE.AnimationMixer(gltf.scene);
-  mixer.clipAction(clip).play();
+  // Played once and held at the end: a looping action wraps the last key's time to frame 0.
+  const action = mixer.clipAction(clip);
+  action.setLoop(THREE.LoopOnce);
+  action.clampWhenFinished = true;
+  action.play();
   const times = clip.tracks[0].times;
   const g = mesh.geometry, base = g.attributes.position, targets = g.morphAttributes.position;
   const out = [];
