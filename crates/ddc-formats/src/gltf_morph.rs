@@ -47,7 +47,7 @@ struct Bin {
 
 impl Bin {
     fn view(&mut self, bytes: &[u8], target: Option<u32>) -> usize {
-        while self.data.len() % 4 != 0 {
+        while !self.data.len().is_multiple_of(4) {
             self.data.push(0);
         }
         let mut v = serde_json::json!({
@@ -212,7 +212,7 @@ pub fn write_morph_glb(
     doc["meshes"] = serde_json::json!([{
         "name": "character", "primitives": [primitive], "weights": mesh_weights
     }]);
-    while bin.data.len() % 4 != 0 {
+    while !bin.data.len().is_multiple_of(4) {
         bin.data.push(0);
     }
     doc["buffers"] = serde_json::json!([{ "byteLength": bin.data.len() }]);

@@ -410,14 +410,14 @@ pub fn retarget(
         .fold(f32::INFINITY, f32::min);
     let leg_t = t_pos[root].y - t_low;
     let leg_s = rest[src_root].position.y - s_low;
-    if !(leg_t > 1e-6) {
+    if leg_t.is_nan() || leg_t <= 1e-6 {
         return Err(RetargetError::Legs {
             file: "target skeleton".into(),
             side: "target",
             length: leg_t,
         });
     }
-    if !(leg_s > 1e-9) {
+    if leg_s.is_nan() || leg_s <= 1e-9 {
         return Err(RetargetError::Legs {
             file: source.file.clone(),
             side: "source",
@@ -829,7 +829,7 @@ fn solve_bone(
 /// `source` resampled at `fps` (slerp of rotations, lerp of positions).
 pub fn resample(source: &SourceClip, fps: f32) -> SourceClip {
     let n = source.frames.len();
-    if n == 0 || !(source.fps > 0.0) || (source.fps - fps).abs() < 1e-6 {
+    if n == 0 || source.fps.is_nan() || source.fps <= 0.0 || (source.fps - fps).abs() < 1e-6 {
         let mut out = source.clone();
         out.fps = if n == 0 { fps } else { source.fps };
         return out;
