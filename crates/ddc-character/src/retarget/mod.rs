@@ -30,106 +30,22 @@
 //!    does not slide. Horizontally the root path is scaled by `s` and,
 //!    with [`RetargetOptions::centre`], centred on the origin.
 
+mod error;
+mod ground;
 pub mod map;
 mod solve;
 pub mod source;
 
+pub use error::RetargetError;
 pub use map::{detect_rig, JointMap, RigTable, BUILT_IN};
-pub use source::{JointPose, SourceClip};
+pub use source::{resample, JointPose, SourceClip};
+
+use ground::{floor_plane, ground_contact};
 
 use crate::kinematics::{global_transforms, validate_skeleton};
-use ddc_core::{InputError, JointKind, Motion, Skeleton};
+use ddc_core::{JointKind, Motion, Skeleton};
 use glam::{DQuat, DVec3, Mat3, Quat, Vec3};
 use solve::{chain_rotation, least_squares, rotation_error, starts, ChainJoint};
-
-/// What can go wrong retargeting; every variant names the file, joint or bone at fault.
-#[derive(Debug, Clone, thiserror::Error)]
-pub enum RetargetError {
-    /// Reading a map or clip failed.
-    #[error(transparent)]
-    Input(#[from] InputError),
-    /// The source clip is unusable.
-    #[error("{file}: {message}")]
-    Source {
-        /// The clip file.
-        file: String,
-        /// What is wrong.
-        message: String,
-    },
-    /// A TOML joint map does not parse.
-    #[error("joint map {file}: {message}")]
-    MapFile {
-        /// The map file.
-        file: String,
-        /// The parser's message.
-        message: String,
-    },
-    /// The map sends a source joint to a bone the target does not have.
-    #[error("joint map {map}: source joint `{joint}` → bone `{bone}`, which the target skeleton does not have (its bones: {known})")]
-    UnknownTargetBone {
-        /// The map's origin.
-        map: String,
-        /// The source joint.
-        joint: String,
-        /// The missing target bone.
-        bone: String,
-        /// The target's bones, comma separated.
-        known: String,
-    },
-    /// A map file names a source joint the clip does not have.
-    #[error("joint map {map}: joint `{joint}` is not in {file}")]
-    UnknownSourceJoint {
-        /// The map's origin.
-        map: String,
-        /// The joint.
-        joint: String,
-        /// The clip file.
-        file: String,
-    },
-    /// No joint of the clip drives any bone of the target.
-    #[error("{file}: no joint drives a bone of the target through the map ({map}); the clip's joints: {joints}")]
-    NothingMapped {
-        /// The clip file.
-        file: String,
-        /// The map's origin.
-        map: String,
-        /// The clip's joint names, comma separated.
-        joints: String,
-    },
-    /// No built-in rig names the clip's joints and no map was given.
-    #[error("{file}: no built-in joint map (studio, cmu, mixamo, bandai-namco) fits the {side} joints ({joints}); give a TOML map")]
-    NoRig {
-        /// The file (or `target skeleton`).
-        file: String,
-        /// `source` or `target`.
-        side: &'static str,
-        /// Its joint names, comma separated.
-        joints: String,
-    },
-    /// Leg length cannot be measured (root at or below its lowest driven joint).
-    #[error(
-        "{file}: {side} leg length is {length} (the root must stand above its lowest driven joint)"
-    )]
-    Legs {
-        /// The clip file.
-        file: String,
-        /// `source` or `target`.
-        side: &'static str,
-        /// The measured length.
-        length: f32,
-    },
-    /// A bad option value.
-    #[error("retarget option {option}: {message}")]
-    Option {
-        /// The option.
-        option: &'static str,
-        /// What is wrong.
-        message: String,
-    },
-    /// The target skeleton is unusable.
-    #[error("target skeleton: {0}")]
-    Skeleton(String),
-}
 
 /// Retargeting settings.
 #[derive(Debug, Clone, Default)]
@@ -693,86 +609,6 @@ pub fn retarget(
     })
 }
 
-/// Root corrections `[F]` from the foot contact points `points: [F][feet]` (each relative to
-/// its own height at rest, so 0 is on the floor): vertically, a foot whose clearance `c` is
-/// under 2 cm is put on the floor (the correction fades out linearly between 2 and 6 cm, so a
-/// jump keeps its height); horizontally, the lowest contact point on the floor stays where it
-/// touched down until another point takes over (the root follows the stance foot: no sliding
-/// from proportions the source does not share).
-fn ground_contact(points: &[Vec<DVec3>]) -> Vec<DVec3> {
-    let mut out = Vec::with_capacity(points.len());
-    let mut offset = DVec3::ZERO;
-    let mut anchor: Option<(usize, DVec3)> = None;
-    for pts in points {
-        let Some((k, low)) = pts
-            .iter()
-            .copied()
-            .enumerate()
-            .min_by(|a, b| a.1.y.total_cmp(&b.1.y))
-        else {
-            out.push(DVec3::ZERO);
-            continue;
-        };
-        let c = low.y;
-        let dy = if c <= 0.02 {
-            -c
-        } else if c < 0.06 {
-            -c * (0.06 - c) / 0.04
-        } else {
-            0.0
-        };
-        if c <= 0.02 {
-            let here = DVec3::new(low.x, 0.0, low.z) + DVec3::new(offset.x, 0.0, offset.z);
-            match anchor {
-                Some((a, at)) if a == k => {
-                    offset.x += at.x - here.x;
-                    offset.z += at.z - here.z;
-                }
-                _ => anchor = Some((k, here)),
-            }
-        } else {
-            anchor = None;
-        }
-        out.push(DVec3::new(offset.x, dy, offset.z));
-    }
-    out
-}
-
-/// The plane `y = a·x + b·z + c` through `points` by least squares, refitted three times to the
-/// points no more than 1 cm above the previous fit (the lower envelope); level (`a = b = 0`)
-/// when the points do not span an area.
-fn floor_plane(points: &[DVec3]) -> impl Fn(&DVec3) -> f64 {
-    let mut coef = [0.0f64; 3];
-    let mut keep: Vec<bool> = vec![true; points.len()];
-    for _ in 0..4 {
-        let mut a = [0.0f64; 9];
-        let mut b = [0.0f64; 3];
-        for (p, _) in points.iter().zip(&keep).filter(|(_, k)| **k) {
-            let r = [p.x, p.z, 1.0];
-            for i in 0..3 {
-                for j in 0..3 {
-                    a[i * 3 + j] += r[i] * r[j];
-                }
-                b[i] += r[i] * p.y;
-            }
-        }
-        let mut m = a;
-        let mut v = b;
-        for i in 0..2 {
-            m[i * 3 + i] += 1e-6 * (1.0 + m[8]);
-        }
-        if !solve::solve_dense(&mut m, &mut v, 3) {
-            // No area: a level floor through the mean height.
-            v = [0.0, 0.0, if a[8] > 0.0 { b[2] / a[8] } else { 0.0 }];
-        }
-        coef = v;
-        for (p, k) in points.iter().zip(keep.iter_mut()) {
-            *k = p.y <= coef[0] * p.x + coef[1] * p.z + coef[2] + 0.01;
-        }
-    }
-    move |p: &DVec3| coef[0] * p.x + coef[1] * p.z
-}
-
 /// Solves the translation DOFs `trans` so that joint `j` lands on `want`.
 fn solve_position(
     target: &Skeleton,
@@ -824,37 +660,4 @@ fn solve_bone(
     }
     x.copy_from_slice(&best);
     e
-}
-
-/// `source` resampled at `fps` (slerp of rotations, lerp of positions).
-pub fn resample(source: &SourceClip, fps: f32) -> SourceClip {
-    let n = source.frames.len();
-    if n == 0 || source.fps.is_nan() || source.fps <= 0.0 || (source.fps - fps).abs() < 1e-6 {
-        let mut out = source.clone();
-        out.fps = if n == 0 { fps } else { source.fps };
-        return out;
-    }
-    let duration = (n - 1) as f64 / source.fps as f64;
-    let count = (duration * fps as f64 + 1e-6).floor() as usize + 1;
-    let frames = (0..count)
-        .map(|k| {
-            let u = k as f64 / fps as f64 * source.fps as f64;
-            let i = (u.floor() as usize).min(n - 1);
-            let j = (i + 1).min(n - 1);
-            let t = (u - i as f64) as f32;
-            source.frames[i]
-                .iter()
-                .zip(&source.frames[j])
-                .map(|(a, b)| JointPose {
-                    rotation: a.rotation.slerp(b.rotation, t).normalize(),
-                    position: a.position.lerp(b.position, t),
-                })
-                .collect()
-        })
-        .collect();
-    SourceClip {
-        frames,
-        fps,
-        ..source.clone()
-    }
 }

@@ -129,3 +129,36 @@ impl SourceClip {
         })
     }
 }
+
+/// `source` resampled at `fps` (slerp of rotations, lerp of positions).
+pub fn resample(source: &SourceClip, fps: f32) -> SourceClip {
+    let n = source.frames.len();
+    if n == 0 || source.fps.is_nan() || source.fps <= 0.0 || (source.fps - fps).abs() < 1e-6 {
+        let mut out = source.clone();
+        out.fps = if n == 0 { fps } else { source.fps };
+        return out;
+    }
+    let duration = (n - 1) as f64 / source.fps as f64;
+    let count = (duration * fps as f64 + 1e-6).floor() as usize + 1;
+    let frames = (0..count)
+        .map(|k| {
+            let u = k as f64 / fps as f64 * source.fps as f64;
+            let i = (u.floor() as usize).min(n - 1);
+            let j = (i + 1).min(n - 1);
+            let t = (u - i as f64) as f32;
+            source.frames[i]
+                .iter()
+                .zip(&source.frames[j])
+                .map(|(a, b)| JointPose {
+                    rotation: a.rotation.slerp(b.rotation, t).normalize(),
+                    position: a.position.lerp(b.position, t),
+                })
+                .collect()
+        })
+        .collect();
+    SourceClip {
+        frames,
+        fps,
+        ..source.clone()
+    }
+}
