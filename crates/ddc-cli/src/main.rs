@@ -33,6 +33,8 @@ enum Command {
     Compare(cmd::compare::Args),
     /// Benchmarks that print a ratio against a baseline run in the same process.
     Bench(cmd::bench::Args),
+    /// A local web viewer of a trained run: DOF sliders, motions, orbit camera.
+    Serve(cmd::serve::Args),
 }
 
 fn main() -> ExitCode {
@@ -46,6 +48,7 @@ fn main() -> ExitCode {
         Command::Demo(args) => cmd::demo::run(&args),
         Command::Compare(args) => cmd::compare::run(&args),
         Command::Bench(args) => cmd::bench::run(&args),
+        Command::Serve(args) => cmd::serve::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

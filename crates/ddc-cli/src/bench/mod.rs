@@ -7,8 +7,10 @@
 //! | [`shade`] | `raster` (`shade_*` fields) | differentiable shading forward + backward |
 //! | [`geometry`] | `geometry` | the geometry runtime's fps (f32, bf16, batched, AMX) against burn and the memory floor |
 //! | [`sagc`] | `sagc` | one SAGC layer forward + backward, fused kernel against the composed layer |
+//! | [`serve`] | `serve` | the viewer server's pose round trip and stream fps against the runtime alone |
 
 pub mod geometry;
 pub mod raster;
 pub mod sagc;
+pub mod serve;
 pub mod shade;

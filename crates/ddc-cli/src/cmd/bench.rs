@@ -1,7 +1,7 @@
 //! `ddc bench raster|sagc [--json]`: speed goals measured against a baseline run in the same
 //! process (the ratio is printed with the numbers).
 
-use crate::bench::{geometry, raster, sagc, shade};
+use crate::bench::{geometry, raster, sagc, serve, shade};
 use crate::report;
 use anyhow::Result;
 use burn::tensor::Device;
@@ -31,6 +31,12 @@ enum Which {
     /// SAGC layer forward+backward at N ≈ 5000, B = 4, 16→16, 3-ring: the fused kernel against
     /// the burn-composed layer.
     Sagc {
+        #[arg(long)]
+        json: bool,
+    },
+    /// The viewer server (`ddc serve`) at demo scale on loopback: pose round trip p50/p99 and
+    /// streamed frames/s beside the runtime's own frames/s on the same model.
+    Serve {
         #[arg(long)]
         json: bool,
     },
@@ -87,6 +93,11 @@ pub fn run(args: &Args) -> Result<()> {
         Which::Sagc { json } => {
             eprintln!("SAGC layer forward+backward, kernel vs composed …");
             let r = sagc::bench(&sagc::BenchConfig::default())?;
+            report::print(&to_map(serde_json::to_value(&r)?), *json);
+        }
+        Which::Serve { json } => {
+            eprintln!("viewer server at demo scale on loopback, against the runtime alone …");
+            let r = serve::bench_serve(&serve::ServeBenchConfig::default())?;
             report::print(&to_map(serde_json::to_value(&r)?), *json);
         }
     }

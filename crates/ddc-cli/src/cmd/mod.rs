@@ -6,5 +6,6 @@ pub mod eval;
 pub mod inspect;
 pub mod motion_arg;
 pub mod pose;
+pub mod serve;
 pub mod synth;
 pub mod train;
