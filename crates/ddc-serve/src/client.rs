@@ -250,8 +250,8 @@ pub fn stream_frames(
     tcp.set_write_timeout(Some(timeout))?;
     tcp.set_nodelay(true)?;
     let url = format!("ws://{addr}{path_and_query}");
-    let (mut ws, _) =
-        tungstenite::client::client(url.as_str(), tcp).map_err(|e| io::Error::other(e.to_string()))?;
+    let (mut ws, _) = tungstenite::client::client(url.as_str(), tcp)
+        .map_err(|e| io::Error::other(e.to_string()))?;
     let t0 = Instant::now();
     let mut stats = StreamStats {
         frames: Vec::new(),
@@ -265,7 +265,9 @@ pub fn stream_frames(
                 if b.len() < 4 {
                     return Err(invalid("stream frame shorter than its index"));
                 }
-                stats.frames.push(u32::from_le_bytes([b[0], b[1], b[2], b[3]]));
+                stats
+                    .frames
+                    .push(u32::from_le_bytes([b[0], b[1], b[2], b[3]]));
                 stats.message_bytes = stats.message_bytes.max(b.len());
                 if stats.first.is_empty() {
                     stats.first = f32s_le(&b[4..]);

@@ -140,7 +140,11 @@ impl Model {
                     f.len()
                 )));
             }
-            if let Some(t) = m.frames.iter().position(|f| f.iter().any(|v| !v.is_finite())) {
+            if let Some(t) = m
+                .frames
+                .iter()
+                .position(|f| f.iter().any(|v| !v.is_finite()))
+            {
                 return Err(ServeError::Invalid(format!(
                     "motion {}: frame {t} holds a non-finite DOF value",
                     m.name
@@ -272,9 +276,9 @@ impl Model {
                 self.check_dofs(&dofs).map(PoseInput::Dofs)
             }
             (None, Some(name)) => {
-                let motion = self.motion_index(&name).ok_or_else(|| {
-                    ApiError::not_found(format!("no motion named {name:?}"))
-                })?;
+                let motion = self
+                    .motion_index(&name)
+                    .ok_or_else(|| ApiError::not_found(format!("no motion named {name:?}")))?;
                 let frame = self.check_frame(motion, body.frame.unwrap_or(0))?;
                 Ok(PoseInput::Motion { motion, frame })
             }

@@ -50,10 +50,12 @@ pub fn is_loopback(addr: &SocketAddr) -> bool {
 }
 
 async fn bind(addr: SocketAddr) -> Result<TcpListener> {
-    TcpListener::bind(addr).await.map_err(|source| ServeError::Io {
-        what: format!("binding {addr}"),
-        source,
-    })
+    TcpListener::bind(addr)
+        .await
+        .map_err(|source| ServeError::Io {
+            what: format!("binding {addr}"),
+            source,
+        })
 }
 
 /// Serves the model of `pool` on `listener` until `shutdown` resolves, then lets the open
@@ -206,9 +208,12 @@ pub fn spawn(model: Arc<Model>, options: ServeOptions) -> Result<ServerHandle> {
                     what: "reading the bound address".into(),
                     source,
                 });
-                let _ = bound_tx.send(local.as_ref().map(|a| *a).map_err(|e| {
-                    ServeError::Invalid(e.to_string())
-                }));
+                let _ = bound_tx.send(
+                    local
+                        .as_ref()
+                        .map(|a| *a)
+                        .map_err(|e| ServeError::Invalid(e.to_string())),
+                );
                 local?;
                 serve(pool, listener, &options, async move {
                     let _ = stop_rx.await;

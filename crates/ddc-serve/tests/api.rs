@@ -35,7 +35,9 @@ fn pose_answers_equal_the_runtime_in_json_and_binary() {
     let body = serde_json::json!({ "dofs": dofs }).to_string();
     let expected = direct(&model, &PoseInput::Dofs(dofs.clone()));
 
-    let r = c.post_json("/api/pose", body.as_bytes()).expect("json pose");
+    let r = c
+        .post_json("/api/pose", body.as_bytes())
+        .expect("json pose");
     assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
     let v = r.json().expect("json body");
     assert_eq!(v["vertices"], 66);
@@ -76,25 +78,44 @@ fn motion_pose_uses_the_motion_window() {
         .expect("pose");
     assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
     let got = f32s_le(&r.body);
-    let windowed = direct(&model, &PoseInput::Motion { motion: 0, frame: 10 });
+    let windowed = direct(
+        &model,
+        &PoseInput::Motion {
+            motion: 0,
+            frame: 10,
+        },
+    );
     let (i, d) = max_diff(&got, &windowed);
     assert_eq!(d, 0.0, "motion pose differs from the runtime at {i} by {d}");
     // The same DOFs as a still pose (no motion history) give other network inputs.
     let still = direct(&model, &PoseInput::Dofs(walk[10].clone()));
     let (i, d) = max_diff(&got, &still);
-    assert!(d > 1e-7, "the window made no difference (largest at {i}: {d})");
+    assert!(
+        d > 1e-7,
+        "the window made no difference (largest at {i}: {d})"
+    );
 }
 
 #[test]
 fn character_mesh_and_assets_are_served() {
     let (_model, server) = common::start();
     let mut c = HttpClient::new(server.addr(), TIMEOUT);
-    let info = c.get("/api/character").expect("character").json().expect("json");
+    let info = c
+        .get("/api/character")
+        .expect("character")
+        .json()
+        .expect("json");
     assert_eq!(info["vertices"], 66);
     assert_eq!(info["dofs"].as_array().map(Vec::len), Some(11));
     assert_eq!(info["dofs"][6]["name"], "spine1_rx");
-    let (min, max) = (info["dofs"][6]["min"].as_f64(), info["dofs"][6]["max"].as_f64());
-    assert!(min < Some(-3.0) && max > Some(3.0), "revolute range {min:?}..{max:?}");
+    let (min, max) = (
+        info["dofs"][6]["min"].as_f64(),
+        info["dofs"][6]["max"].as_f64(),
+    );
+    assert!(
+        min < Some(-3.0) && max > Some(3.0),
+        "revolute range {min:?}..{max:?}"
+    );
     assert_eq!(info["dofs"][0]["translation"], true);
     assert_eq!(info["motions"][0]["name"], "walk");
     assert_eq!(info["motions"][0]["frames"], common::WALK_FRAMES);
@@ -102,7 +123,10 @@ fn character_mesh_and_assets_are_served() {
     let mesh = c.get("/api/mesh").expect("mesh").json().expect("json");
     let faces = mesh["faces"].as_array().expect("faces");
     assert_eq!(faces.len() % 3, 0);
-    assert_eq!(faces.len() / 3, info["faces"].as_u64().unwrap_or(0) as usize);
+    assert_eq!(
+        faces.len() / 3,
+        info["faces"].as_u64().unwrap_or(0) as usize
+    );
     assert!(faces.iter().all(|f| f.as_u64().is_some_and(|i| i < 66)));
     assert_eq!(c.get("/api/texture.png").expect("texture").status, 404);
     for (path, kind) in [
@@ -116,7 +140,8 @@ fn character_mesh_and_assets_are_served() {
         let r = c.get(path).expect(path);
         assert_eq!(r.status, 200, "{path}");
         assert!(
-            r.header("content-type").is_some_and(|t| t.starts_with(kind)),
+            r.header("content-type")
+                .is_some_and(|t| t.starts_with(kind)),
             "{path}: {:?}",
             r.header("content-type")
         );
@@ -138,7 +163,12 @@ fn bad_requests_get_json_4xx() {
         ("NaN literal", "/api/pose", nan.as_bytes(), 400),
         ("unknown field", "/api/pose", br#"{"dof": [0]}"#, 400),
         ("string DOF", "/api/pose", br#"{"dofs": ["a"]}"#, 400),
-        ("wrong DOF count", "/api/pose", br#"{"dofs": [0, 0, 0]}"#, 422),
+        (
+            "wrong DOF count",
+            "/api/pose",
+            br#"{"dofs": [0, 0, 0]}"#,
+            422,
+        ),
         (
             "beyond f32",
             "/api/pose",
@@ -175,25 +205,40 @@ fn bad_requests_get_json_4xx() {
         ("unknown path", "/api/nothing", b"", 404),
     ];
     for (what, path, body, status) in cases {
-        let r = c.post_json(path, body).unwrap_or_else(|e| panic!("{what}: {e}"));
+        let r = c
+            .post_json(path, body)
+            .unwrap_or_else(|e| panic!("{what}: {e}"));
         let text = String::from_utf8_lossy(&r.body);
         assert_eq!(r.status, status, "{what}: {text}");
-        let v: Value = r.json().unwrap_or_else(|| panic!("{what}: not JSON: {text}"));
+        let v: Value = r
+            .json()
+            .unwrap_or_else(|| panic!("{what}: not JSON: {text}"));
         assert!(v["error"].is_string(), "{what}: {v}");
     }
     for (what, path, status) in [
         ("GET of the pose", "/api/pose", 405),
         ("plain GET of the stream", "/api/stream?motion=walk", 400),
         ("stream of an unknown motion", "/api/stream?motion=fly", 404),
-        ("stream past the end", "/api/stream?motion=walk&start=99", 422),
-        ("stream at a negative rate", "/api/stream?motion=walk&rate=-1", 422),
+        (
+            "stream past the end",
+            "/api/stream?motion=walk&start=99",
+            422,
+        ),
+        (
+            "stream at a negative rate",
+            "/api/stream?motion=walk&rate=-1",
+            422,
+        ),
         ("stream without a motion", "/api/stream", 400),
         ("unknown asset", "/assets/secret", 404),
     ] {
         let r = c.get(path).unwrap_or_else(|e| panic!("{what}: {e}"));
         let text = String::from_utf8_lossy(&r.body);
         assert_eq!(r.status, status, "{what}: {text}");
-        assert!(r.json().is_some_and(|v| v["error"].is_string()), "{what}: {text}");
+        assert!(
+            r.json().is_some_and(|v| v["error"].is_string()),
+            "{what}: {text}"
+        );
     }
     // Still answering.
     assert_eq!(c.get("/api/character").expect("after").status, 200);
@@ -212,7 +257,13 @@ fn stream_sends_consecutive_frames_with_their_windows() {
     let expected: Vec<u32> = (35..40).chain(0..5).collect();
     assert_eq!(s.frames, expected);
     assert_eq!(s.message_bytes, 4 + 66 * 12);
-    let first = direct(&model, &PoseInput::Motion { motion: 0, frame: 35 });
+    let first = direct(
+        &model,
+        &PoseInput::Motion {
+            motion: 0,
+            frame: 35,
+        },
+    );
     let (i, d) = max_diff(&s.first, &first);
     assert_eq!(d, 0.0, "streamed frame 35 differs at {i} by {d}");
 
@@ -308,7 +359,11 @@ fn load_test_2000_requests_over_8_connections() {
                             good.as_bytes()
                         };
                         let motion = br#"{"motion": "walk", "frame": 7}"#;
-                        let body = if !malformed && i % 2 == 0 { motion } else { body };
+                        let body = if !malformed && i % 2 == 0 {
+                            motion
+                        } else {
+                            body
+                        };
                         match c.post_json("/api/pose", body) {
                             Ok(r) if malformed && (400..500).contains(&r.status) => rejected += 1,
                             Ok(r) if !malformed && r.status == 200 => ok += 1,
@@ -330,7 +385,12 @@ fn load_test_2000_requests_over_8_connections() {
     let rejected: usize = results.iter().map(|r| r.1).sum();
     let wrong: Vec<&String> = results.iter().flat_map(|r| &r.2).collect();
     println!("{REQUESTS} requests in {secs:.2} s: {ok} answered, {rejected} rejected");
-    assert!(wrong.is_empty(), "{} unexpected: {:?}", wrong.len(), &wrong[..wrong.len().min(10)]);
+    assert!(
+        wrong.is_empty(),
+        "{} unexpected: {:?}",
+        wrong.len(),
+        &wrong[..wrong.len().min(10)]
+    );
     assert_eq!(rejected, REQUESTS / 3, "malformed requests rejected");
     assert_eq!(ok + rejected, REQUESTS);
     let mut c = HttpClient::new(addr, TIMEOUT);

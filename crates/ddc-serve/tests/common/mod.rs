@@ -44,7 +44,14 @@ pub fn tiny_model() -> Model {
             frames: vec![vec![0.0; synth::SYNTH_DOFS]; 5],
         },
     ];
-    Model::new(character, eg, Some(delta), RuntimeOptions::default(), motions).expect("model")
+    Model::new(
+        character,
+        eg,
+        Some(delta),
+        RuntimeOptions::default(),
+        motions,
+    )
+    .expect("model")
 }
 
 /// A server of the test model on an ephemeral loopback port.
