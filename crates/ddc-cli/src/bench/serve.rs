@@ -103,13 +103,15 @@ fn sorted(mut v: Vec<f64>) -> Vec<f64> {
 /// repertoire's first motion.
 fn studio_model(preset: Preset) -> Result<Model> {
     let s = ddc_studio::procedural_character(preset, 1);
+    // The graph a capture's character is loaded with (`ddc_character::load`).
+    let graph_params = GraphParams::for_vertex_count(s.mesh.vertex_count());
     let character = Character::new(CharacterParts {
         mesh: s.mesh,
         skeleton: s.skeleton,
         skin: s.skin,
         rest_pose: s.rest_dofs,
         graph: None,
-        graph_params: GraphParams::default(),
+        graph_params,
         segmentation: Some(s.segmentation),
         texture: Some(s.texture),
     })?;
