@@ -37,6 +37,8 @@ enum Command {
     Export(cmd::export::Args),
     /// Benchmarks that print a ratio against a baseline run in the same process.
     Bench(cmd::bench::Args),
+    /// A local web viewer of a trained run: DOF sliders, motions, orbit camera.
+    Serve(cmd::serve::Args),
 }
 
 fn main() -> ExitCode {
@@ -52,6 +54,7 @@ fn main() -> ExitCode {
         Command::Animate(args) => cmd::animate::run(&args),
         Command::Export(args) => cmd::export::run(&args),
         Command::Bench(args) => cmd::bench::run(&args),
+        Command::Serve(args) => cmd::serve::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

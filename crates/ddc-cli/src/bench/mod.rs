@@ -8,10 +8,12 @@
 //! | [`geometry`] | `geometry` | the geometry runtime's fps (f32, bf16, batched, AMX) against burn and the memory floor |
 //! | [`checkpoint`] | `checkpoint` | writing a paper-scale checkpoint, then sealing and verifying it |
 //! | [`sagc`] | `sagc` | one SAGC layer forward + backward, fused kernel against the composed layer |
+//! | [`serve`] | `serve` | the viewer server's pose round trip and stream fps against the runtime alone |
 
 pub mod checkpoint;
 pub mod geometry;
 pub mod peak;
 pub mod raster;
 pub mod sagc;
+pub mod serve;
 pub mod shade;

@@ -8,6 +8,7 @@ pub mod export;
 pub mod inspect;
 pub mod motion_arg;
 pub mod pose;
+pub mod serve;
 pub mod synth;
 pub mod train;
 pub mod trained;
