@@ -248,30 +248,60 @@ pub struct MorphClip {
     pub times: Vec<f32>,
 }
 
-/// Reads the first mesh's morph targets and the first `weights` animation of a glTF file.
+/// Reads the first mesh's morph targets and the first `weights` animation of a glTF file,
+/// through the same bounded loader and accessor decoder as every glTF read
+/// ([`crate::gltf_import`]): file, buffer and decoded sizes are capped before anything is
+/// allocated, and the keyframes' positions (keyframes × vertices × 3 values) are charged
+/// against the same cap ([`crate::gltf_import::MAX_DECODED_VALUES`]).
 pub fn read_morph_glb(path: &Path) -> Result<MorphClip, InputError> {
-    let (doc, buffers, _) = gltf::import(path).map_err(|e| err(path, "glTF", e.to_string()))?;
-    let mesh = doc
+    use crate::gltf_import::access::decode;
+    use crate::gltf_import::MAX_DECODED_VALUES;
+    use gltf::accessor::{DataType, Dimensions};
+    let loaded = crate::gltf_import::load::load(path)?;
+    let doc = &loaded.doc;
+    let prim = doc
         .meshes()
         .next()
-        .ok_or_else(|| err(path, "meshes", "no mesh"))?;
-    let prim = mesh
+        .ok_or_else(|| err(path, "meshes", "no mesh"))?
         .primitives()
         .next()
         .ok_or_else(|| err(path, "primitives", "no primitive"))?;
-    let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
-    let base: Vec<Vec3> = reader
-        .read_positions()
-        .ok_or_else(|| err(path, "POSITION", "no positions"))?
-        .map(Vec3::from_array)
-        .collect();
-    let targets: Vec<Vec<Vec3>> = reader
-        .read_morph_targets()
-        .map(|(p, _, _)| {
-            p.map(|it| it.map(Vec3::from_array).collect())
-                .unwrap_or_default()
+    let vec3s = |acc: &gltf::Accessor, field: &str| -> Result<Vec<Vec3>, InputError> {
+        let d = decode(
+            path,
+            &loaded,
+            acc,
+            &[DataType::F32],
+            Dimensions::Vec3,
+            field,
+        )?;
+        Ok((0..d.count())
+            .map(|i| {
+                let v = d.get(i);
+                Vec3::new(v[0] as f32, v[1] as f32, v[2] as f32)
+            })
+            .collect())
+    };
+    let position = prim
+        .get(&gltf::Semantic::Positions)
+        .ok_or_else(|| err(path, "POSITION", "no positions"))?;
+    let base = vec3s(&position, "POSITION")?;
+    let targets = prim
+        .morph_targets()
+        .enumerate()
+        .map(|(j, t)| {
+            let field = format!("targets[{j}].POSITION");
+            let acc = t
+                .positions()
+                .ok_or_else(|| err(path, &field, "no positions"))?;
+            let target = vec3s(&acc, &field)?;
+            if target.len() != base.len() {
+                let msg = format!("{} positions, the mesh has {}", target.len(), base.len());
+                return Err(err(path, &field, msg));
+            }
+            Ok(target)
         })
-        .collect();
+        .collect::<Result<Vec<_>, _>>()?;
     let anim = doc
         .animations()
         .next()
@@ -280,20 +310,25 @@ pub fn read_morph_glb(path: &Path) -> Result<MorphClip, InputError> {
         .channels()
         .find(|c| c.target().property() == gltf::animation::Property::MorphTargetWeights)
         .ok_or_else(|| err(path, "animations", "no weights channel"))?;
-    let cr = channel.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
-    let times: Vec<f32> = cr
-        .read_inputs()
-        .ok_or_else(|| err(path, "input", "no times"))?
-        .collect();
-    let weights: Vec<f32> = match cr.read_outputs() {
-        Some(gltf::animation::util::ReadOutputs::MorphTargetWeights(w)) => w.into_f32().collect(),
-        _ => return Err(err(path, "output", "no morph target weights")),
+    let scalars = |acc: &gltf::Accessor, field: &str| -> Result<Vec<f32>, InputError> {
+        let d = decode(
+            path,
+            &loaded,
+            acc,
+            &[DataType::F32],
+            Dimensions::Scalar,
+            field,
+        )?;
+        Ok((0..d.count()).map(|i| d.get(i)[0] as f32).collect())
     };
+    let sampler = channel.sampler();
+    let times = scalars(&sampler.input(), "animation input")?;
+    let weights = scalars(&sampler.output(), "animation output")?;
     let t = targets.len();
     if weights.len() != times.len() * t {
         return Err(err(
             path,
-            "output",
+            "animation output",
             format!(
                 "{} weights for {} times × {t} targets",
                 weights.len(),
@@ -301,6 +336,17 @@ pub fn read_morph_glb(path: &Path) -> Result<MorphClip, InputError> {
             ),
         ));
     }
+    loaded
+        .charge(times.len().saturating_mul(base.len()).saturating_mul(3))
+        .map_err(|total| {
+            let msg = format!(
+                "{} keyframes of {} vertices bring the values of this file to {total}, more \
+                 than the {MAX_DECODED_VALUES} accepted",
+                times.len(),
+                base.len()
+            );
+            InputError::new(ErrorKind::TooLarge, path, Location::File, "animation", msg)
+        })?;
     let frames = (0..times.len())
         .map(|k| {
             let mut p = base.clone();

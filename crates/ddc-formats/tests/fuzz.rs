@@ -419,6 +419,37 @@ fn fuzz_gltf() {
     fuzz::check("gltf", &corpus, true, SHORT, &t);
 }
 
+/// ddc's reader of its own morph-target export (`ddc export --format gltf`), on files
+/// `write_morph_glb` wrote: a small mesh with uvs and a texture, and one without.
+#[test]
+fn fuzz_gltf_morph() {
+    use ddc_core::glam::Vec3;
+    use ddc_formats::gltf_morph::{read_morph_glb, write_morph_glb};
+    let d = fuzz::scratch("gltf_morph");
+    let tri = Mesh {
+        positions: OBJ_POS.to_vec(),
+        faces: vec![[0, 1, 2]],
+        ..Mesh::default()
+    };
+    let frames: Vec<Vec<Vec3>> = (0..3)
+        .map(|k| {
+            tri.positions
+                .iter()
+                .map(|p| *p + Vec3::X * k as f32)
+                .collect()
+        })
+        .collect();
+    let fig = figure().mesh;
+    let fig_frames = vec![fig.positions.clone(), fig.positions.clone()];
+    let png = support::gltf::png_2x2();
+    let corpus = vec![
+        written(|p| write_morph_glb(p, &tri, None, &frames, 25.0).unwrap()),
+        written(|p| write_morph_glb(p, &fig, Some(&png), &fig_frames, 30.0).unwrap()),
+    ];
+    let t = file_target(d.path(), "t.glb", read_morph_glb);
+    fuzz::check("gltf_morph", &corpus, false, SHORT, &t);
+}
+
 #[test]
 fn fuzz_capture_manifest() {
     let d = fuzz::scratch("manifest");

@@ -56,7 +56,7 @@
 //! attributes naming missing accessors, channel targets, images without `mimeType`/`uri`) is
 //! checked first. Each refusal is an [`InputError`] (`TooLarge` for the limits).
 
-mod access;
+pub(crate) mod access;
 mod anim;
 mod euler;
 pub(crate) mod load;
