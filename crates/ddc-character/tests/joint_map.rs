@@ -4,7 +4,6 @@
 //! executions, as for the format readers).
 
 #[path = "../../ddc-formats/tests/support/fuzz.rs"]
-#[allow(dead_code)]
 mod fuzz;
 
 use ddc_character::retarget::map::{JointMap, CMU, STUDIO};
