@@ -14,7 +14,7 @@
 
 use std::arch::x86_64::*;
 
-use super::simd::{Bf16, PreAct};
+use super::simd::{Bf16, PreAct, EXP};
 use crate::SagcTopology;
 
 /// A stored weight type the kernel can widen 16 at a time.
@@ -62,14 +62,12 @@ unsafe fn exp_nonpositive(x: __m512) -> __m512 {
             ),
             _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC,
         );
-        let r = _mm512_fnmadd_ps(n, _mm512_set1_ps(0.693_359_4), x);
-        let r = _mm512_fnmadd_ps(n, _mm512_set1_ps(-2.121_944_4e-4), r);
-        let mut p = _mm512_set1_ps(1.987_569_1e-4);
-        p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(1.398_199_9e-3));
-        p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(8.333_452e-3));
-        p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(4.166_579_6e-2));
-        p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(1.666_666_5e-1));
-        p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(5e-1));
+        let r = _mm512_fnmadd_ps(n, _mm512_set1_ps(EXP.ln2_hi), x);
+        let r = _mm512_fnmadd_ps(n, _mm512_set1_ps(EXP.ln2_lo), r);
+        let mut p = _mm512_set1_ps(EXP.poly[0]);
+        for &c in &EXP.poly[1..] {
+            p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(c));
+        }
         let y = _mm512_fmadd_ps(
             _mm512_mul_ps(p, r),
             r,

@@ -45,22 +45,45 @@ pub(crate) struct PreAct {
     pub alpha: f32,
 }
 
-/// e^x for x ≤ 0 (clamped at −87): Cephes' polynomial after a Cody–Waite reduction, relative
-/// error ~2e-7, branch-free so that rows of it vectorise (libm's `expf` does not).
+/// The constants of e^x for x ≤ 0, shared by the scalar loop and the vector kernels
+/// (`avx2`, `avx512`): the Cody–Waite split of ln 2 and Cephes' polynomial coefficients, the
+/// highest power first (p = ((((c0·r + c1)·r + c2)·r + c3)·r + c4)·r + c5, e^r ≈ p·r² + r + 1).
+pub(crate) struct ExpConstants {
+    /// ln 2's high part (exact in a few bits, so n·LN2_HI is exact).
+    pub ln2_hi: f32,
+    /// ln 2 − `ln2_hi`.
+    pub ln2_lo: f32,
+    /// The polynomial's coefficients, highest power first.
+    pub poly: [f32; 6],
+}
+
+/// See [`ExpConstants`].
+pub(crate) const EXP: ExpConstants = ExpConstants {
+    ln2_hi: 0.693_359_4,
+    ln2_lo: -2.121_944_4e-4,
+    poly: [
+        1.987_569_1e-4,
+        1.398_199_9e-3,
+        8.333_452e-3,
+        4.166_579_6e-2,
+        1.666_666_5e-1,
+        5e-1,
+    ],
+};
+
+/// e^x for x ≤ 0 (clamped at −87): Cephes' polynomial after a Cody–Waite reduction
+/// ([`EXP`]), relative error ~2e-7, branch-free so that rows of it vectorise (libm's `expf`
+/// does not).
 #[inline(always)]
 pub(crate) fn exp_nonpositive(x: f32) -> f32 {
     const LOG2E: f32 = std::f32::consts::LOG2_E;
-    const LN2_HI: f32 = 0.693_359_4;
-    const LN2_LO: f32 = -2.121_944_4e-4;
     let x = x.clamp(-87.0, 0.0);
     let n = (x * LOG2E + 0.5).floor();
-    let r = x - n * LN2_HI - n * LN2_LO;
-    let mut p = 1.987_569_1e-4f32;
-    p = p * r + 1.398_199_9e-3;
-    p = p * r + 8.333_452e-3;
-    p = p * r + 4.166_579_6e-2;
-    p = p * r + 1.666_666_5e-1;
-    p = p * r + 5e-1;
+    let r = x - n * EXP.ln2_hi - n * EXP.ln2_lo;
+    let mut p = EXP.poly[0];
+    for c in &EXP.poly[1..] {
+        p = p * r + c;
+    }
     let y = p * r * r + r + 1.0;
     y * f32::from_bits(((n as i32 + 127) << 23) as u32)
 }
