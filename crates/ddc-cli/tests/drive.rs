@@ -337,3 +337,114 @@ fn export_rejects_a_bad_map_or_format_naming_it_and_writes_nothing() {
     assert!(!ok && e.contains("fbx"), "{e}");
     assert!(!out.exists(), "output written");
 }
+
+/// `ddc serve --run` on loopback: the page and the character's description load, a motion
+/// frame posed through `POST /api/pose` equals `ddc pose --run` on the same frame of the same
+/// motion file, a bad request is a 4xx with a JSON message, and SIGINT stops the server.
+#[test]
+fn serve_poses_a_motion_frame_as_pose_run_does_and_stops_on_sigint() {
+    use ddc_serve::client::HttpClient;
+    use std::io::{BufRead, BufReader};
+    use std::time::Duration;
+
+    let (dir, cap, run) = tiny_run();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_ddc"))
+        .args([
+            "serve",
+            "--run",
+            run.to_str().unwrap(),
+            "--addr",
+            "127.0.0.1:0",
+        ])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("spawn ddc serve");
+    let mut lines = BufReader::new(child.stderr.take().unwrap()).lines();
+    let addr = loop {
+        let line = lines.next().expect("serve exited").unwrap();
+        if let Some(rest) = line.strip_prefix("serving http://") {
+            break rest.split('/').next().unwrap().parse().unwrap();
+        }
+    };
+    let mut http = HttpClient::new(addr, Duration::from_secs(30));
+    assert_eq!(http.get("/").unwrap().status, 200, "the page");
+    let info = http
+        .get("/api/character")
+        .unwrap()
+        .json()
+        .expect("character JSON");
+    let motion = info["motions"][0]["name"]
+        .as_str()
+        .expect("a motion")
+        .to_string();
+    let vertices = info["vertices"].as_u64().unwrap() as usize;
+    let body = format!("{{\"motion\": \"{motion}\", \"frame\": 3}}");
+    let posed = http.post_json("/api/pose", body.as_bytes()).unwrap();
+    assert_eq!(
+        posed.status,
+        200,
+        "{}",
+        String::from_utf8_lossy(&posed.body)
+    );
+    let served: Vec<f32> = posed.json().unwrap()["positions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap() as f32)
+        .collect();
+    assert_eq!(served.len(), 3 * vertices);
+    let bad = http.post_json("/api/pose", b"{\"dofs\": [1.0]}").unwrap();
+    assert!(
+        (400..500).contains(&bad.status),
+        "wrong DOF count: {}",
+        bad.status
+    );
+    assert!(
+        bad.json().is_some_and(|j| j["error"].is_string()),
+        "JSON message"
+    );
+
+    let out = dir
+        .path()
+        .join(format!("serve-pose-{}.ply", std::process::id()));
+    let file = cap.join("motions").join(format!("{motion}.motion"));
+    let (ok, _, e) = ddc(&[
+        "pose",
+        "--run",
+        run.to_str().unwrap(),
+        "--motion",
+        file.to_str().unwrap(),
+        "--frame",
+        "3",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "pose --run: {e}");
+    let mesh = ddc_formats::ply::read_ply(&out).unwrap();
+    assert_eq!(mesh.positions.len(), vertices);
+    let worst = mesh
+        .positions
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let s = Vec3::new(served[3 * i], served[3 * i + 1], served[3 * i + 2]);
+            (i, (s - *p).abs().max_element())
+        })
+        .fold((0, 0f32), |m, x| if x.1 > m.1 { x } else { m });
+    println!(
+        "serve vs pose --run, motion {motion} frame 3: max |Δ| {:.2e} m at vertex {}",
+        worst.1, worst.0
+    );
+    assert!(worst.1 <= 1e-6, "vertex {}: |Δ| {} m", worst.0, worst.1);
+
+    let pid = child.id().to_string();
+    assert!(Command::new("kill")
+        .args(["-INT", &pid])
+        .status()
+        .unwrap()
+        .success());
+    let status = child.wait().unwrap();
+    let rest: Vec<String> = lines.map_while(Result::ok).collect();
+    assert!(status.success(), "exit after SIGINT: {status:?}, {rest:?}");
+    assert!(rest.iter().any(|l| l.contains("stopped")), "{rest:?}");
+}
