@@ -448,3 +448,60 @@ fn serve_poses_a_motion_frame_as_pose_run_does_and_stops_on_sigint() {
     assert!(status.success(), "exit after SIGINT: {status:?}, {rest:?}");
     assert!(rest.iter().any(|l| l.contains("stopped")), "{rest:?}");
 }
+
+/// Outputs never clobber inputs: `ddc export` and `ddc animate` refuse an output inside the
+/// run's capture (its `groundTruth/` above all), and `ddc export` one that is its own motion
+/// file; nothing is written.
+#[test]
+fn export_and_animate_refuse_outputs_inside_the_capture_or_onto_their_motion() {
+    let (dir, cap, run) = tiny_run();
+    let run = run.to_str().unwrap();
+    let gt = cap.join("groundTruth").join("export-here");
+    let (ok, _, e) = ddc(&[
+        "export",
+        "--run",
+        run,
+        "--motion",
+        &cmu_walk(),
+        "--format",
+        "obj",
+        "--out",
+        gt.to_str().unwrap(),
+    ]);
+    assert!(
+        !ok && e.contains("--out") && e.contains("groundTruth"),
+        "{e}"
+    );
+    assert!(!gt.exists(), "nothing written into groundTruth/");
+    let frames = cap.join("frames-here");
+    let (ok, _, e) = ddc(&[
+        "animate",
+        "--run",
+        run,
+        "--motion",
+        &cmu_walk(),
+        "--out",
+        frames.to_str().unwrap(),
+    ]);
+    assert!(!ok && e.contains("inside the capture"), "{e}");
+    assert!(!frames.exists(), "nothing written into the capture");
+    // A glTF clip as the motion and the output: the input would be overwritten.
+    let clip = dir.path().join("own-motion.glb");
+    std::fs::copy(
+        PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("../ddc-formats/tests/data/rigged_figure/RiggedFigure.glb"),
+        &clip,
+    )
+    .unwrap();
+    let before = std::fs::read(&clip).unwrap();
+    let c = clip.to_str().unwrap();
+    let (ok, _, e) = ddc(&[
+        "export", "--run", run, "--motion", c, "--format", "gltf", "--out", c,
+    ]);
+    assert!(!ok && e.contains("is the input"), "{e}");
+    assert_eq!(
+        std::fs::read(&clip).unwrap(),
+        before,
+        "the motion file is unchanged"
+    );
+}

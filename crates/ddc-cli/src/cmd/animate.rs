@@ -146,6 +146,7 @@ pub fn run(args: &Args) -> Result<()> {
         );
     }
     let run = TrainedRun::open(&args.run, args.data.as_deref())?;
+    super::checks::out_outside_capture(out, &run.data)?;
     let cams = run.capture.cameras();
     let k = args.camera.unwrap_or(0);
     if k >= cams.len() {

@@ -86,8 +86,9 @@ fn refuse(out: &Path, flag: &str, message: String) -> InputError {
     InputError::new(ErrorKind::InvalidValue, out, Location::File, flag, message)
 }
 
-/// Refuses a run folder `out` inside the capture `data` (its `groundTruth/` above all):
-/// training would write checkpoints, metrics and caches into its own input.
+/// Refuses an output `out` inside the capture `data` (its `groundTruth/` above all): a run
+/// folder would get checkpoints, metrics and caches written into its own input, `ddc animate`
+/// and `ddc export` frames and meshes.
 pub fn out_outside_capture(out: &Path, data: &Path) -> Result<(), InputError> {
     let (o, d) = (resolve(out), resolve(data));
     let gt = d.join(GROUND_TRUTH_DIR);
@@ -101,7 +102,7 @@ pub fn out_outside_capture(out: &Path, data: &Path) -> Result<(), InputError> {
     }
     if o.starts_with(&d) {
         let msg = format!(
-            "lies inside the capture {}: a run folder must not be written into its input",
+            "lies inside the capture {}: outputs are never written into their input",
             d.display()
         );
         return Err(refuse(out, "--out", msg));

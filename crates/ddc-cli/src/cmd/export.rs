@@ -88,6 +88,8 @@ pub fn run(args: &Args) -> Result<()> {
         }
     }
     let run = TrainedRun::open(&args.run, args.data.as_deref())?;
+    super::checks::out_outside_capture(out, &run.data)?;
+    super::checks::out_not_an_input(out, &super::checks::pose_inputs(None, &args.motion))?;
     let motion = drive_motion(&run, &args.motion, args.map.as_deref(), args.bvh_scale)?;
     let fps = if motion.fps > 0.0 {
         motion.fps

@@ -20,6 +20,8 @@ use std::path::{Path, PathBuf};
 pub struct TrainedRun {
     /// The run folder.
     pub run: RunDir,
+    /// The capture folder it was opened on.
+    pub data: PathBuf,
     /// Its training capture (training cameras, in the order of the lighting table).
     pub capture: Capture,
     /// Character and plain network weights of the newest checkpoints.
@@ -58,6 +60,7 @@ impl TrainedRun {
         };
         Ok(TrainedRun {
             run,
+            data,
             capture,
             weights,
             lighting,
