@@ -2,13 +2,13 @@
 //! options they were trained with and the motions to play — and the validation of pose
 //! requests ([`PoseInput`]).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use ddc_character::Character;
 use ddc_core::JointKind;
 use ddc_runtime::{GeometryRuntime, NetSource, RuntimeOptions, SagcnWeights};
 use ddc_train::capture::{Capture, LoadOptions, MotionSplit};
-use ddc_train::pipeline::{open_training_capture, trained_weights};
+use ddc_train::pipeline::{open_training_capture, run_capture_dir, trained_weights};
 use ddc_train::run::RunDir;
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
@@ -182,18 +182,7 @@ impl Model {
     /// names no capture, unreadable files.
     pub fn from_run(run: &Path, data: Option<&Path>) -> Result<Model> {
         let run = RunDir::open(run)?;
-        let data = match data {
-            Some(d) => d.to_path_buf(),
-            None if !run.config().data.capture.is_empty() => {
-                PathBuf::from(&run.config().data.capture)
-            }
-            None => {
-                return Err(ServeError::Invalid(format!(
-                    "{}: the run does not name its capture: give --data",
-                    run.root().display()
-                )))
-            }
-        };
+        let data = run_capture_dir(&run, data)?;
         let capture = open_training_capture(&data, &run)?;
         let Some(weights) = trained_weights(&capture, &run)? else {
             return Err(ServeError::Invalid(format!(

@@ -11,7 +11,7 @@ use ddc_formats::{bvh, gltf_import};
 use ddc_runtime::{GeometryRuntime, NetSource, RuntimeOptions};
 use ddc_train::capture::Capture;
 use ddc_train::pipeline::{
-    latest_lighting, open_training_capture, trained_weights, TrainedWeights,
+    latest_lighting, open_training_capture, run_capture_dir, trained_weights, TrainedWeights,
 };
 use ddc_train::run::RunDir;
 use std::path::{Path, PathBuf};
@@ -36,16 +36,7 @@ impl TrainedRun {
     /// Opens `run` on its capture (or `data`).
     pub fn open(run: &Path, data: Option<&Path>) -> Result<TrainedRun> {
         let run = RunDir::open(run)?;
-        let data = match data {
-            Some(d) => d.to_path_buf(),
-            None if !run.config().data.capture.is_empty() => {
-                PathBuf::from(&run.config().data.capture)
-            }
-            None => bail!(
-                "{}: the run does not name its capture: give --data",
-                run.root().display()
-            ),
-        };
+        let data = run_capture_dir(&run, data)?;
         let capture = open_training_capture(&data, &run)?;
         let Some(weights) = trained_weights(&capture, &run)? else {
             bail!(

@@ -15,7 +15,7 @@ pub use shipped::{trained_weights, TrainedWeights};
 pub use stage_loop::{latest_checkpoint, StageProgress, StageSummary};
 pub use train_delta::{delta_config, delta_samples, load_stage_delta, train_delta};
 pub use train_eg::{
-    eg_config, load_stage_eg, open_training_capture, run_capture_options, train_eg,
+    eg_config, load_stage_eg, open_training_capture, run_capture_dir, run_capture_options, train_eg,
 };
 pub use train_light::{
     finished_stage_eg, fitted_lighting, latest_lighting, light_config, load_stage_light,

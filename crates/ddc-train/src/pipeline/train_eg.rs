@@ -9,7 +9,7 @@ use crate::run::{RunDir, TrainConfig};
 use crate::stages::{EgBatch, EgConfig, EgView, StageEg};
 use ddc_learn::losses::SilhouetteImage;
 use ddc_learn::nets::SagcnConfig;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// `eg` stage configuration from the run's config (the paper's weights, the preset's lr).
 ///
@@ -34,6 +34,21 @@ pub fn eg_config(config: &TrainConfig) -> EgConfig {
 /// Opens the capture's training split at the run's resolution, distances cached in the run.
 pub fn open_training_capture(data: &Path, run: &RunDir) -> Result<Capture, PipelineError> {
     Ok(Capture::open(data, &run_capture_options(run))?)
+}
+
+/// The capture folder of `run`: `data` when given, else the one its config names. Error: a
+/// run that names none and no `data`.
+pub fn run_capture_dir(run: &RunDir, data: Option<&Path>) -> Result<PathBuf, PipelineError> {
+    match data {
+        Some(d) => Ok(d.to_path_buf()),
+        None if !run.config().data.capture.is_empty() => {
+            Ok(PathBuf::from(&run.config().data.capture))
+        }
+        None => Err(PipelineError::Invalid(format!(
+            "{}: the run does not name its capture: give --data",
+            run.root().display()
+        ))),
+    }
 }
 
 /// How `run` opens its capture: at the run's resolution, with its cache, with the run's
