@@ -13,10 +13,8 @@ use std::time::Instant;
 
 use anyhow::Result;
 use burn::module::Module;
-use burn::tensor::Device;
-use ddc_learn::nets::{Sagcn, SagcnConfig};
+use ddc_learn::nets::Sagcn;
 use ddc_runtime::synth::{self, SynthSpec};
-use ddc_runtime::{deltanet_adjacency, egnet_adjacency};
 use ddc_train::run::{seal_checkpoint, verify_checkpoint};
 use serde::Serialize;
 
@@ -41,19 +39,8 @@ pub struct CheckpointBench {
 
 /// Writes, seals and verifies paper-scale checkpoint folders `rounds` times (median reported).
 pub fn bench_checkpoint(rounds: usize) -> Result<CheckpointBench> {
-    let p = SynthSpec::paper();
-    let character = synth::character(p)?;
-    let device = Device::flex();
-    let egnet = Sagcn::from_adjacency(
-        &SagcnConfig::egnet(2),
-        &egnet_adjacency(&character),
-        &device,
-    )?;
-    let deltanet = Sagcn::from_adjacency(
-        &SagcnConfig::deltanet(2),
-        &deltanet_adjacency(&character)?,
-        &device,
-    )?;
+    let character = synth::character(SynthSpec::paper())?;
+    let (egnet, deltanet) = super::geometry::random_networks(&character)?;
     let nets = [("eg", &egnet), ("delta", &deltanet)];
     let parameters = egnet.num_params() + deltanet.num_params();
     let scratch = tempfile_dir()?;

@@ -343,6 +343,17 @@ fn time_burn(
     Ok(frames.max(1) as f64 / t.elapsed().as_secs_f64())
 }
 
+/// EGNet and DeltaNet (F = 2, the paper's layers) for `character` at random initialisation,
+/// as burn modules on the CPU.
+pub fn random_networks(character: &ddc_character::Character) -> Result<(Sagcn, Sagcn)> {
+    let device = Device::flex();
+    let eg_cfg = SagcnConfig::egnet(2);
+    let egnet = Sagcn::from_adjacency(&eg_cfg, &egnet_adjacency(character), &device)?;
+    let delta_cfg = SagcnConfig::deltanet(2);
+    let deltanet = Sagcn::from_adjacency(&delta_cfg, &deltanet_adjacency(character)?, &device)?;
+    Ok((egnet, deltanet))
+}
+
 /// Builds a synthetic character of the configured size with EGNet (H1 = 16, L = 8, R = 3,
 /// batch norm) and DeltaNet (the same with the dense block) at random initialisation, and
 /// measures fps with f32 weights, bf16 weights, in batches (f32, and bf16 on AMX tiles) and
@@ -354,11 +365,7 @@ pub fn bench_geometry(config: &GeometryBenchConfig) -> Result<GeometryBench> {
         nodes: config.nodes,
     };
     let character = synth::character(spec)?;
-    let device = Device::flex();
-    let eg_cfg = SagcnConfig::egnet(2);
-    let egnet = Sagcn::from_adjacency(&eg_cfg, &egnet_adjacency(&character), &device)?;
-    let delta_cfg = SagcnConfig::deltanet(2);
-    let deltanet = Sagcn::from_adjacency(&delta_cfg, &deltanet_adjacency(&character)?, &device)?;
+    let (egnet, deltanet) = random_networks(&character)?;
     let parameters = egnet.num_params() + deltanet.num_params();
     let (eg_weights, delta_weights) = (egnet.plain_weights()?, deltanet.plain_weights()?);
     let motion = synth::walk(config.frames * config.rounds.max(1) + 8);
