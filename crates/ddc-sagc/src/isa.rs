@@ -45,6 +45,13 @@ impl IsaLevel {
             IsaLevel::Amx => "avx512+amx",
         }
     }
+
+    /// The level named `name` ([`Self::name`], or `amx` for [`IsaLevel::Amx`]).
+    pub fn from_name(name: &str) -> Option<IsaLevel> {
+        IsaLevel::ALL
+            .into_iter()
+            .find(|l| l.name() == name || (name == "amx" && *l == IsaLevel::Amx))
+    }
 }
 
 impl fmt::Display for IsaLevel {

@@ -441,19 +441,16 @@ pub fn bench_geometry(config: &GeometryBenchConfig) -> Result<GeometryBench> {
     let fps_burn = time_burn(&character, &egnet, &deltanet, &motion, config.burn_frames)?;
     let memory_gbs = memory_bandwidth_gbs(config.bandwidth_mib);
     let (wb, wb16) = (rt32.weight_bytes(), rt16.weight_bytes());
-    let floor = |fps: f64, bytes: usize, batch: usize| {
-        fps / (memory_gbs * 1e9 / bytes as f64 * batch as f64)
-    };
-    let (floor_fraction, floor_fraction_bf16) = (floor(fps, wb, 1), floor(fps_bf16, wb16, 1));
-    let floor_fraction_batched = floor(fps_batched, wb, batch);
-    let floor_fraction_batched_bf16 = floor(fps_batched_bf16, wb16, batch);
+    let memory_floor_fps = memory_gbs * 1e9 / wb as f64;
+    let memory_floor_fps_bf16 = memory_gbs * 1e9 / wb16 as f64;
+    let (floor_fraction, floor_fraction_bf16) =
+        (fps / memory_floor_fps, fps_bf16 / memory_floor_fps_bf16);
+    let floor_fraction_batched = fps_batched / (memory_floor_fps * batch as f64);
+    let floor_fraction_batched_bf16 = fps_batched_bf16 / (memory_floor_fps_bf16 * batch as f64);
     let multiply_adds_per_frame = rtb.multiply_adds();
     let gflops = |fps: f64| fps * multiply_adds_per_frame as f64 * 2.0 / 1e9;
     let isa_batched = rtb.isa().to_string();
-    let level = IsaLevel::ALL
-        .into_iter()
-        .find(|l| l.name() == isa_batched)
-        .unwrap_or(IsaLevel::Portable);
+    let level = IsaLevel::from_name(&isa_batched).unwrap_or(IsaLevel::Portable);
     let fma_peak_gflops = peak::fma_peak(level, config.peak_iterations) * 2.0 / 1e9;
     let goals_met: Vec<String> = [
         ("fps", floor_fraction >= SINGLE_FRAME_GOAL),
@@ -483,10 +480,10 @@ pub fn bench_geometry(config: &GeometryBenchConfig) -> Result<GeometryBench> {
         batched_mean_abs_m: batched_sum / b16_count.max(1) as f64,
         fps_burn,
         memory_gbs,
-        memory_floor_fps: memory_gbs * 1e9 / wb as f64,
-        memory_floor_fps_bf16: memory_gbs * 1e9 / wb16 as f64,
-        memory_floor_fps_batched: memory_gbs * 1e9 / wb as f64 * batch as f64,
-        memory_floor_fps_batched_bf16: memory_gbs * 1e9 / wb16 as f64 * batch as f64,
+        memory_floor_fps,
+        memory_floor_fps_bf16,
+        memory_floor_fps_batched: memory_floor_fps * batch as f64,
+        memory_floor_fps_batched_bf16: memory_floor_fps_bf16 * batch as f64,
         cpu: peak::cpu_model(),
         floor_fraction,
         floor_fraction_bf16,

@@ -136,8 +136,6 @@ pub fn run(args: &Args) -> Result<()> {
 
 /// `--isa`: an instruction-set level by name.
 fn isa_level(s: &str) -> Result<ddc_runtime::IsaLevel, String> {
-    ddc_runtime::IsaLevel::ALL
-        .into_iter()
-        .find(|l| l.name() == s || (s == "amx" && *l == ddc_runtime::IsaLevel::Amx))
+    ddc_runtime::IsaLevel::from_name(s)
         .ok_or_else(|| format!("unknown instruction set `{s}` (portable, avx2, avx512, amx)"))
 }
