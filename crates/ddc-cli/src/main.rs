@@ -33,7 +33,7 @@ enum Command {
     Compare(cmd::compare::Args),
     /// Render the trained character driven by any motion: PNG frames (and an mp4 with ffmpeg).
     Animate(cmd::animate::Args),
-    /// Export the trained character driven by a motion: OBJ/PLY sequences, glTF, or a bundle.
+    /// Export the trained character driven by a motion: OBJ/PLY sequences or one glTF with morph targets.
     Export(cmd::export::Args),
     /// Benchmarks that print a ratio against a baseline run in the same process.
     Bench(cmd::bench::Args),

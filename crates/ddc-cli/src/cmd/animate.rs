@@ -8,7 +8,7 @@
 //! the rows for a view of no capture camera (`--orbit`). The one place the dynamic texture plugs
 //! in is [`Appearance::of_run`].
 
-use super::trained::{drive_motion, pose_frames, TrainedRun};
+use super::trained::{pose_frames, DriveArgs, TrainedRun};
 use anyhow::{bail, Context, Result};
 use ddc_core::glam::{Mat3, Mat4, Vec3};
 use ddc_core::Camera;
@@ -17,18 +17,8 @@ use std::path::{Path, PathBuf};
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// A run folder written by `ddc train`.
-    #[arg(long)]
-    run: PathBuf,
-    /// The run's capture folder (default: the one the run was trained on).
-    #[arg(long)]
-    data: Option<PathBuf>,
-    /// `FILE.motion`, `FILE.bvh`, or `FILE.glb[#CLIP]`; other rigs are retargeted.
-    #[arg(long)]
-    motion: String,
-    /// A TOML joint map (`[joints] "source" = "bone"`) laid over the built-in maps.
-    #[arg(long)]
-    map: Option<PathBuf>,
+    #[command(flatten)]
+    drive: DriveArgs,
     /// View through training camera K of the capture (default 0).
     #[arg(long, conflicts_with = "orbit")]
     camera: Option<usize>,
@@ -38,9 +28,6 @@ pub struct Args {
     /// Image size `WxH` (default: the camera's training resolution).
     #[arg(long, value_parser = parse_size)]
     size: Option<(u32, u32)>,
-    /// Metres per BVH unit (retargeting is scale-free; only `.bvh` poses read it).
-    #[arg(long, default_value_t = ddc_formats::bvh::CENTIMETRES, value_parser = super::checks::bvh_scale)]
-    bvh_scale: f32,
     /// Output folder (must not exist or be empty): `frame_00000.png`, …, `animation.mp4`.
     #[arg(long)]
     out: PathBuf,
@@ -135,17 +122,8 @@ fn look_at(eye: Vec3, at: Vec3) -> Mat4 {
 
 pub fn run(args: &Args) -> Result<()> {
     let out = &args.out;
-    if out.exists()
-        && std::fs::read_dir(out)
-            .map(|mut d| d.next().is_some())
-            .unwrap_or(true)
-    {
-        bail!(
-            "{}: the output folder exists and is not empty",
-            out.display()
-        );
-    }
-    let run = TrainedRun::open(&args.run, args.data.as_deref())?;
+    super::checks::empty_or_absent_folder(out)?;
+    let run = args.drive.open_run()?;
     super::checks::out_outside_capture(out, &run.data)?;
     let cams = run.capture.cameras();
     let k = args.camera.unwrap_or(0);
@@ -161,7 +139,7 @@ pub fn run(args: &Args) -> Result<()> {
         base = base.rescaled(w, h);
     }
     let appearance = Appearance::of_run(&run, args.orbit.is_none().then_some(k))?;
-    let motion = drive_motion(&run, &args.motion, args.map.as_deref(), args.bvh_scale)?;
+    let motion = args.drive.motion(&run)?;
     let fps = if motion.fps > 0.0 {
         motion.fps
     } else {

@@ -86,6 +86,20 @@ fn refuse(out: &Path, flag: &str, message: String) -> InputError {
     InputError::new(ErrorKind::InvalidValue, out, Location::File, flag, message)
 }
 
+/// Refuses an output folder `out` that exists and is not empty (frames of another run would
+/// mix with the new ones).
+pub fn empty_or_absent_folder(out: &Path) -> Result<(), InputError> {
+    let full = out.exists()
+        && std::fs::read_dir(out)
+            .map(|mut d| d.next().is_some())
+            .unwrap_or(true);
+    if full {
+        let msg = "the output folder exists and is not empty".to_string();
+        return Err(refuse(out, "--out", msg));
+    }
+    Ok(())
+}
+
 /// Refuses an output `out` inside the capture `data` (its `groundTruth/` above all): a run
 /// folder would get checkpoints, metrics and caches written into its own input, `ddc animate`
 /// and `ddc export` frames and meshes.

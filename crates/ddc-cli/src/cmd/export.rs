@@ -10,7 +10,7 @@
 //! Nothing is written until every frame is posed; folders are filled under a temporary name
 //! and renamed.
 
-use super::trained::{drive_motion, pose_frames, TrainedRun};
+use super::trained::{pose_frames, DriveArgs, TrainedRun};
 use anyhow::{bail, Context, Result};
 use ddc_core::glam::Vec3;
 use ddc_formats::{gltf_morph, obj, ply};
@@ -18,24 +18,11 @@ use std::path::{Path, PathBuf};
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// A run folder written by `ddc train`.
-    #[arg(long)]
-    run: PathBuf,
-    /// The run's capture folder (default: the one the run was trained on).
-    #[arg(long)]
-    data: Option<PathBuf>,
-    /// `FILE.motion`, `FILE.bvh`, or `FILE.glb[#CLIP]`; other rigs are retargeted.
-    #[arg(long)]
-    motion: String,
-    /// A TOML joint map (`[joints] "source" = "bone"`) laid over the built-in maps.
-    #[arg(long)]
-    map: Option<PathBuf>,
+    #[command(flatten)]
+    drive: DriveArgs,
     /// Output format.
     #[arg(long, value_enum)]
     format: Format,
-    /// Metres per BVH unit (retargeting is scale-free).
-    #[arg(long, default_value_t = ddc_formats::bvh::CENTIMETRES, value_parser = super::checks::bvh_scale)]
-    bvh_scale: f32,
     /// Output: a folder (obj, ply; must not exist or be empty) or a `.glb` file (gltf).
     #[arg(long)]
     out: PathBuf,
@@ -74,23 +61,12 @@ pub fn run(args: &Args) -> Result<()> {
                 bail!("{}: is a folder", out.display());
             }
         }
-        Format::Obj | Format::Ply => {
-            if out.exists()
-                && std::fs::read_dir(out)
-                    .map(|mut d| d.next().is_some())
-                    .unwrap_or(true)
-            {
-                bail!(
-                    "{}: the output folder exists and is not empty",
-                    out.display()
-                );
-            }
-        }
+        Format::Obj | Format::Ply => super::checks::empty_or_absent_folder(out)?,
     }
-    let run = TrainedRun::open(&args.run, args.data.as_deref())?;
+    let run = args.drive.open_run()?;
     super::checks::out_outside_capture(out, &run.data)?;
-    super::checks::out_not_an_input(out, &super::checks::pose_inputs(None, &args.motion))?;
-    let motion = drive_motion(&run, &args.motion, args.map.as_deref(), args.bvh_scale)?;
+    super::checks::out_not_an_input(out, &super::checks::pose_inputs(None, &args.drive.motion))?;
+    let motion = args.drive.motion(&run)?;
     let fps = if motion.fps > 0.0 {
         motion.fps
     } else {

@@ -208,3 +208,36 @@ pub fn pose_frames(
     }
     Ok(())
 }
+
+/// The arguments `ddc animate` and `ddc export` share: the run, its capture, and the motion
+/// that drives it (retargeted when it is of another rig).
+#[derive(clap::Args)]
+pub struct DriveArgs {
+    /// A run folder written by `ddc train`.
+    #[arg(long)]
+    pub run: PathBuf,
+    /// The run's capture folder (default: the one the run was trained on).
+    #[arg(long)]
+    pub data: Option<PathBuf>,
+    /// `FILE.motion`, `FILE.bvh`, or `FILE.glb[#CLIP]`; other rigs are retargeted.
+    #[arg(long)]
+    pub motion: String,
+    /// A TOML joint map (`[joints] "source" = "bone"`) laid over the built-in maps.
+    #[arg(long)]
+    pub map: Option<PathBuf>,
+    /// Metres per BVH unit (retargeting is scale-free; only `.bvh` poses read it).
+    #[arg(long, default_value_t = ddc_formats::bvh::CENTIMETRES, value_parser = super::checks::bvh_scale)]
+    pub bvh_scale: f32,
+}
+
+impl DriveArgs {
+    /// [`TrainedRun::open`] of `--run` on `--data`.
+    pub fn open_run(&self) -> Result<TrainedRun> {
+        TrainedRun::open(&self.run, self.data.as_deref())
+    }
+
+    /// [`drive_motion`] of `--motion` (with `--map`, `--bvh-scale`) for `run`.
+    pub fn motion(&self, run: &TrainedRun) -> Result<Motion> {
+        drive_motion(run, &self.motion, self.map.as_deref(), self.bvh_scale)
+    }
+}
