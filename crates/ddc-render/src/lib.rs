@@ -25,6 +25,7 @@ pub mod raster;
 pub mod sh;
 pub mod shade;
 pub mod texture;
+pub mod uvmaps;
 
 pub use boundary::{boundary_vertices, boundary_vertices_on_rim, BoundaryOptions, RimFinder};
 pub use camera::{project_with_jacobian, supersampled, Projection};
@@ -39,3 +40,4 @@ pub use sh::{sh_basis, ShLighting};
 pub use shade::{
     render_rgb, shade, Albedo, NormalSpace, RenderOptions, ShadeOptions, Shaded, Surface,
 };
+pub use uvmaps::UvAtlas;
