@@ -8,12 +8,15 @@
 //!   capture's resolution.
 //! - **Gap ratio**: (truth − method) / (truth − skinning) of the split's AMVIoU
 //!   ([`crate::rows::gap_ratio`]).
-//! - **Static-texture MSE / SSIM** against the captured images: the character's static
+//! - **Texture MSE / SSIM / PSNR** against the captured images: the character's static
 //!   texture rendered on the geometry (`ddc-render`, Lambertian SH shading) with the fitted
 //!   lighting of stage `light` (training cameras: their own row; held-out cameras: the mean of
-//!   the rows). MSE is on the 0–255 scale over the union of the rendered and the image
-//!   silhouette; SSIM is over the whole image with the pixels outside that union set to black
-//!   in both images. The `truth` row shades the ground-truth meshes the same way.
+//!   the rows). `mse` is on the 0–255 scale over the union of the rendered and the image
+//!   silhouette, `mse_inner` over their intersection (the texture without the outline's
+//!   error); SSIM is over the whole image with the pixels outside the union set to black in
+//!   both images; PSNR is the mean over views of `10 log10(255² / mse)`. The `truth` row
+//!   shades the ground-truth meshes the same way. The texture metrics may be computed on a
+//!   subset of the frames ([`EvalOptions::texture_every`]).
 //! - **Geometry errors** against the studio's ground-truth meshes (`ddc_groundtruth`), where
 //!   the capture has them, each with mean / p95 and the garment / body split
 //!   ([`crate::geometry_error`]): the vertex error ([`crate::vertex_error`]), the symmetric
@@ -23,9 +26,12 @@
 //!   none (0 by definition, reported as `None`).
 //!
 //! Methods ([`Method`]): `truth`, `skinning` (DQS alone), `eg` (EGNet, stage `eg`),
-//! `eg+delta` (EGNet + DeltaNet, only with a stage-`delta` checkpoint), and `static` (the
-//! static texture on the `eg` geometry with identity lighting: the baseline the fitted
-//! lighting must beat; only texture metrics). With an [`Oracle`] ([`evaluate_with`], `ddc eval
+//! `eg+delta` (EGNet + DeltaNet, only with a stage-`delta` checkpoint), and the texture rows
+//! on the finest learned geometry (`eg+delta`, or `eg` without a delta stage), laid out like
+//! the paper's `tab:texture`: `static` (static texture, identity lighting), `static+light`
+//! (static texture, fitted lighting: the texture numbers of that geometry's own row) and
+//! `dynamic` (TexNet's texture of each frame and camera, unlit as trained; only with a `tex`
+//! checkpoint). With an [`Oracle`] ([`evaluate_with`], `ddc eval
 //! --oracle`) also the diagnostics `graph-fit` (the embedded graph fitted to each frame's
 //! ground truth, [`crate::graph_fit`]) and `window-oracle` (EGNet trained supervised on the
 //! training motions' fits, through the runtime like `eg`, [`crate::oracle`]).
@@ -43,11 +49,12 @@ use ddc_core::glam::Vec3;
 use ddc_groundtruth::GroundTruth;
 use ddc_render::metrics::iou;
 use ddc_render::{rasterize, RasterOptions, RgbImage, ShLighting};
-use ddc_runtime::{GeometryRuntime, NetSource, RuntimeOptions};
+use ddc_runtime::{GeometryRuntime, NetSource, RuntimeOptions, TextureRuntime};
 use ddc_train::capture::{Capture, FrameRef, LoadOptions, MotionSplit};
 use ddc_train::pipeline::{
-    latest_lighting, open_training_capture, run_capture_options, trained_weights,
+    latest_lighting, open_training_capture, run_capture_options, trained_texnet, trained_weights,
 };
+use ddc_train::stages::tex::static_planar;
 use ddc_train::run::RunDir;
 use rayon::prelude::*;
 use std::path::Path;
@@ -62,7 +69,9 @@ const FRAMES_PER_BLOCK: usize = 32;
 struct Sums {
     iou: (f64, usize),
     mse: (f64, usize),
+    mse_inner: (f64, usize),
     ssim: (f64, usize),
+    psnr: (f64, usize),
     vertex: VertexErrors,
     p2s: P2sErrors,
     accel: AccelErrors,
@@ -74,7 +83,9 @@ impl Sums {
         for (a, b) in [
             (&mut self.iou, other.iou),
             (&mut self.mse, other.mse),
+            (&mut self.mse_inner, other.mse_inner),
             (&mut self.ssim, other.ssim),
+            (&mut self.psnr, other.psnr),
         ] {
             a.0 += b.0;
             a.1 += b.1;
@@ -117,6 +128,21 @@ struct Trained {
     /// Whether the runtime holds DeltaNet (method `eg+delta`).
     has_delta: bool,
     lighting: Option<Vec<[f32; 27]>>,
+    /// TexNet (stage `tex`, method `dynamic`), one per rayon thread; empty without a `tex`
+    /// checkpoint or a delta stage.
+    texnets: Vec<Mutex<TextureRuntime>>,
+}
+
+/// What [`evaluate_options`] evaluates.
+#[derive(Debug, Clone, Copy)]
+pub struct EvalOptions<'a> {
+    /// Every n-th frame of each split (≥ 1).
+    pub every: usize,
+    /// The texture metrics on every n-th of those frames (≥ 1): TexNet runs once per frame
+    /// and camera, so the texture rows may be subsampled further.
+    pub texture_every: usize,
+    /// The diagnostics `graph-fit` and `window-oracle`, where given.
+    pub oracle: Option<&'a Oracle>,
 }
 
 /// Evaluates every method the run has checkpoints for on every split the capture has.
@@ -124,15 +150,35 @@ pub fn evaluate(data: &Path, run: &RunDir, stride: usize) -> Result<Vec<EvalRow>
     evaluate_with(data, run, stride, None)
 }
 
-/// [`evaluate`], with the rows `graph-fit` and `window-oracle` of `oracle` where given
-/// ([`crate::oracle`]).
+/// [`evaluate`] of every `stride`-th frame, with the texture metrics on each of them and the
+/// rows `graph-fit` and `window-oracle` of `oracle` where given ([`crate::oracle`]).
 pub fn evaluate_with(
     data: &Path,
     run: &RunDir,
     stride: usize,
     oracle: Option<&Oracle>,
 ) -> Result<Vec<EvalRow>, EvalError> {
-    let stride = stride.max(1);
+    evaluate_options(
+        data,
+        run,
+        &EvalOptions {
+            every: stride,
+            texture_every: 1,
+            oracle,
+        },
+    )
+}
+
+/// Evaluates every method the run has checkpoints for on every split the capture has, as
+/// `options` say.
+pub fn evaluate_options(
+    data: &Path,
+    run: &RunDir,
+    options: &EvalOptions<'_>,
+) -> Result<Vec<EvalRow>, EvalError> {
+    let stride = options.every.max(1);
+    let texture_every = options.texture_every.max(1);
+    let oracle = options.oracle;
     let train = open_training_capture(data, run)?;
     let lighting = latest_lighting(run)?;
     let weights = trained_weights(&train, run)?;
@@ -165,10 +211,20 @@ pub fn evaluate_with(
             .collect::<Result<Vec<_>, _>>()?,
         None => Vec::new(),
     };
+    let texnets = match (deltanet, trained_texnet(run)?, character.texture.as_ref()) {
+        (Some(_), Some(w), Some(t)) => {
+            let planar = static_planar(t, w.arch.size);
+            (0..rayon::current_num_threads().max(1))
+                .map(|_| TextureRuntime::new(&character.mesh, planar.clone(), &w).map(Mutex::new))
+                .collect::<Result<Vec<_>, _>>()?
+        }
+        _ => Vec::new(),
+    };
     let trained = Trained {
         runtimes,
         has_delta: deltanet.is_some(),
         lighting,
+        texnets,
     };
     let normalise = run.config().inputs.normalise();
     let oracle = oracle
@@ -222,12 +278,14 @@ pub fn evaluate_with(
         };
         // Frames in parallel, a block at a time, merged in frame order.
         let frames: Vec<usize> = (0..capture.frames().len()).step_by(stride).collect();
-        for block in frames.chunks(FRAMES_PER_BLOCK) {
+        for (b, block) in frames.chunks(FRAMES_PER_BLOCK).enumerate() {
             let per_frame = block
                 .par_iter()
-                .map(|&f| {
+                .enumerate()
+                .map(|(i, &f)| {
                     let mut s = vec![Sums::default(); Method::ALL.len()];
-                    ctx.frame(f, &mut s)?;
+                    let textured = (b * FRAMES_PER_BLOCK + i) % texture_every == 0;
+                    ctx.frame(f, textured, &mut s)?;
                     Ok(s)
                 })
                 .collect::<Result<Vec<_>, EvalError>>()?;
@@ -246,8 +304,9 @@ pub fn evaluate_with(
                 amviou: Sums::mean(s.iou).map(|x| 100.0 * x),
                 gap_ratio: None,
                 mse: Sums::mean(s.mse),
+                mse_inner: Sums::mean(s.mse_inner),
                 ssim: Sums::mean(s.ssim),
-                psnr: None,
+                psnr: Sums::mean(s.psnr),
                 vertex_err_mm: e.vertex,
                 p2s_mm: e.p2s,
                 accel_err_mm: e.accel,
@@ -342,8 +401,30 @@ impl SplitContext<'_> {
         Ok(Some(truth))
     }
 
-    /// Adds frame `f` (every camera) to the sums, indexed as [`Method::ALL`].
-    fn frame(&self, f: usize, sums: &mut [Sums]) -> Result<(), EvalError> {
+    /// The unit vertex normals of `eg+delta`'s V_fi at each frame of frame `f`'s motion
+    /// window (oldest first; the current frame's V_fi is `current`): TexNet's normal maps.
+    fn window_normals(&self, f: usize, current: &[Vec3]) -> Result<Vec<Vec<Vec3>>, EvalError> {
+        let window = self.capture.window(f)?;
+        let mesh = &self.character.mesh;
+        let mut out = Vec::with_capacity(window.frames.len());
+        for &w in &window.frames {
+            if w == f {
+                out.push(mesh.vertex_normals(current));
+                continue;
+            }
+            let geometry = self.geometry(w)?;
+            let fine = geometry
+                .iter()
+                .find(|(m, _)| *m == Method::EgDelta)
+                .ok_or_else(|| EvalError::Invalid("TexNet without eg+delta geometry".into()))?;
+            out.push(mesh.vertex_normals(&fine.1));
+        }
+        Ok(out)
+    }
+
+    /// Adds frame `f` (every camera) to the sums, indexed as [`Method::ALL`]; the texture
+    /// rows only when `textured`.
+    fn frame(&self, f: usize, textured: bool, sums: &mut [Sums]) -> Result<(), EvalError> {
         let character = self.character;
         let r = self.capture.frames()[f];
         let geometry = self.geometry(f)?;
@@ -355,6 +436,18 @@ impl SplitContext<'_> {
             .chain(geometry.iter().map(|(m, v)| (*m, v.as_slice())))
             .collect();
         let identity = ShLighting::identity();
+        let finest = if self.trained.has_delta {
+            Method::EgDelta
+        } else {
+            Method::Eg
+        };
+        let texnets = &self.trained.texnets;
+        let dynamic = match geometry.iter().find(|(m, _)| *m == Method::EgDelta) {
+            Some((_, fine)) if textured && !texnets.is_empty() && self.texture.is_some() => {
+                Some((fine.as_slice(), self.window_normals(f, fine)?))
+            }
+            _ => None,
+        };
         for c in 0..self.capture.cameras().len() {
             let view = self.capture.view(c, f)?;
             let camera = &self.capture.cameras()[c].camera;
@@ -373,19 +466,43 @@ impl SplitContext<'_> {
                 let Some(texture) = self.texture else {
                     continue;
                 };
-                for &(row, lighting) in method.shadings() {
-                    let light = match lighting {
-                        Lighting::Fitted => fitted,
-                        Lighting::Identity => Some(&identity),
+                if !textured {
+                    continue;
+                }
+                for &(row, lighting) in method.shadings(method == finest) {
+                    let dynamic_texture;
+                    let (light, texture) = match lighting {
+                        Lighting::Fitted => (fitted, texture),
+                        Lighting::Identity => (Some(&identity), texture),
+                        Lighting::Dynamic => {
+                            let Some((fine, normals)) = &dynamic else {
+                                continue;
+                            };
+                            let slot = rayon::current_thread_index().unwrap_or(0) % texnets.len();
+                            let mut rt = texnets[slot]
+                                .lock()
+                                .map_err(|_| EvalError::Invalid("a TexNet panicked".into()))?;
+                            let refs: Vec<&[Vec3]> = normals.iter().map(Vec::as_slice).collect();
+                            dynamic_texture = rt.texture_image(&refs, fine, camera.center())?;
+                            (Some(&identity), &dynamic_texture)
+                        }
                     };
                     let Some(light) = light else { continue };
-                    let (e, s) =
+                    let t =
                         texture_error(camera, character, verts, &raster, texture, light, &view)?;
                     let sum = &mut sums[row.index()];
-                    sum.mse.0 += e;
+                    sum.mse.0 += t.mse;
                     sum.mse.1 += 1;
-                    sum.ssim.0 += s;
+                    if let Some(m) = t.mse_inner {
+                        sum.mse_inner.0 += m;
+                        sum.mse_inner.1 += 1;
+                    }
+                    sum.ssim.0 += t.ssim;
                     sum.ssim.1 += 1;
+                    if let Some(p) = t.psnr {
+                        sum.psnr.0 += p;
+                        sum.psnr.1 += 1;
+                    }
                 }
             }
         }

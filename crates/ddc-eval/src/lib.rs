@@ -37,7 +37,7 @@ pub mod vertex_error;
 
 pub use accel::AccelErrors;
 pub use error::EvalError;
-pub use eval::{evaluate, evaluate_with};
+pub use eval::{evaluate, evaluate_options, evaluate_with, EvalOptions};
 pub use geometry_error::{ErrorStats, GarmentMask, GeometryError};
 pub use graph_fit::{GraphFit, GraphFitOptions, GraphFitter};
 pub use oracle::{Oracle, OracleOptions, OracleProgress, OracleSummary, ORACLE_DIR};

@@ -20,8 +20,15 @@ pub enum Method {
     Eg,
     /// EGNet and DeltaNet's per-vertex displacements (stage `delta`).
     EgDelta,
-    /// The static texture on the `eg` geometry with identity lighting (texture metrics only).
+    /// The static texture with identity lighting on the run's finest learned geometry
+    /// (`eg+delta`, or `eg` without a delta stage); texture metrics only.
     Static,
+    /// The static texture under the fitted lighting on the same geometry as `static` (the
+    /// texture numbers of `eg+delta`, or of `eg` without a delta stage).
+    StaticLight,
+    /// TexNet's dynamic texture, unlit as it was trained (stage `tex`), on the `eg+delta`
+    /// geometry; texture metrics only.
+    Dynamic,
     /// The embedded graph fitted by least squares to each ground-truth mesh, then DQS: the
     /// best the coarse character can represent (`ddc eval --oracle`, [`crate::graph_fit`]).
     GraphFit,
@@ -37,22 +44,27 @@ pub enum Lighting {
     Fitted,
     /// Identity lighting (no shading).
     Identity,
+    /// TexNet's texture of the frame and camera, identity lighting (rows without a `tex`
+    /// stage get no texture metrics).
+    Dynamic,
 }
 
 impl Method {
     /// All methods, in table order.
-    pub const ALL: [Method; 7] = [
+    pub const ALL: [Method; 9] = [
         Method::Truth,
         Method::Skinning,
         Method::Eg,
         Method::EgDelta,
         Method::Static,
+        Method::StaticLight,
+        Method::Dynamic,
         Method::GraphFit,
         Method::WindowOracle,
     ];
 
     /// The method's name in the table: `truth`, `skinning`, `eg`, `eg+delta`, `static`,
-    /// `graph-fit`, `window-oracle`.
+    /// `static+light`, `dynamic`, `graph-fit`, `window-oracle`.
     pub fn name(self) -> &'static str {
         match self {
             Method::Truth => "truth",
@@ -60,6 +72,8 @@ impl Method {
             Method::Eg => "eg",
             Method::EgDelta => "eg+delta",
             Method::Static => "static",
+            Method::StaticLight => "static+light",
+            Method::Dynamic => "dynamic",
             Method::GraphFit => "graph-fit",
             Method::WindowOracle => "window-oracle",
         }
@@ -73,27 +87,51 @@ impl Method {
             .unwrap_or_default()
     }
 
-    /// The rows this method's geometry is shaded for, and how: `eg`'s geometry also gives the
-    /// `static` row (identity lighting); `skinning` has no texture rows; `static` is no
-    /// geometry of its own.
-    pub fn shadings(self) -> &'static [(Method, Lighting)] {
-        match self {
-            Method::Truth => &[(Method::Truth, Lighting::Fitted)],
-            Method::Skinning | Method::Static => &[],
-            Method::Eg => &[
-                (Method::Eg, Lighting::Fitted),
-                (Method::Static, Lighting::Identity),
-            ],
-            Method::EgDelta => &[(Method::EgDelta, Lighting::Fitted)],
-            Method::GraphFit => &[(Method::GraphFit, Lighting::Fitted)],
-            Method::WindowOracle => &[(Method::WindowOracle, Lighting::Fitted)],
+    /// The rows this method's geometry is shaded for, and how. `finest`: the geometry is the
+    /// run's finest learned one (`eg+delta`, or `eg` without a delta stage), which also gives
+    /// the texture rows `static` (identity lighting), `static+light` (fitted lighting) and
+    /// `dynamic` (TexNet); `skinning` has no texture rows; the texture rows are no geometry
+    /// of their own.
+    pub fn shadings(self, finest: bool) -> &'static [(Method, Lighting)] {
+        const TEXTURES: [(Method, Lighting); 3] = [
+            (Method::Static, Lighting::Identity),
+            (Method::StaticLight, Lighting::Fitted),
+            (Method::Dynamic, Lighting::Dynamic),
+        ];
+        const EG_FINEST: [(Method, Lighting); 4] = [
+            (Method::Eg, Lighting::Fitted),
+            TEXTURES[0],
+            TEXTURES[1],
+            TEXTURES[2],
+        ];
+        const EG_DELTA_FINEST: [(Method, Lighting); 4] = [
+            (Method::EgDelta, Lighting::Fitted),
+            TEXTURES[0],
+            TEXTURES[1],
+            TEXTURES[2],
+        ];
+        match (self, finest) {
+            (Method::Truth, _) => &[(Method::Truth, Lighting::Fitted)],
+            (Method::Skinning | Method::Static | Method::StaticLight | Method::Dynamic, _) => &[],
+            (Method::Eg, true) => &EG_FINEST,
+            (Method::Eg, false) => &[(Method::Eg, Lighting::Fitted)],
+            (Method::EgDelta, true) => &EG_DELTA_FINEST,
+            (Method::EgDelta, false) => &[(Method::EgDelta, Lighting::Fitted)],
+            (Method::GraphFit, _) => &[(Method::GraphFit, Lighting::Fitted)],
+            (Method::WindowOracle, _) => &[(Method::WindowOracle, Lighting::Fitted)],
         }
+    }
+
+    /// Whether the row is a texture row on another method's geometry (no AMVIoU or geometry
+    /// errors of its own).
+    pub fn is_texture_row(self) -> bool {
+        matches!(self, Method::Static | Method::StaticLight | Method::Dynamic)
     }
 
     /// Whether the method's geometry is measured against the ground truth (vertex, P2S and
     /// acceleration errors): every posed method, not the truth itself.
     pub fn has_geometry_errors(self) -> bool {
-        !matches!(self, Method::Truth | Method::Static)
+        !(self == Method::Truth || self.is_texture_row())
     }
 }
 
@@ -151,11 +189,14 @@ pub struct EvalRow {
     /// (truth − method) / (truth − skinning) of the split's AMVIoU: 0 at the ground truth,
     /// 1 at skinning ([`gap_ratio`]).
     pub gap_ratio: Option<f64>,
-    /// Static-texture MSE (0–255 scale, union of silhouettes).
+    /// Texture MSE (0–255 scale) over the union of the rendered and the image silhouette.
     pub mse: Option<f64>,
-    /// Static-texture SSIM.
+    /// Texture MSE (0–255 scale) over the intersection of the two silhouettes: the texture
+    /// alone, without the outline's error.
+    pub mse_inner: Option<f64>,
+    /// Texture SSIM (outside the union black in both images).
     pub ssim: Option<f64>,
-    /// PSNR of a textured row; `None` until the evaluation has texture rows.
+    /// Mean over views of the PSNR (dB) of the union MSE: `10 log10(255² / mse)`.
     pub psnr: Option<f64>,
     /// Per-vertex distance to the ground truth, mm ([`crate::vertex_error`]). This and the
     /// next two are `None` without ground truth and on the `truth` and `static` rows.

@@ -1,6 +1,7 @@
-//! The static-texture metrics of one view: the character's static texture rendered on a
-//! geometry with a lighting, against the captured image (MSE over the union of the
-//! silhouettes, SSIM with everything outside that union black in both images).
+//! The texture metrics of one view: a texture (the static one, or TexNet's) rendered on a
+//! geometry with a lighting, against the captured image (MSE over the union and over the
+//! intersection of the silhouettes, SSIM with everything outside the union black in both
+//! images, PSNR of the union MSE).
 
 use crate::error::EvalError;
 use ddc_character::Character;
@@ -41,9 +42,21 @@ pub(crate) fn float_texture(t: &image::RgbImage) -> RgbImage {
     }
 }
 
-/// MSE (union of silhouettes, 0–255) and SSIM (outside the union black in both) of the static
-/// texture on `verts: [N]` (rasterized into `raster`) shaded with `light` against the view's
-/// image.
+/// The texture metrics of one view ([`texture_error`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct TextureScores {
+    /// MSE (0–255) over the union of the rendered and the image silhouette.
+    pub mse: f64,
+    /// MSE (0–255) over their intersection; `None` when they do not overlap.
+    pub mse_inner: Option<f64>,
+    /// SSIM, outside the union black in both images.
+    pub ssim: f64,
+    /// `10 log10(255² / mse)` dB; `None` for a perfect match.
+    pub psnr: Option<f64>,
+}
+
+/// The texture metrics ([`TextureScores`]) of `texture` on `verts: [N]` (rasterized into
+/// `raster`) shaded with `light` against the view's image.
 pub(crate) fn texture_error(
     camera: &Camera,
     character: &Character,
@@ -52,7 +65,7 @@ pub(crate) fn texture_error(
     texture: &RgbImage,
     light: &ShLighting,
     view: &View,
-) -> Result<(f64, f64), EvalError> {
+) -> Result<TextureScores, EvalError> {
     let mesh = &character.mesh;
     let normals = mesh.vertex_normals(verts);
     let surface = Surface {
@@ -66,14 +79,19 @@ pub(crate) fn texture_error(
         },
     };
     let shaded = shade(raster, camera, &surface, light, &ShadeOptions::default());
-    let union = Mask {
+    let combine = |f: fn(bool, bool) -> bool| Mask {
         width: view.mask.width,
         height: view.mask.height,
         data: (shaded.mask.data.iter().zip(&view.mask.data))
-            .map(|(&a, &b)| a || b)
+            .map(|(&a, &b)| f(a, b))
             .collect(),
     };
+    let union = combine(|a, b| a || b);
+    let inner = combine(|a, b| a && b);
     let e = mse(&shaded.rgb, &view.image, Some(&union))?;
+    let mse_inner = (inner.count() > 0)
+        .then(|| mse(&shaded.rgb, &view.image, Some(&inner)))
+        .transpose()?;
     let masked = |img: &RgbImage| RgbImage {
         width: img.width,
         height: img.height,
@@ -82,5 +100,10 @@ pub(crate) fn texture_error(
             .collect(),
     };
     let s = ssim(&masked(&shaded.rgb), &masked(&view.image))?;
-    Ok((e, s))
+    Ok(TextureScores {
+        mse: e,
+        mse_inner,
+        ssim: s,
+        psnr: (e > 0.0).then(|| 10.0 * (255.0f64 * 255.0 / e).log10()),
+    })
 }

@@ -17,6 +17,7 @@
 //! | --- | --- |
 //! | [`runtime`] | [`GeometryRuntime`]: the per-frame pipeline, [`NetSource`] (plain weights in memory or in a file) |
 //! | [`synth`] | a procedural character of any size, public for the tests and the `ddc bench geometry` benchmark |
+//! | [`texture`] | [`TextureRuntime`]: the dynamic texture, TexNet on plain weights over the uv-space inputs of `ddc-render` |
 //!
 //! The network evaluator itself is `ddc_sagc::PlainSagcn` (re-exported with [`Precision`]).
 
@@ -24,8 +25,10 @@
 
 pub mod runtime;
 pub mod synth;
+pub mod texture;
 
 pub use ddc_sagc::{IsaLevel, PlainSagcn, Precision, SagcnWeights};
+pub use texture::TextureRuntime;
 pub use runtime::{
     deltanet_adjacency, egnet_adjacency, GeometryRuntime, NetSource, RuntimeOptions, StageTimes,
 };

@@ -1,5 +1,5 @@
-//! `ddc demo [--preset tiny|demo] [--out DIR]`: synthesise → train the geometry stages (eg,
-//! light, delta) → evaluate.
+//! `ddc demo [--preset tiny|demo] [--out DIR]`: synthesise → train every stage (eg, light,
+//! delta, tex) → evaluate.
 
 use super::{eval, train};
 use anyhow::{bail, Result};
@@ -61,7 +61,7 @@ pub fn run(args: &Args) -> Result<()> {
         train::train_stage(&capture, &run, stage)?;
     }
     eprintln!("== evaluating");
-    let rows = eval::evaluate(&run_dir, &capture, 2)?;
+    let rows = eval::evaluate(&run_dir, &capture, 2, 1)?;
     eval::print_rows(&rows, args.json);
     Ok(())
 }

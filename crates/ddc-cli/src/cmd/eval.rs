@@ -1,12 +1,12 @@
-//! `ddc eval --run RUN --data DIR [--every N] [--json]`: per method and split, AMVIoU (%) and
-//! its gap ratio, static-texture MSE / SSIM, and the vertex, point-to-surface and acceleration
+//! `ddc eval --run RUN --data DIR [--every N] [--texture-every N] [--json]`: per method and
+//! split, AMVIoU (%) and its gap ratio, texture MSE (union and inner) / SSIM / PSNR, and the vertex, point-to-surface and acceleration
 //! errors against ground truth (mm; mm per frame² for the acceleration). `--oracle` adds the
 //! diagnostics `graph-fit` and `window-oracle` (`ddc_eval::oracle`).
 
 use crate::progress;
 use anyhow::Result;
 use ddc_eval::{
-    evaluate_with, ErrorStats, EvalRow, GeometryError, Oracle, OracleOptions, OracleProgress,
+    evaluate_options, ErrorStats, EvalOptions, EvalRow, GeometryError, Oracle, OracleOptions, OracleProgress,
     OracleSummary,
 };
 use ddc_train::capture::{check_capture, CheckOptions};
@@ -25,8 +25,12 @@ pub struct Args {
     /// Evaluate every n-th frame (1–1000000).
     #[arg(long, default_value_t = 5, value_parser = super::checks::every)]
     pub every: usize,
+    /// The texture metrics (MSE, SSIM, PSNR; TexNet runs per frame and camera) on every n-th
+    /// evaluated frame (1–1000000).
+    #[arg(long, default_value_t = 1, value_parser = super::checks::every)]
+    pub texture_every: usize,
     /// Print one JSON object whose `rows` is a list of {method, split, amviou, gap_ratio, mse,
-    /// ssim, psnr, vertex_err_mm, p2s_mm, accel_err_mm, views}, each error {mean, p95,
+    /// mse_inner, ssim, psnr, vertex_err_mm, p2s_mm, accel_err_mm, views}, each error {mean, p95,
     /// garment: {mean, p95}, body: {mean, p95}} (null where a value does not apply).
     #[arg(long)]
     pub json: bool,
@@ -42,7 +46,7 @@ pub struct Args {
 
 pub fn run(args: &Args) -> Result<()> {
     if !args.oracle {
-        let rows = evaluate(&args.run, &args.data, args.every)?;
+        let rows = evaluate(&args.run, &args.data, args.every, args.texture_every)?;
         print_rows(&rows, args.json);
         return Ok(());
     }
@@ -72,7 +76,15 @@ pub fn run(args: &Args) -> Result<()> {
         s.plateau_ratio,
         dir.display()
     );
-    let rows = evaluate_with(&args.data, &run, args.every, Some(&oracle))?;
+    let rows = evaluate_options(
+        &args.data,
+        &run,
+        &EvalOptions {
+            every: args.every,
+            texture_every: args.texture_every,
+            oracle: Some(&oracle),
+        },
+    )?;
     if args.json {
         let mut v = rows_json(&rows);
         v["oracle"] = summary_json(s);
@@ -84,11 +96,21 @@ pub fn run(args: &Args) -> Result<()> {
 }
 
 /// Checks the capture whole (`ddc_train::capture::check_capture`), then evaluates `run` on
-/// it, every `every`-th frame.
-pub fn evaluate(run: &Path, data: &Path, every: usize) -> Result<Vec<EvalRow>> {
+/// it, every `every`-th frame, the texture metrics on every `texture_every`-th of those.
+pub fn evaluate(
+    run: &Path,
+    data: &Path,
+    every: usize,
+    texture_every: usize,
+) -> Result<Vec<EvalRow>> {
     let run = RunDir::open(run)?;
     check(data, &run)?;
-    Ok(evaluate_with(data, &run, every, None)?)
+    let options = EvalOptions {
+        every,
+        texture_every,
+        oracle: None,
+    };
+    Ok(evaluate_options(data, &run, &options)?)
 }
 
 /// Checks the capture whole before anything is evaluated (`ddc_train::capture::check_capture`).
@@ -181,6 +203,7 @@ pub fn rows_json(rows: &[EvalRow]) -> Value {
                 "amviou": r.amviou,
                 "gap_ratio": r.gap_ratio,
                 "mse": r.mse,
+                "mse_inner": r.mse_inner,
                 "ssim": r.ssim,
                 "psnr": r.psnr,
                 "vertex_err_mm": geometry_json(r.vertex_err_mm),
@@ -207,13 +230,15 @@ pub fn print_rows(rows: &[EvalRow], as_json: bool) {
         .unwrap_or(0)
         .max(9);
     println!(
-        "{:<w$} {:<26} {:>8} {:>5} {:>7} {:>6} {:>6} {:>6} {:>6} {:>9} {:>5}",
+        "{:<w$} {:<26} {:>8} {:>5} {:>7} {:>7} {:>6} {:>5} {:>6} {:>6} {:>6} {:>9} {:>5}",
         "method",
         "split",
         "AMVIoU %",
         "gap",
         "MSE",
+        "MSE in",
         "SSIM",
+        "PSNR",
         "err mm",
         "p95 mm",
         "p2s mm",
@@ -222,13 +247,15 @@ pub fn print_rows(rows: &[EvalRow], as_json: bool) {
     );
     for r in rows {
         println!(
-            "{:<w$} {:<26} {:>8} {:>5} {:>7} {:>6} {:>6} {:>6} {:>6} {:>9} {:>5}",
+            "{:<w$} {:<26} {:>8} {:>5} {:>7} {:>7} {:>6} {:>5} {:>6} {:>6} {:>6} {:>9} {:>5}",
             r.method.name(),
             r.split.name(),
             f(r.amviou, 2),
             f(r.gap_ratio, 2),
             f(r.mse, 1),
+            f(r.mse_inner, 1),
             f(r.ssim, 4),
+            f(r.psnr, 1),
             f(r.vertex_err_mm.map(|v| v.mean), 1),
             f(r.vertex_err_mm.map(|v| v.p95), 1),
             f(r.p2s_mm.map(|v| v.mean), 1),
@@ -264,6 +291,7 @@ mod tests {
             amviou: Some(96.0),
             gap_ratio: Some(0.5),
             mse: None,
+            mse_inner: None,
             ssim: None,
             psnr: None,
             vertex_err_mm: geometry_errors,
@@ -288,6 +316,7 @@ mod tests {
             "amviou",
             "gap_ratio",
             "mse",
+            "mse_inner",
             "ssim",
             "psnr",
             "vertex_err_mm",

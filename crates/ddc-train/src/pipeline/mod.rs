@@ -1,5 +1,5 @@
-//! The geometry pipeline's training half on a capture folder: train the stages `eg` (EGNet),
-//! `light` (SH lighting per camera) and `delta` (DeltaNet) into a run folder (resumable,
+//! The pipeline's training half on a capture folder: train the stages `eg` (EGNet),
+//! `light` (SH lighting per camera), `delta` (DeltaNet) and `tex` (TexNet) into a run folder (resumable,
 //! metrics, checkpoints, plots; [`stage_loop`] is their one loop), and the helpers that
 //! restore trained stages and build network inputs for later readers (the evaluation in
 //! `ddc-eval`). Training never reads the capture's ground truth: every file goes through the
@@ -10,6 +10,7 @@ pub mod stage_loop;
 mod train_delta;
 mod train_eg;
 mod train_light;
+mod train_tex;
 
 pub use shipped::{trained_weights, TrainedWeights};
 pub use stage_loop::{latest_checkpoint, StageProgress, StageSummary};
@@ -20,6 +21,10 @@ pub use train_eg::{
 pub use train_light::{
     finished_stage_eg, fitted_lighting, latest_lighting, light_config, load_stage_light,
     train_light,
+};
+pub use train_tex::{
+    frozen_geometry, load_stage_tex, tex_config, tex_input, texnet_arch, train_tex,
+    trained_texnet, FrozenGeometry,
 };
 
 use crate::capture::CaptureError;
@@ -33,15 +38,17 @@ pub type TrainFn = fn(
     &mut dyn FnMut(&StageProgress),
 ) -> Result<StageSummary, PipelineError>;
 
-/// The geometry stages in training order.
-pub const STAGES: [&str; 3] = ["eg", "light", "delta"];
+/// The stages in training order: the geometry (`eg`, `light`, `delta`), then the texture.
+pub const STAGES: [&str; 4] = ["eg", "light", "delta", "tex"];
 
-/// The training function and iteration count of stage `name` (`eg`, `light` or `delta`).
+/// The training function and iteration count of stage `name` (`eg`, `light`, `delta` or
+/// `tex`).
 pub fn trainer(name: &str, config: &crate::run::TrainConfig) -> Option<(TrainFn, u64)> {
     Some(match name {
         "eg" => (train_eg as TrainFn, config.egnet.iterations),
         "light" => (train_light, config.lighting.iterations),
         "delta" => (train_delta, config.deltanet.iterations),
+        "tex" => (train_tex, config.texnet.iterations),
         _ => return None,
     })
 }
@@ -64,6 +71,9 @@ pub enum PipelineError {
     /// The character rejected its input.
     #[error(transparent)]
     Character(#[from] ddc_character::CharacterError),
+    /// The geometry runtime rejected its weights or input.
+    #[error(transparent)]
+    Runtime(#[from] ddc_runtime::RuntimeError),
     /// A file of a run could not be read or written.
     #[error("{path}: {message}")]
     Io {

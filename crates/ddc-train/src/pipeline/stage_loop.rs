@@ -13,7 +13,9 @@ use super::{frame_inputs, PipelineError};
 use crate::capture::{Capture, Rng, View};
 use crate::run::checkpoint::checkpoint_path;
 use crate::run::{list_checkpoints, plot_stage, RunDir, StepRecord};
-use crate::stages::{silhouette_image, EgSample, StageDelta, StageEg, StageError, StageLight};
+use crate::stages::{
+    silhouette_image, EgSample, StageDelta, StageEg, StageError, StageLight, StageTex,
+};
 use ddc_character::Character;
 use ddc_learn::losses::SilhouetteImage;
 use ddc_motion::MotionInputs;
@@ -113,6 +115,18 @@ impl LoopStage for StageDelta {
     }
     fn set_learning_rate(&mut self, lr: f64) {
         StageDelta::set_learning_rate(self, lr)
+    }
+}
+
+impl LoopStage for StageTex {
+    fn steps(&self) -> u64 {
+        StageTex::steps(self)
+    }
+    fn save(&self, dir: &Path) -> Result<(), StageError> {
+        StageTex::save(self, dir)
+    }
+    fn set_learning_rate(&mut self, lr: f64) {
+        StageTex::set_learning_rate(self, lr)
     }
 }
 

@@ -5,6 +5,7 @@
 //! | `eg` | [`eg`] | EGNet → A, T | silhouette (100) + ARAP (1500) |
 //! | `light` | [`light`] | 27 SH coefficients per camera | lighting (Eq. 13, `eq:losslight`) |
 //! | `delta` | [`delta`] | DeltaNet → D | chroma (0.03775) + silhouette (500) + Laplacian (1e5) |
+//! | `tex` | [`tex`] | TexNet → T_dyn | photometric (Eq. 18, `eq:lossTexture`) |
 //!
 //! A stage owns its network(s) and optimiser and exposes `new`, `step(batch) → losses`,
 //! `save` / `load`; the stage loop (sampling, run folder, metrics) is
@@ -17,6 +18,7 @@ mod io;
 pub mod light;
 mod silhouette_fit;
 mod standardised;
+pub mod tex;
 
 pub use delta::{
     DeltaBatch, DeltaConfig, DeltaLosses, DeltaSample, DeltaView, StageDelta, DELTANET_WEIGHTS_FILE,
@@ -24,6 +26,7 @@ pub use delta::{
 pub use eg::{EgBatch, EgConfig, EgLosses, EgSample, EgView, StageEg, EGNET_WEIGHTS_FILE};
 pub use features::{posed_graph_features, posed_mesh_features, silhouette_image};
 pub use light::{CameraLighting, LightBatch, LightConfig, LightLosses, LightView, StageLight};
+pub use tex::{StageTex, TexConfig, TexLosses, TexSample, TEXNET_WEIGHTS_FILE};
 
 use ddc_character::CharacterError;
 use ddc_learn::losses::LossError;
