@@ -23,16 +23,18 @@ enum Command {
     Pose(cmd::pose::Args),
     /// Synthesise a capture with 3D ground truth (the studio), or film a rigged character.
     Synth(cmd::synth::Args),
-    /// Train the geometry stage(s) on a capture into a run folder (resumable).
+    /// Train the stage(s) (eg, light, delta, tex) on a capture into a run folder (resumable).
     Train(cmd::train::Args),
     /// Evaluate a run on a capture: AMVIoU per method and train/test motion × camera split.
     Eval(cmd::eval::Args),
-    /// Synthesise → train the geometry → evaluate, printing the table.
+    /// Synthesise → train every stage → evaluate, printing the table.
     Demo(cmd::demo::Args),
     /// Compare two images: IoU, MSE (0–255 scale) and SSIM.
     Compare(cmd::compare::Args),
     /// Render the trained character driven by any motion: PNG frames (and an mp4 with ffmpeg).
     Animate(cmd::animate::Args),
+    /// Render one textured frame of the trained character: any pose, any camera (TexNet).
+    Render(cmd::render::Args),
     /// Export the trained character driven by a motion: OBJ/PLY sequences or one glTF with morph targets.
     Export(cmd::export::Args),
     /// Benchmarks that print a ratio against a baseline run in the same process.
@@ -52,6 +54,7 @@ fn main() -> ExitCode {
         Command::Demo(args) => cmd::demo::run(&args),
         Command::Compare(args) => cmd::compare::run(&args),
         Command::Animate(args) => cmd::animate::run(&args),
+        Command::Render(args) => cmd::render::run(&args),
         Command::Export(args) => cmd::export::run(&args),
         Command::Bench(args) => cmd::bench::run(&args),
         Command::Serve(args) => cmd::serve::run(&args),

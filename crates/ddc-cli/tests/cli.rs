@@ -150,7 +150,7 @@ fn train_all_stages_then_eval_json_has_delta_rows_and_vertex_errors() {
     std::fs::write(
         &config,
         "preset = \"tiny\"\n[egnet]\niterations = 6\n[lighting]\niterations = 5\n\
-         [deltanet]\niterations = 5\n[deltanet.weights]\nchroma = 0.0\n",
+         [deltanet]\niterations = 5\n[deltanet.weights]\nchroma = 0.0\n[texnet]\niterations = 3\n",
     )
     .unwrap();
     let train = |stage: &str, extra: &[&str]| {
@@ -164,7 +164,7 @@ fn train_all_stages_then_eval_json_has_delta_rows_and_vertex_errors() {
     assert!(!run.exists(), "the failed start left its run folder");
     let (ok, _, stderr) = train("all", &["--config", config.to_str().unwrap()]);
     assert!(ok, "ddc train --stage all failed: {stderr}");
-    for stage in ["eg", "light", "delta"] {
+    for stage in ["eg", "light", "delta", "tex"] {
         assert!(stderr.contains(&format!("{stage}: ")), "{stderr}");
         assert!(run.join("plots").join(format!("{stage}.png")).is_file());
     }
@@ -180,14 +180,22 @@ fn train_all_stages_then_eval_json_has_delta_rows_and_vertex_errors() {
     assert!(ok, "ddc eval failed: {stderr}");
     let v: Value = serde_json::from_str(stdout.trim()).unwrap();
     let rows = v["rows"].as_array().unwrap();
-    for method in ["truth", "skinning", "eg", "eg+delta", "static"] {
+    for method in [
+        "truth",
+        "skinning",
+        "eg",
+        "eg+delta",
+        "static",
+        "static+light",
+        "dynamic",
+    ] {
         let of: Vec<&Value> = rows.iter().filter(|r| r["method"] == method).collect();
         assert_eq!(of.len(), 4, "{method}: one row per split in {v}");
         for r in of {
             for key in ["amviou", "mse", "ssim", "vertex_err_mm"] {
                 assert!(r.get(key).is_some(), "{key} missing in {r}");
             }
-            let has_geometry = method != "static";
+            let has_geometry = !["static", "static+light", "dynamic"].contains(&method);
             let has_errors = has_geometry && method != "truth";
             assert_eq!(r["amviou"].is_number(), has_geometry, "{r}");
             assert_eq!(r["vertex_err_mm"]["mean"].is_number(), has_errors, "{r}");
@@ -239,12 +247,13 @@ fn train_all_stages_then_eval_json_has_delta_rows_and_vertex_errors() {
 /// `{mean, p95, garment: {mean, p95}, body: {mean, p95}}` on the posed methods (the studio
 /// character has a segmentation), null on `truth` and `static`.
 fn check_eval_rows_shape(rows: &[Value]) {
-    const KEYS: [&str; 11] = [
+    const KEYS: [&str; 12] = [
         "method",
         "split",
         "amviou",
         "gap_ratio",
         "mse",
+        "mse_inner",
         "ssim",
         "psnr",
         "vertex_err_mm",
@@ -258,18 +267,29 @@ fn check_eval_rows_shape(rows: &[Value]) {
             assert!(o.contains_key(k), "{k} missing in {r}");
         }
         assert_eq!(o.len(), KEYS.len(), "{r}");
-        assert!(r["psnr"].is_null(), "{r}");
         assert!(r["views"].as_u64().unwrap() > 0, "{r}");
         let method = r["method"].as_str().unwrap();
+        let texture_row = ["static", "static+light", "dynamic"].contains(&method);
+        // Every row but skinning's has texture metrics; PSNR follows the MSE.
+        if method == "skinning" {
+            assert!(r["mse"].is_null() && r["psnr"].is_null(), "{r}");
+        } else {
+            let (mse, psnr) = (r["mse"].as_f64().unwrap(), r["psnr"].as_f64().unwrap());
+            let want = 10.0 * (255.0f64 * 255.0 / mse).log10();
+            assert!(mse > 0.0 && psnr.is_finite() && psnr > 0.0, "{r}");
+            assert!(r["mse_inner"].as_f64().is_some_and(|m| m >= 0.0), "{r}");
+            // The mean of per-view PSNRs is at least the PSNR of the mean MSE (Jensen).
+            assert!(psnr >= want - 1e-9, "psnr {psnr} < {want}: {r}");
+        }
         match method {
             "truth" => assert_eq!(r["gap_ratio"].as_f64(), Some(0.0), "{r}"),
             "skinning" => assert_eq!(r["gap_ratio"].as_f64(), Some(1.0), "{r}"),
-            "static" => assert!(r["gap_ratio"].is_null(), "{r}"),
+            _ if texture_row => assert!(r["gap_ratio"].is_null() && r["amviou"].is_null(), "{r}"),
             _ => assert!(r["gap_ratio"].is_number(), "{r}"),
         }
         for key in ["vertex_err_mm", "p2s_mm", "accel_err_mm"] {
             let e = &r[key];
-            if method == "truth" || method == "static" {
+            if method == "truth" || texture_row {
                 assert!(e.is_null(), "{key}: {r}");
                 continue;
             }
@@ -313,7 +333,7 @@ fn demo_tiny_runs_end_to_end() {
         "ddc demo --preset tiny: {:.1} s",
         t0.elapsed().as_secs_f64()
     );
-    for stage in ["eg", "light", "delta"] {
+    for stage in ["eg", "light", "delta", "tex"] {
         assert!(
             stderr.contains(&format!("== training stage {stage}")),
             "{stderr}"

@@ -46,7 +46,7 @@ fn tiny_run() -> &'static (tempfile::TempDir, PathBuf, PathBuf) {
         std::fs::write(
             &config,
             "preset = \"tiny\"\n[egnet]\niterations = 2\n[lighting]\niterations = 2\n\
-             [deltanet]\niterations = 2\n",
+             [deltanet]\niterations = 2\n[texnet]\niterations = 2\n",
         )
         .unwrap();
         let (ok, _, e) = ddc(&[
@@ -234,6 +234,7 @@ fn animate_writes_one_png_per_frame_and_rejects_bad_arguments_without_output() {
         .unwrap()
         .frame_count();
     assert_eq!(pngs, frames, "{e}");
+    assert!(e.contains("dynamic texture (TexNet)"), "the run has tex: {e}");
     let img = image::open(out.join("frame_00000.png")).unwrap();
     assert_eq!((img.width(), img.height()), (40, 30));
     assert!(
@@ -276,6 +277,50 @@ fn animate_writes_one_png_per_frame_and_rejects_bad_arguments_without_output() {
             "--out",
             bad.to_str().unwrap(),
         ];
+        a.extend(args);
+        let (ok, _, e) = ddc(&a);
+        assert!(!ok && e.contains(needle), "{needle}: {e}");
+        assert!(!bad.exists(), "{needle}: output written");
+    }
+}
+
+#[test]
+fn render_writes_a_textured_frame_from_a_calibration_camera_and_a_new_view() {
+    let (dir, cap, run) = tiny_run();
+    let run = run.to_str().unwrap();
+    let motion = std::fs::read_dir(cap.join("motions"))
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .find(|p| p.extension().is_some_and(|e| e == "motion"))
+        .expect("a training motion");
+    let motion = motion.to_str().unwrap();
+    for (name, view) in [
+        ("calibration-camera", vec!["--camera", "9"]),
+        ("new-view", vec!["--azimuth", "45", "--elevation", "15"]),
+    ] {
+        let out = dir.path().join(format!("render-{name}.png"));
+        let mut args = vec![
+            "render", "--run", run, "--motion", motion, "--frame", "5", "--size", "48x40",
+            "--out",
+        ];
+        args.push(out.to_str().unwrap());
+        args.extend(view);
+        let (ok, _, e) = ddc(&args);
+        assert!(ok, "render {name}: {e}");
+        assert!(e.contains("dynamic texture (TexNet)"), "{name}: {e}");
+        let img = image::open(&out).unwrap().to_rgb8();
+        assert_eq!(img.dimensions(), (48, 40), "{name}");
+        let lit = img.pixels().filter(|p| p.0 != [0, 0, 0]).count();
+        assert!(lit > 20, "{name}: {lit} pixels show the character");
+    }
+    for (args, needle) in [
+        (vec!["--frame", "100000", "--camera", "0"], "--frame 100000"),
+        (vec!["--frame", "0", "--camera", "99"], "--camera 99"),
+        (vec!["--frame", "0"], "--azimuth"),
+    ] {
+        let bad = dir.path().join("bad-render.png");
+        let mut a = vec!["render", "--run", run, "--motion", motion, "--out"];
+        a.push(bad.to_str().unwrap());
         a.extend(args);
         let (ok, _, e) = ddc(&a);
         assert!(!ok && e.contains(needle), "{needle}: {e}");

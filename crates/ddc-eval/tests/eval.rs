@@ -1,4 +1,4 @@
-//! The evaluation of a run trained on a tiny studio capture (stages eg → light → delta): one
+//! The evaluation of a run trained on a tiny studio capture (stages eg → light → delta → tex): one
 //! row per method and split, texture metrics where a method has them, the ground truth's own
 //! row, and vertex, point-to-surface and acceleration errors against the studio's ground truth
 //! (with a garment / body split) that depend only on the motion split.
@@ -13,6 +13,7 @@ fn config() -> TrainConfig {
     c.egnet.iterations = 4;
     c.lighting.iterations = 6;
     c.deltanet.iterations = 6;
+    c.texnet.iterations = 3;
     c
 }
 
@@ -38,9 +39,10 @@ fn evaluation_rows_against_ground_truth() {
         assert_eq!(of.len(), 4, "{method:?}: one row per split");
         for r in of {
             let errors = [r.vertex_err_mm, r.p2s_mm, r.accel_err_mm];
-            assert!(r.psnr.is_none(), "{r:?}");
+            assert_eq!(r.psnr.is_some(), r.mse.is_some(), "{r:?}");
+            assert_eq!(r.mse_inner.is_some(), r.mse.is_some(), "{r:?}");
             match method {
-                Method::Static => {
+                Method::Static | Method::StaticLight | Method::Dynamic => {
                     assert!(r.amviou.is_none() && r.gap_ratio.is_none(), "{r:?}");
                     assert!(errors.iter().all(Option::is_none), "{r:?}");
                     assert!(r.mse.is_some() && r.ssim.is_some(), "{r:?}");
@@ -74,6 +76,18 @@ fn evaluation_rows_against_ground_truth() {
                 assert!(s > 0.0 && s <= 1.0, "{r:?}");
             }
         }
+    }
+    // `static+light` is the texture of `eg+delta`'s own row: the same numbers.
+    for split in 0..4 {
+        let nth = |m: Method| rows.iter().filter(|r| r.method == m).nth(split).unwrap();
+        let (a, b) = (nth(Method::StaticLight), nth(Method::EgDelta));
+        assert_eq!(
+            (a.mse, a.mse_inner, a.ssim, a.psnr, a.views),
+            (b.mse, b.mse_inner, b.ssim, b.psnr, b.views),
+            "split {split}"
+        );
+        // Inside the silhouettes' intersection the outline's error is gone.
+        assert!(a.mse_inner.unwrap() > 0.0, "{a:?}");
     }
     // The symmetric surface distance never exceeds the vertex-to-vertex one by much: each
     // vertex's distance bounds the distance to the other surface from there.

@@ -18,6 +18,7 @@
 //! | [`runtime`] | [`GeometryRuntime`]: the per-frame pipeline, [`NetSource`] (plain weights in memory or in a file) |
 //! | [`synth`] | a procedural character of any size, public for the tests and the `ddc bench geometry` benchmark |
 //! | [`texture`] | [`TextureRuntime`]: the dynamic texture, TexNet on plain weights over the uv-space inputs of `ddc-render` |
+//! | [`textured`] | [`TexturedRuntime`]: a textured frame of any pose from any camera (geometry → TexNet → render) |
 //!
 //! The network evaluator itself is `ddc_sagc::PlainSagcn` (re-exported with [`Precision`]).
 
@@ -26,9 +27,11 @@
 pub mod runtime;
 pub mod synth;
 pub mod texture;
+pub mod textured;
 
 pub use ddc_sagc::{IsaLevel, PlainSagcn, Precision, SagcnWeights};
 pub use texture::TextureRuntime;
+pub use textured::TexturedRuntime;
 pub use runtime::{
     deltanet_adjacency, egnet_adjacency, GeometryRuntime, NetSource, RuntimeOptions, StageTimes,
 };

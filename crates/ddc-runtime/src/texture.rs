@@ -50,7 +50,7 @@ impl TextureRuntime {
                 ))
             })?;
         let s = arch.size;
-        let plane = (s as usize).pow(2);
+        let plane = s * s;
         if static_planar.len() != 3 * plane {
             return Err(config(format!(
                 "static texture of {} values, the network's size {s}² needs {}",
@@ -60,7 +60,7 @@ impl TextureRuntime {
         }
         let net = PlainTexNet::new(weights.clone()).map_err(config)?;
         Ok(TextureRuntime {
-            atlas: UvAtlas::new(&mesh.face_uvs, &mesh.uvs, s),
+            atlas: UvAtlas::new(&mesh.face_uvs, &mesh.uvs, s as u32),
             faces: mesh.faces.clone(),
             net,
             window,

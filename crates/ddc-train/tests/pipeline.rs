@@ -1,4 +1,4 @@
-//! The training pipeline on a tiny studio capture: stages eg → light → delta into one run
+//! The training pipeline on a tiny studio capture: stages eg → light → delta → tex into one run
 //! folder in order, each logging its loss terms and plotting them, and a crash after a
 //! checkpoint resumed with bit-identical losses, and a second fresh run with the same seed
 //! logging the same losses (one thread). (The evaluation of such a run is
@@ -15,6 +15,7 @@ fn config() -> TrainConfig {
     c.egnet.iterations = 4;
     c.lighting.iterations = 6;
     c.deltanet.iterations = 6;
+    c.texnet.iterations = 6;
     c.checkpoints.every = 3;
     c.checkpoints.keep = 3;
     c
@@ -76,7 +77,7 @@ fn stages_train_in_order_and_resume_bit_identically() {
             train_delta(&data, &run, &mut quiet).is_err(),
             "no lighting yet"
         );
-        for stage in ["light", "delta"] {
+        for stage in ["light", "delta", "tex"] {
             let (train, iterations) = trainer(stage, run.config()).unwrap();
             assert_eq!(iterations, 6);
             let s = train(&data, &run, &mut quiet).unwrap();
@@ -90,6 +91,7 @@ fn stages_train_in_order_and_resume_bit_identically() {
                 .collect();
             let want: &[&str] = match stage {
                 "light" => &["lighting"],
+                "tex" => &["photometric"],
                 _ => &["chroma", "displacement", "laplacian", "silhouette"],
             };
             assert_eq!(names, want, "{stage} logs each loss term");

@@ -2,17 +2,17 @@
 //! PNG frames of the trained character driven by any motion (retargeted when it is not on the
 //! character's own skeleton), and `DIR/animation.mp4` when `ffmpeg` is on the PATH.
 //!
-//! Appearance: a run with a `tex` stage (TexNet, the dynamic texture) would render that texture
-//! unlit, as it was trained — there is no TexNet yet, so every run renders its static texture
-//! under the camera's fitted light: a training camera's own row of the light table, the mean of
-//! the rows for a view of no capture camera (`--orbit`). The one place the dynamic texture plugs
-//! in is [`Appearance::of_run`].
+//! Appearance ([`super::appearance`]): a run with a `tex` stage renders TexNet's dynamic
+//! texture of each frame and view, unlit, as it was trained; any other run its static texture
+//! under the camera's fitted light (the mean of the rows for `--orbit`, a view of no capture
+//! camera).
 
-use super::trained::{pose_frames, DriveArgs, TrainedRun};
+use super::appearance::FrameRenderer;
+use super::trained::DriveArgs;
 use anyhow::{bail, Context, Result};
 use ddc_core::glam::{Mat3, Mat4, Vec3};
 use ddc_core::Camera;
-use ddc_render::{render_rgb, Albedo, RenderOptions, RgbImage, ShLighting, Surface};
+use ddc_render::RenderOptions;
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Args)]
@@ -51,62 +51,8 @@ pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
     Ok((side(w)?, side(h)?))
 }
 
-/// How the character looks in a view.
-enum Appearance<'a> {
-    /// The static texture under a lighting.
-    Static {
-        texture: RgbImage,
-        light: ShLighting,
-        _run: &'a TrainedRun,
-    },
-}
-
-impl<'a> Appearance<'a> {
-    /// The appearance of `run` in a view of training camera `camera` (`None`: no capture
-    /// camera). Where a `tex` checkpoint (TexNet) would give the dynamic texture, unlit.
-    fn of_run(run: &'a TrainedRun, camera: Option<usize>) -> Result<Appearance<'a>> {
-        if run.run.checkpoint_dir("tex").is_dir() {
-            eprintln!("note: the run has a tex checkpoint, which this version cannot read yet: rendering the static texture");
-        }
-        let Some(tex) = run.weights.character.texture.as_ref() else {
-            bail!("the capture's character has no static texture");
-        };
-        let texture = RgbImage {
-            width: tex.width(),
-            height: tex.height(),
-            data: tex
-                .pixels()
-                .map(|p| p.0.map(|c| c as f32 / 255.0))
-                .collect(),
-        };
-        let light = match (&run.lighting, camera) {
-            (Some(t), Some(k)) if t.len() == run.capture.cameras().len() && k < t.len() => {
-                ShLighting::from_flat(&t[k])
-            }
-            (Some(t), _) if !t.is_empty() => {
-                let mut mean = [0.0f32; 27];
-                for row in t {
-                    for (m, v) in mean.iter_mut().zip(row) {
-                        *m += v / t.len() as f32;
-                    }
-                }
-                ShLighting::from_flat(&mean)
-            }
-            _ => {
-                eprintln!("note: the run has no light checkpoint: identity lighting");
-                ShLighting::identity()
-            }
-        };
-        Ok(Appearance::Static {
-            texture,
-            light,
-            _run: run,
-        })
-    }
-}
-
 /// World→camera extrinsics (OpenCV axes) of a camera at `eye` looking at `at`, y up.
-fn look_at(eye: Vec3, at: Vec3) -> Mat4 {
+pub fn look_at(eye: Vec3, at: Vec3) -> Mat4 {
     let f = (at - eye).normalize_or(Vec3::NEG_Z);
     let r = f.cross(Vec3::Y).normalize_or(Vec3::X);
     let d = f.cross(r);
@@ -138,7 +84,8 @@ pub fn run(args: &Args) -> Result<()> {
     if let Some((w, h)) = args.size {
         base = base.rescaled(w, h);
     }
-    let appearance = Appearance::of_run(&run, args.orbit.is_none().then_some(k))?;
+    let mut renderer = FrameRenderer::of_run(&run)?;
+    let training_camera = args.orbit.is_none().then_some(k);
     let motion = args.drive.motion(&run)?;
     let fps = if motion.fps > 0.0 {
         motion.fps
@@ -170,11 +117,12 @@ pub fn run(args: &Args) -> Result<()> {
         .tempdir_in(parent)
         .with_context(|| format!("temporary folder in {}", parent.display()))?;
     let bar = crate::progress::bar("animate", motion.frame_count() as u64);
-    let character = &run.weights.character;
-    let mesh = &character.mesh;
-    let Appearance::Static { texture, light, .. } = &appearance;
-    pose_frames(&run, &motion, |t, verts| {
-        let camera = match args.orbit {
+    let opts = RenderOptions {
+        supersample: 2,
+        ..RenderOptions::default()
+    };
+    for t in 0..motion.frame_count() {
+        let camera_for = |verts: &[Vec3]| match args.orbit {
             None => base.clone(),
             Some(deg) => {
                 let (lo, hi) = verts.iter().fold(
@@ -190,30 +138,10 @@ pub fn run(args: &Args) -> Result<()> {
                 }
             }
         };
-        let normals = mesh.vertex_normals(verts);
-        let surface = Surface {
-            positions: verts,
-            faces: &mesh.faces,
-            normals: &normals,
-            albedo: if mesh.has_uvs() {
-                Albedo::Texture {
-                    uvs: &mesh.uvs,
-                    face_uvs: &mesh.face_uvs,
-                    texture,
-                }
-            } else {
-                Albedo::Constant([0.5; 3])
-            },
-        };
-        let opts = RenderOptions {
-            supersample: 2,
-            ..RenderOptions::default()
-        };
-        let shaded = render_rgb(&camera, &surface, light, &opts);
+        let shaded = renderer.render(&motion.frames, t, &camera_for, training_camera, &opts)?;
         ddc_render::io::write_rgb_png(&tmp.path().join(format!("frame_{t:05}.png")), &shaded.rgb)?;
         bar.inc(1);
-        Ok(())
-    })?;
+    }
     bar.finish_and_clear();
     let video = encode_mp4(tmp.path(), fps);
     if out.exists() {
@@ -228,8 +156,8 @@ pub fn run(args: &Args) -> Result<()> {
         base.height,
         run.networks(),
         match args.orbit {
-            Some(d) => format!("orbit {d}°/s, mean light"),
-            None => format!("camera {k}, its fitted light"),
+            Some(d) => format!("orbit {d}°/s, {}", renderer.describe(None)),
+            None => format!("camera {k}, {}", renderer.describe(training_camera)),
         },
         out.display(),
         match video {

@@ -1,4 +1,5 @@
 pub mod animate;
+pub mod appearance;
 pub mod bench;
 pub mod checks;
 pub mod compare;
@@ -8,6 +9,7 @@ pub mod export;
 pub mod inspect;
 pub mod motion_arg;
 pub mod pose;
+pub mod render;
 pub mod serve;
 pub mod synth;
 pub mod train;

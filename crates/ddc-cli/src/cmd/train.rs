@@ -1,4 +1,4 @@
-//! `ddc train --data DIR --out RUN [--stage eg|light|delta|all] [--preset P]
+//! `ddc train --data DIR --out RUN [--stage eg|light|delta|tex|all] [--preset P]
 //! [--schedule default|long] [--config FILE] [--resume] [--check-only]
 //! [--allow-outside-capture]`
 //!
@@ -24,7 +24,8 @@ pub struct Args {
     #[arg(long)]
     pub out: PathBuf,
     /// Which stage to train: eg (EGNet), light (SH lighting per camera, after eg), delta
-    /// (DeltaNet, after eg and light) or all (eg → light → delta).
+    /// (DeltaNet, after eg and light), tex (TexNet, after delta) or all (eg → light → delta
+    /// → tex).
     #[arg(long, default_value = "all")]
     pub stage: String,
     /// Preset defaults for the schedule: tiny, demo or paper.
@@ -88,7 +89,7 @@ pub fn stages(name: &str) -> Result<&'static [&'static str]> {
         "all" => Ok(&STAGES),
         _ => match STAGES.iter().position(|s| *s == name) {
             Some(i) => Ok(&STAGES[i..=i]),
-            None => bail!("unknown stage {name:?} (eg, light, delta, all)"),
+            None => bail!("unknown stage {name:?} (eg, light, delta, tex, all)"),
         },
     }
 }
@@ -154,10 +155,10 @@ pub fn run(args: &Args) -> Result<()> {
     Ok(())
 }
 
-/// Trains one stage (`eg`, `light` or `delta`) with a progress bar (loss, it/s, ETA).
+/// Trains one stage (`eg`, `light`, `delta` or `tex`) with a progress bar (loss, it/s, ETA).
 pub fn train_stage(data: &Path, run: &RunDir, stage: &str) -> Result<StageSummary> {
     let Some((train, total)) = trainer(stage, run.config()) else {
-        bail!("unknown stage {stage:?} (eg, light, delta)");
+        bail!("unknown stage {stage:?} (eg, light, delta, tex)");
     };
     let bar = progress::bar(stage, total);
     let mut first = true;

@@ -171,7 +171,7 @@ pub fn train_tex(
     let character = capture.load_character(&ddc_character::load::LoadOptions::default())?;
     let mesh = &character.mesh;
     let arch = stage.config().arch.clone();
-    let atlas = UvAtlas::new(&mesh.face_uvs, &mesh.uvs, arch.size);
+    let atlas = UvAtlas::new(&mesh.face_uvs, &mesh.uvs, arch.size as u32);
     // Drawn on the prefetch thread: one (frame, camera) view per sample and its TexNet input.
     let draw = |rng: &mut Rng| {
         (0..config.texnet.batch_size.max(1))

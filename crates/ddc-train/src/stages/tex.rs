@@ -139,12 +139,20 @@ impl StageTex {
     }
 
     /// One Adam step on `samples`; returns the loss before the update. A batch without a
-    /// supervised pixel is an error (nothing to learn from).
+    /// supervised pixel counts as a step without an update (loss 0, `pixels` 0).
     pub fn step(&mut self, samples: &[TexSample<'_>]) -> Result<TexLosses, StageError> {
         // Dropout masks from (seed, step): a resumed run draws what an uninterrupted one would.
         self.device
             .seed(self.config.seed ^ (self.steps + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
         let (loss, pixels) = self.loss(samples, true)?;
+        if pixels == 0 {
+            // Nothing supervised (no view sees its frame inside the eroded mask): no update.
+            self.steps += 1;
+            return Ok(TexLosses {
+                photometric: 0.0,
+                pixels,
+            });
+        }
         let value = loss
             .clone()
             .into_data()
@@ -189,7 +197,6 @@ impl StageTex {
         let plane = arch.in_channels * s * s;
         let n = self.mesh.vertex_count();
         let mut input = Vec::with_capacity(samples.len() * plane);
-        let mut rasters = Vec::with_capacity(samples.len());
         let mut images: Vec<f32> = Vec::with_capacity(samples.len() * (w * h) as usize * 3);
         let mut masks: Vec<f32> = Vec::with_capacity(samples.len() * (w * h) as usize);
         for (i, x) in samples.iter().enumerate() {
@@ -209,32 +216,19 @@ impl StageTex {
                 )));
             }
             input.extend_from_slice(x.input);
-            let cam = x.camera.rescaled(w, h);
-            rasters.push(rasterize(
-                &cam,
-                x.vertices,
-                &self.mesh.faces,
-                &RasterOptions::default(),
-            ));
             images.extend(x.image.data.iter().flatten());
             let eroded = erode_mask(&x.mask.data, w as usize, h as usize, self.config.erosion)?;
             masks.extend(eroded.iter().map(|&m| m as u8 as f32));
         }
         let b = samples.len();
-        let views: Vec<ViewRaster<'_>> = rasters.iter().map(ViewRaster::from).collect();
-        let frame_of_view: Vec<u32> = (0..b as u32).collect();
-        let pixels = PixelSet::from_mesh(&self.mesh, &views, &frame_of_view, &self.device)
-            .and_then(|p| p.with_texture_layers(&frame_of_view))
-            .map_err(LossError::from)?;
-        let uv = pixel_uvs(&self.mesh, &rasters, &pixels, (w * h) as usize);
-        let count = pixels.len();
-        let uv = Tensor::from_data(TensorData::new(uv, [count, 2]), &self.device);
         let input = Tensor::from_data(
             TensorData::new(input, [b, arch.in_channels, s, s]),
             &self.device,
         );
-        let texture = Texture::from_nchw(self.net.forward(input, self.static_logit.clone(), train));
-        let rendered = texture.sample_uv(uv, &pixels).map_err(LossError::from)?;
+        let textures = self.net.forward(input, self.static_logit.clone(), train);
+        let views: Vec<(&Camera, &[Vec3])> =
+            samples.iter().map(|x| (x.camera, x.vertices)).collect();
+        let (pixels, rendered) = render_unlit(&self.mesh, &views, (w, h), textures)?;
         let rows = b * (w * h) as usize;
         let target = pixels.gather(Tensor::from_data(
             TensorData::new(images, [rows, 3]),
@@ -252,12 +246,7 @@ impl StageTex {
             .ok()
             .and_then(|v| v.first().copied())
             .unwrap_or(0.0) as usize;
-        if supervised == 0 {
-            return Err(StageError::Batch(
-                "no supervised pixel (render and eroded mask do not overlap)".into(),
-            ));
-        }
-        let loss = photometric_loss(rendered, target, weight)? * (1.0 / (3 * supervised) as f32);
+        let loss = photometric_loss(rendered, target, weight)? * (1.0 / (3 * supervised.max(1)) as f32);
         Ok((loss, supervised))
     }
 
@@ -293,9 +282,56 @@ impl StageTex {
     }
 }
 
+/// The unlit render Φ(V, T, I_sh) (Eq. 18, `eq:lossTexture`) of `views` — each a camera (at
+/// any resolution, rescaled to `size`) and the vertices `[N]` of `mesh` it sees — where view
+/// `v` reads layer `v` of `textures: [V, 3, S, S]`: the covered pixels and their colours
+/// `[P, 3]`, differentiable in the textures. Visibility and the texture coordinate of each
+/// pixel come from the rasterizer's perspective-correct barycentrics (the geometry is a
+/// constant), so this is the plain renderer's colour (`ddc_render::shade` with the identity
+/// lighting) written on tensors.
+pub fn render_unlit(
+    mesh: &Mesh,
+    views: &[(&Camera, &[Vec3])],
+    size: (u32, u32),
+    textures: Tensor<4>,
+) -> Result<(PixelSet, Tensor<2>), StageError> {
+    let device = textures.device();
+    let [layers, ..] = textures.dims();
+    if layers != views.len() {
+        return Err(StageError::Batch(format!(
+            "{layers} texture layers for {} views",
+            views.len()
+        )));
+    }
+    let (w, h) = size;
+    let rasters: Vec<ddc_render::Raster> = views
+        .iter()
+        .map(|(camera, verts)| {
+            rasterize(
+                &camera.rescaled(w, h),
+                verts,
+                &mesh.faces,
+                &RasterOptions::default(),
+            )
+        })
+        .collect();
+    let rs: Vec<ViewRaster<'_>> = rasters.iter().map(ViewRaster::from).collect();
+    let frame_of_view: Vec<u32> = (0..views.len() as u32).collect();
+    let pixels = PixelSet::from_mesh(mesh, &rs, &frame_of_view, &device)
+        .and_then(|p| p.with_texture_layers(&frame_of_view))
+        .map_err(LossError::from)?;
+    let uv = pixel_uvs(mesh, &rasters, &pixels, (w * h) as usize);
+    let uv = Tensor::from_data(TensorData::new(uv, [pixels.len(), 2]), &device);
+    let rendered = Texture::from_nchw(textures)
+        .sample_uv(uv, &pixels)
+        .map_err(LossError::from)?;
+    Ok((pixels, rendered))
+}
+
 /// The static texture as planar `[3, S, S]` values in 0–1 at side `size` (bilinear
 /// resampling when the texture has another size).
-pub fn static_planar(texture: &image::RgbImage, size: u32) -> Vec<f32> {
+pub fn static_planar(texture: &image::RgbImage, size: usize) -> Vec<f32> {
+    let size = size as u32;
     let rgb = ddc_render::Image {
         width: texture.width(),
         height: texture.height(),
