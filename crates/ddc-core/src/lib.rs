@@ -2,9 +2,10 @@
 //!
 //! Every other crate speaks these types: `ddc-formats` produces them from files (converting
 //! millimetres and degrees at the boundary), `ddc-character` poses them, `ddc-render` draws
-//! them. The types hold data only; the maths lives in the crates that own it, except three
+//! them. The types hold data only; the maths lives in the crates that own it, except four
 //! small utilities every crate shares: the atomic file writer ([`atomic`]), the bounded file
-//! reader ([`input`]) and the deterministic random generator ([`rng`]).
+//! reader ([`input`]), the deterministic random generator ([`rng`]) and the sorted-metadata
+//! splice of the weight files ([`safetensors_header`]).
 #![warn(missing_docs)]
 
 pub mod atomic;
@@ -15,6 +16,7 @@ pub mod input;
 pub mod mesh;
 pub mod motion;
 pub mod rng;
+pub mod safetensors_header;
 pub mod skeleton;
 pub mod skin;
 
