@@ -80,6 +80,11 @@ impl TextureRuntime {
         self.atlas.size()
     }
 
+    /// The instruction set TexNet's kernels run on (`portable`, `avx2`).
+    pub fn isa_name(&self) -> &'static str {
+        self.net.isa().name()
+    }
+
     /// TexNet's multiply-adds per texture.
     pub fn multiply_adds(&self) -> u64 {
         self.net.multiply_adds()

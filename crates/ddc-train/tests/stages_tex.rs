@@ -180,7 +180,7 @@ fn one_tex_step_lowers_its_loss() {
 
 /// TexNet's texture for `input` through the plain runtime on the stage's exported weights.
 fn ddc_runtime_texture(stage: &StageTex, input: &[f32], tex: &image::RgbImage) -> Vec<f32> {
-    let w = stage.plain_weights();
+    let w = stage.plain_weights().unwrap();
     let mut net = ddc_texnet::PlainTexNet::new(w.clone()).unwrap();
     let planar = static_planar(tex, w.arch.size);
     let mut out = vec![0.0; planar.len()];

@@ -10,6 +10,7 @@
 //! | [`checkpoint`] | `checkpoint` | writing a paper-scale checkpoint, then sealing and verifying it |
 //! | [`sagc`] | `sagc` | one SAGC layer forward + backward, fused kernel against the composed layer |
 //! | [`serve`] | `serve` | the viewer server's pose round trip and stream fps against the runtime alone |
+//! | [`texture`] | `texture` | textured frames (geometry → TexNet → render) against static-texture frames; TexNet alone beside the FMA peak |
 
 pub mod checkpoint;
 pub mod geometry;
@@ -18,3 +19,4 @@ pub mod raster;
 pub mod sagc;
 pub mod serve;
 pub mod shade;
+pub mod texture;

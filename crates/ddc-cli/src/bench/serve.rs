@@ -11,7 +11,7 @@ use anyhow::{anyhow, bail, Result};
 use burn::tensor::Device;
 use ddc_character::{Character, CharacterParts, GraphParams};
 use ddc_learn::nets::{Sagcn, SagcnConfig};
-use ddc_runtime::{deltanet_adjacency, egnet_adjacency, RuntimeOptions};
+use ddc_runtime::{deltanet_adjacency, egnet_adjacency, RuntimeOptions, SagcnWeights};
 use ddc_serve::client::{stream_frames, HttpClient};
 use ddc_serve::{Model, MotionClip, PoseInput, ServeOptions};
 use ddc_studio::Preset;
@@ -99,9 +99,9 @@ fn sorted(mut v: Vec<f64>) -> Vec<f64> {
     v
 }
 
-/// The studio character of `preset` as a runtime character, with the demo motion
-/// repertoire's first motion.
-fn studio_model(preset: Preset) -> Result<Model> {
+/// The studio character of `preset` as a capture's character is loaded (its embedded graph
+/// built by `ddc_character::load`'s rule), and the preset repertoire's first two motions.
+pub fn studio_character(preset: Preset) -> Result<(Character, Vec<MotionClip>)> {
     let s = ddc_studio::procedural_character(preset, 1);
     // The graph a capture's character is loaded with (`ddc_character::load`).
     let graph_params = GraphParams::for_vertex_count(s.mesh.vertex_count());
@@ -129,6 +129,12 @@ fn studio_model(preset: Preset) -> Result<Model> {
     if motions.is_empty() {
         bail!("the {} repertoire has no motion", preset.name());
     }
+    Ok((character, motions))
+}
+
+/// EGNet and DeltaNet for `character` at random initialisation with the output gain the
+/// stages start from (1e-3: a deformation near skinning), as plain weights.
+pub fn studio_networks(character: &Character) -> Result<(SagcnWeights, SagcnWeights)> {
     let device = Device::flex();
     let gain = |c: SagcnConfig| SagcnConfig {
         output_gain: 1e-3,
@@ -136,20 +142,26 @@ fn studio_model(preset: Preset) -> Result<Model> {
     };
     let eg = Sagcn::from_adjacency(
         &gain(SagcnConfig::egnet(2)),
-        &egnet_adjacency(&character),
+        &egnet_adjacency(character),
         &device,
     )?;
     let delta = Sagcn::from_adjacency(
         &gain(SagcnConfig::deltanet(2)),
-        &deltanet_adjacency(&character)?,
+        &deltanet_adjacency(character)?,
         &device,
     )?;
-    let options = RuntimeOptions::default();
+    Ok((eg.plain_weights()?, delta.plain_weights()?))
+}
+
+/// The studio character of `preset` with random networks, as the viewer's model.
+fn studio_model(preset: Preset) -> Result<Model> {
+    let (character, motions) = studio_character(preset)?;
+    let (eg, delta) = studio_networks(&character)?;
     Ok(Model::new(
         character,
-        eg.plain_weights()?,
-        Some(delta.plain_weights()?),
-        options,
+        eg,
+        Some(delta),
+        RuntimeOptions::default(),
         motions,
     )?)
 }

@@ -1,7 +1,7 @@
-//! `ddc bench raster|geometry|checkpoint|sagc|serve [--json]`: speed goals measured against a baseline run in the same
+//! `ddc bench raster|geometry|checkpoint|sagc|serve|texture [--json]`: speed goals measured against a baseline run in the same
 //! process (the ratio is printed with the numbers).
 
-use crate::bench::{checkpoint, geometry, raster, sagc, serve, shade};
+use crate::bench::{checkpoint, geometry, raster, sagc, serve, shade, texture};
 use crate::report;
 use anyhow::Result;
 use burn::tensor::Device;
@@ -44,6 +44,13 @@ enum Which {
     /// SAGC layer forward+backward at N ≈ 5000, B = 4, 16→16, 3-ring: the fused kernel against
     /// the burn-composed layer.
     Sagc {
+        #[arg(long)]
+        json: bool,
+    },
+    /// Textured frames/s at demo scale (geometry → TexNet 256² → render at 128², each from a
+    /// new view) against the same frames with the static texture; TexNet's forward pass
+    /// alone, its multiply-adds and throughput beside the FMA peak.
+    Texture {
         #[arg(long)]
         json: bool,
     },
@@ -124,6 +131,28 @@ pub fn run(args: &Args) -> Result<()> {
             eprintln!("SAGC layer forward+backward, kernel vs composed …");
             let r = sagc::bench(&sagc::BenchConfig::default())?;
             report::print(&to_map(serde_json::to_value(&r)?), *json);
+        }
+        Which::Texture { json } => {
+            eprintln!("textured frames at demo scale (geometry → TexNet → render), against static ones …");
+            let r = texture::bench_texture(&texture::TextureBenchConfig::default())?;
+            report::print(&to_map(serde_json::to_value(&r)?), *json);
+            eprintln!(
+                "{}: {:.1} textured frames/s ({:.2}× the static-texture frames' {:.1}); TexNet \
+                 {:.1} ms ({:.2} GMAC, {:.1} GFLOP/s, {:.0} % of the FMA peak {:.0}, {}); goal \
+                 {} fps {}",
+                r.cpu,
+                r.fps,
+                r.ratio_to_static,
+                r.fps_static,
+                r.texnet_ms,
+                r.texnet_multiply_adds as f64 / 1e9,
+                r.texnet_gflops,
+                100.0 * r.peak_fraction,
+                r.fma_peak_gflops,
+                r.isa,
+                r.goal_fps,
+                if r.meets_goal { "met" } else { "not met" }
+            );
         }
         Which::Serve { json } => {
             eprintln!("viewer server at demo scale on loopback, against the runtime alone …");

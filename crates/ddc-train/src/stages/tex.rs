@@ -119,8 +119,10 @@ impl StageTex {
     }
 
     /// TexNet's plain weights (what the runtime and the evaluation run).
-    pub fn plain_weights(&self) -> TexNetWeights {
-        self.net.plain_weights()
+    pub fn plain_weights(&self) -> Result<TexNetWeights, StageError> {
+        self.net
+            .plain_weights()
+            .map_err(|e| StageError::Batch(format!("TexNet weights: {e}")))
     }
 
     /// The configuration.
@@ -225,7 +227,10 @@ impl StageTex {
             TensorData::new(input, [b, arch.in_channels, s, s]),
             &self.device,
         );
-        let textures = self.net.forward(input, self.static_logit.clone(), train);
+        let textures = self
+            .net
+            .forward(input, self.static_logit.clone(), train)
+            .map_err(|e| StageError::Batch(format!("TexNet: {e}")))?;
         let views: Vec<(&Camera, &[Vec3])> =
             samples.iter().map(|x| (x.camera, x.vertices)).collect();
         let (pixels, rendered) = render_unlit(&self.mesh, &views, (w, h), textures)?;
@@ -255,7 +260,7 @@ impl StageTex {
     pub fn save(&self, dir: &Path) -> Result<(), StageError> {
         io::create_dir(dir)?;
         let plain = dir.join(TEXNET_WEIGHTS_FILE);
-        self.plain_weights()
+        self.plain_weights()?
             .save(&plain)
             .map_err(|e| io::error(&plain, &e))?;
         let bpk = dir.join(NET_FILE);
