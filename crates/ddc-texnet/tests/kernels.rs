@@ -209,15 +209,14 @@ fn activations_match_their_definitions() {
         let mut got = vec![f32::NAN; x.len()];
         a.apply_into(&x, &mut got);
         assert_slices_close(&format!("{a:?}"), &got, &common::act(&x, a), Tol::EXACT);
-        let mut strided = vec![f32::NAN; x.len() / 2];
-        a.apply_strided_into(&x[1..], 2, &mut strided);
-        let want: Vec<f32> = common::act(&x, a)
-            .into_iter()
-            .skip(1)
-            .step_by(2)
-            .take(strided.len())
-            .collect();
-        assert_slices_close(&format!("{a:?} strided"), &strided, &want, Tol::EXACT);
+        let n = (x.len() - 1) / 2;
+        let (mut even, mut odd) = (vec![f32::NAN; n], vec![f32::NAN; n]);
+        a.deinterleave_into(&x[1..], &mut even, &mut odd);
+        let act = common::act(&x, a);
+        let want_even: Vec<f32> = act.iter().skip(1).step_by(2).take(n).copied().collect();
+        let want_odd: Vec<f32> = act.iter().skip(2).step_by(2).take(n).copied().collect();
+        assert_slices_close(&format!("{a:?} even"), &even, &want_even, Tol::EXACT);
+        assert_slices_close(&format!("{a:?} odd"), &odd, &want_odd, Tol::EXACT);
     }
 }
 

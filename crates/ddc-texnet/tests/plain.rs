@@ -154,7 +154,7 @@ fn forward_rejects_wrong_lengths() {
         ),
         "{r:?}"
     );
-    let r = net.forward(&vec![0.0; n], &vec![0.5; t], &mut vec![0.0; 2]);
+    let r = net.forward(&vec![0.0; n], &vec![0.5; t], &mut [0.0; 2]);
     assert!(
         matches!(r, Err(TexNetError::Input { what: "output", .. })),
         "{r:?}"

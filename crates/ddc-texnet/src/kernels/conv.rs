@@ -14,13 +14,15 @@
 //!
 //! Each call first writes the activated input into the planes (the activation of the block,
 //! [`Act`], is fused there; the borders stay zero, so padding is applied after it, as in the
-//! network), then computes tiles in parallel over output rows and column blocks: every output
-//! texel belongs to exactly one tile, and its sum runs over k in the same order whatever the
+//! network), then computes tiles in parallel over row segments of [`NR`] output texels: for
+//! each chunk of [`KC`] taps, the segment's B operand is copied from the planes into a panel
+//! on the stack, and every block of output channels accumulates from it. Every output texel
+//! belongs to exactly one work item and its sum runs over k in the same order whatever the
 //! thread count, so the result does not depend on it.
 
 use rayon::prelude::*;
 
-use super::gemm::{self, Taps, Tile, MR, NR};
+use super::gemm::{self, Rows, Taps, MR, NR};
 use super::Act;
 use crate::arch::LayerShape;
 use crate::isa::Isa;
@@ -32,6 +34,12 @@ const DOWN_TAP: [(usize, isize); 4] = [(1, -1), (0, 0), (1, 0), (0, 1)];
 const UP_TAP: [[(usize, isize); 2]; 2] = [[(1, 0), (3, -1)], [(0, 1), (2, 0)]];
 /// Zero floats after the last plane: a tile of a row narrower than [`NR`] reads past its row.
 const SLACK: usize = 2 * NR;
+/// Taps per panel: a panel of `KC × NR` floats (16 KiB) stays in L1 while every block of
+/// output channels reads it.
+const KC: usize = 256;
+/// Output channels accumulated at once (a multiple of [`MR`]): their `[MC, NR]` sums (6 KiB per
+/// parity) live on the stack across the tap chunks.
+const MC: usize = 96;
 
 /// Which convolution a [`ConvLayer`] computes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -45,8 +53,6 @@ pub enum ConvKind {
 /// The weights of one output parity (one for Down, four for Up) in the product's order.
 #[derive(Clone, Debug)]
 struct Parity {
-    /// Output offset (qy, qx) of the parity (0, 0 for Down).
-    q: (usize, usize),
     /// Packed weights: blocks of up to [`MR`] output channels, `[K, mr]` each, block m0 at
     /// `m0 · K`.
     packed: Vec<f32>,
@@ -109,7 +115,7 @@ impl ConvLayer {
                 for c in 0..c_in {
                     for &(py, ay) in &DOWN_TAP {
                         for &(px, ax) in &DOWN_TAP {
-                            let p = (c * 4 + py * 2 + px) as isize;
+                            let p = (c * 4 + px * 2 + py) as isize;
                             offsets.push(p * plane + ay * row + ax);
                         }
                     }
@@ -117,20 +123,19 @@ impl ConvLayer {
                 // Tap k = (c·4 + ky)·4 + kx is the weight's own order.
                 let a = |o: usize, k: usize| weight[o * c_in * 16 + k];
                 vec![Parity {
-                    q: (0, 0),
                     packed: pack(c_out, c_in * 16, a),
                     taps: Taps::new(offsets),
                 }]
             }
             ConvKind::Up => {
                 let mut v = Vec::with_capacity(4);
-                for qy in 0..2 {
-                    for qx in 0..2 {
+                for taps_y in &UP_TAP {
+                    for taps_x in &UP_TAP {
                         let mut offsets = Vec::with_capacity(c_in * 4);
                         let mut index = Vec::with_capacity(c_in * 4);
                         for c in 0..c_in {
-                            for &(ky, dy) in &UP_TAP[qy] {
-                                for &(kx, dx) in &UP_TAP[qx] {
+                            for &(ky, dy) in taps_y {
+                                for &(kx, dx) in taps_x {
                                     offsets.push(c as isize * plane + dy * row + dx);
                                     index.push((c, ky * 4 + kx));
                                 }
@@ -141,7 +146,6 @@ impl ConvLayer {
                             weight[(c * c_out + o) * 16 + tap]
                         };
                         v.push(Parity {
-                            q: (qy, qx),
                             packed: pack(c_out, c_in * 4, a),
                             taps: Taps::new(offsets),
                         });
@@ -221,12 +225,17 @@ impl ConvLayer {
                         }
                     }
                     ConvKind::Down => {
-                        for (p, plane) in planes.chunks_exact_mut(pad * pad).enumerate() {
-                            let (py, px) = (p / 2, p % 2);
+                        // Planes (py, 0) and (py, 1) from the even and odd texels of the
+                        // source rows 2y + py.
+                        let (even, odd) = planes.split_at_mut(2 * pad * pad);
+                        for py in 0..2 {
+                            let p0 = &mut even[py * pad * pad..][..pad * pad];
+                            let p1 = &mut odd[py * pad * pad..][..pad * pad];
                             for y in 0..grid {
                                 let row = &src[(2 * y + py) * side..][..side];
-                                let dst = &mut plane[(y + 1) * pad + 1..][..grid];
-                                act.apply_strided_into(&row[px..], 2, dst);
+                                let d0 = &mut p0[(y + 1) * pad + 1..][..grid];
+                                let d1 = &mut p1[(y + 1) * pad + 1..][..grid];
+                                act.deinterleave_into(row, d0, d1);
                             }
                         }
                     }
@@ -234,48 +243,103 @@ impl ConvLayer {
             });
     }
 
-    /// The tiles of every parity, in parallel.
+    /// The tiles of every parity, in parallel. A work item is one row segment of [`NR`]
+    /// tiles' texels: `(j, block)` for Down; `(qy, j, block)` for Up, whose two parities qx = 0, 1
+    /// interleave into one contiguous segment of output row 2j + qy.
     fn products(&self, isa: Isa, out: &mut [f32]) {
-        let (grid, pad) = (self.grid, self.pad);
+        let grid = self.grid;
         let blocks = grid.div_ceil(NR);
-        let per_parity = grid * blocks;
-        let items = per_parity * self.parities.len();
+        let rows = if self.kind == ConvKind::Up {
+            2 * grid
+        } else {
+            grid
+        };
+        let items = rows * blocks;
         let groups = items.min(4 * rayon::current_num_threads()).max(1);
-        let side_out = self.shape.side_out;
-        let plane_out = side_out * side_out;
-        let c_out = self.shape.c_out;
-        let stride = if self.kind == ConvKind::Up { 2 } else { 1 };
         let shared = SharedOut::new(out);
-        let planes = &self.planes[..];
         (0..groups).into_par_iter().for_each(|g| {
-            let mut tile: Tile = [[0.0; NR]; MR];
+            let mut panel = [0f32; KC * NR];
+            let mut acc = [[[0f32; NR]; MC]; 2];
             for w in items * g / groups..items * (g + 1) / groups {
-                let parity = &self.parities[w / per_parity];
-                let (j, block) = ((w % per_parity) / blocks, w % blocks);
-                let i0 = block * NR;
-                let valid = NR.min(grid - i0);
-                let base = (j + 1) * pad + i0 + 1;
+                let (row, block) = (w / blocks, w % blocks);
+                self.item(isa, row, block, &mut panel, &mut acc, shared);
+            }
+        });
+    }
+
+    /// One work item of [`Self::products`] (`row` = j for Down, qy · grid + j for Up).
+    fn item(
+        &self,
+        isa: Isa,
+        row: usize,
+        block: usize,
+        panel: &mut [f32; KC * NR],
+        acc: &mut [[[f32; NR]; MC]; 2],
+        out: SharedOut,
+    ) {
+        let (grid, pad) = (self.grid, self.pad);
+        let (qy, j) = (row / grid, row % grid);
+        let i0 = block * NR;
+        let valid = NR.min(grid - i0);
+        let base = (j + 1) * pad + i0 + 1;
+        let (c_out, side_out) = (self.shape.c_out, self.shape.side_out);
+        let parities: &[Parity] = match self.kind {
+            ConvKind::Down => &self.parities,
+            ConvKind::Up => &self.parities[2 * qy..2 * qy + 2],
+        };
+        for mc in (0..c_out).step_by(MC) {
+            let rows = MC.min(c_out - mc);
+            for (parity, acc) in parities.iter().zip(acc.iter_mut()) {
+                acc[..rows].iter_mut().for_each(|r| *r = [0.0; NR]);
                 let k = parity.taps.offsets.len();
-                let (qy, qx) = parity.q;
-                // Output index of texel t of this tile in channel 0.
-                let first = (stride * j + qy) * side_out + stride * i0 + qx;
-                for m0 in (0..c_out).step_by(MR) {
-                    let mr = MR.min(c_out - m0);
-                    let a = &parity.packed[m0 * k..(m0 + mr) * k];
-                    gemm::tile(isa, mr, a, planes, base, &parity.taps, &mut tile);
-                    for (r, row) in tile[..mr].iter().enumerate() {
-                        let (m, b) = (m0 + r, self.bias[m0 + r]);
-                        let at = m * plane_out + first;
-                        for (t, &v) in row[..valid].iter().enumerate() {
-                            // SAFETY: output (m, texel) belongs to this tile alone (tiles
-                            // partition the texels of every parity, parities partition the
-                            // output), so no other thread touches this index.
-                            unsafe { shared.write(at + stride * t, v + b) };
+                for k0 in (0..k).step_by(KC) {
+                    let kc = KC.min(k - k0);
+                    // One block of output channels reads B once: straight from the planes.
+                    let rows_of_b = if c_out <= MR {
+                        Rows::Planes {
+                            planes: &self.planes,
+                            base,
+                            taps: &parity.taps,
+                            k0,
+                            k1: k0 + kc,
+                        }
+                    } else {
+                        let panel = &mut panel[..kc * NR];
+                        parity.taps.gather(isa, &self.planes, base, k0, panel);
+                        Rows::Panel(panel)
+                    };
+                    for m0 in (mc..mc + rows).step_by(MR) {
+                        let mr = MR.min(c_out - m0);
+                        let a = &parity.packed[m0 * k + k0 * mr..m0 * k + (k0 + kc) * mr];
+                        gemm::accumulate(isa, mr, a, rows_of_b, &mut acc[m0 - mc..]);
+                    }
+                }
+            }
+            for (r, &b) in self.bias[mc..mc + rows].iter().enumerate() {
+                let m = mc + r;
+                match self.kind {
+                    ConvKind::Down => {
+                        let at = (m * side_out + j) * side_out + i0;
+                        // SAFETY: texels i0..i0 + valid of output row j of channel m belong to
+                        // this work item alone.
+                        let dst = unsafe { out.segment(at, valid) };
+                        for (d, &v) in dst.iter_mut().zip(&acc[0][r]) {
+                            *d = v + b;
+                        }
+                    }
+                    ConvKind::Up => {
+                        let at = (m * side_out + 2 * j + qy) * side_out + 2 * i0;
+                        // SAFETY: texels 2·i0 .. 2·(i0 + valid) of output row 2j + qy of
+                        // channel m belong to this work item alone.
+                        let dst = unsafe { out.segment(at, 2 * valid) };
+                        for (t, d) in dst.chunks_exact_mut(2).enumerate() {
+                            d[0] = acc[0][r][t] + b;
+                            d[1] = acc[1][r][t] + b;
                         }
                     }
                 }
             }
-        });
+        }
     }
 }
 
@@ -326,11 +390,19 @@ impl SharedOut {
         }
     }
 
+    /// The output values `at .. at + len`.
+    ///
     /// # Safety
-    /// No other thread reads or writes index `i` while the slice is shared.
-    unsafe fn write(self, i: usize, v: f32) {
-        assert!(i < self.len, "output index {i} of {}", self.len);
+    /// No other thread reads or writes them while the returned slice lives.
+    #[allow(clippy::mut_from_ref)]
+    unsafe fn segment(&self, at: usize, len: usize) -> &mut [f32] {
+        assert!(
+            at + len <= self.len,
+            "output segment {at}..{} of {}",
+            at + len,
+            self.len
+        );
         // SAFETY: in bounds (checked); exclusive per the caller's contract.
-        unsafe { *self.ptr.add(i) = v };
+        unsafe { std::slice::from_raw_parts_mut(self.ptr.add(at), len) }
     }
 }

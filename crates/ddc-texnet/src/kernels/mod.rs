@@ -50,10 +50,13 @@ impl Act {
         }
     }
 
-    /// `dst[i] = act(src[stride · i])` for `i < dst.len()`.
-    pub fn apply_strided_into(self, src: &[f32], stride: usize, dst: &mut [f32]) {
-        for (d, &x) in dst.iter_mut().zip(src.iter().step_by(stride)) {
-            *d = self.apply(x);
+    /// `even[i] = act(src[2i])`, `odd[i] = act(src[2i + 1])` for `i < even.len()` (= `odd.len()`).
+    pub fn deinterleave_into(self, src: &[f32], even: &mut [f32], odd: &mut [f32]) {
+        let n = even.len().min(odd.len());
+        let pairs = src[..2 * n].chunks_exact(2);
+        for ((e, o), p) in even[..n].iter_mut().zip(&mut odd[..n]).zip(pairs) {
+            *e = self.apply(p[0]);
+            *o = self.apply(p[1]);
         }
     }
 }

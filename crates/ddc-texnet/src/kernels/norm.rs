@@ -16,14 +16,14 @@ pub fn instance_norm(
 ) -> Result<(), TexNetError> {
     let c = gamma.len();
     check_len("instance norm β", beta.len(), c)?;
-    if c == 0 || x.is_empty() || x.len() % c != 0 {
+    let texels = x.len() / c.max(1);
+    if c == 0 || texels == 0 || texels * c != x.len() {
         return Err(TexNetError::Input {
-            what: "instance norm input (whole channels)",
-            expected: c.max(1) * (x.len() / c.max(1)).max(1),
+            what: "instance norm input (whole channels, one γ each)",
+            expected: c * texels.max(1),
             got: x.len(),
         });
     }
-    let texels = x.len() / c;
     x.par_chunks_mut(texels)
         .zip(gamma.par_iter().zip(beta))
         .for_each(|(ch, (&g, &b))| {
