@@ -5,7 +5,8 @@
 //! - [`shading`]: differentiable shading (Eq. 10–12, `eq:renderingfunction`);
 //! - [`losses`]: the loss terms (silhouette, ARAP, lighting, chroma, photometric, Laplacian);
 //! - [`sagc`]: the SAGC layer as a burn module with its fused custom op;
-//! - [`nets`]: the SAGCN networks EGNet and DeltaNet as burn modules;
+//! - [`nets`]: the SAGCN networks EGNet and DeltaNet and the texture network TexNet as burn
+//!   modules;
 //! - [`baselines`]: the ablation baselines (fully connected, Chebyshev);
 //! - [`rows`]: `select` / `select_add` along any dimension through burn-flex's fast 2-D paths.
 //!

@@ -13,8 +13,12 @@
 //! [`Sagcn::plain_weights`] exports the numbers as `ddc_sagc::SagcnWeights` (batch norm with
 //! its running statistics), the form the runtime evaluates and checkpoints store as
 //! `.safetensors`; [`Sagcn::load_plain_weights`] imports them.
+//!
+//! [`texnet`]: TexNet, the dynamic texture UNet (Sec. 3.6), the burn twin of
+//! `ddc_texnet::PlainTexNet`.
 
 mod plain;
+pub mod texnet;
 
 use std::path::Path;
 use std::sync::Arc;
