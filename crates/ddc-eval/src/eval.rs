@@ -134,7 +134,7 @@ struct Trained {
 }
 
 /// What [`evaluate_options`] evaluates.
-#[derive(Debug, Clone, Copy)]
+#[derive(Clone, Copy)]
 pub struct EvalOptions<'a> {
     /// Every n-th frame of each split (≥ 1).
     pub every: usize,

@@ -262,17 +262,25 @@ mod tests {
                 "eg",
                 "eg+delta",
                 "static",
+                "static+light",
+                "dynamic",
                 "graph-fit",
                 "window-oracle"
             ]
         );
-        // Every row is shaded by at most one geometry.
-        for m in Method::ALL {
-            let from: Vec<Method> = Method::ALL
-                .into_iter()
-                .filter(|g| g.shadings().iter().any(|(r, _)| *r == m))
-                .collect();
-            assert!(from.len() <= 1, "{m:?} shaded by {from:?}");
+        // Every row is shaded by at most one geometry, whichever is the finest (eg+delta in a
+        // run with a delta stage, eg without one), and the texture rows by the finest.
+        for finest in [Method::Eg, Method::EgDelta] {
+            for m in Method::ALL {
+                let from: Vec<Method> = Method::ALL
+                    .into_iter()
+                    .filter(|g| g.shadings(*g == finest).iter().any(|(r, _)| *r == m))
+                    .collect();
+                assert!(from.len() <= 1, "{m:?} shaded by {from:?}");
+                if m.is_texture_row() {
+                    assert_eq!(from, [finest], "{m:?}");
+                }
+            }
         }
     }
 }

@@ -112,7 +112,7 @@ fn one_tex_step_lowers_its_loss() {
         light.coeffs[1][ch] = 0.3;
     }
     let arch = TexNetArch::tiny();
-    let atlas = UvAtlas::new(&mesh.face_uvs, &mesh.uvs, arch.size);
+    let atlas = UvAtlas::new(&mesh.face_uvs, &mesh.uvs, arch.size as u32);
     let mut images: Vec<(RgbImage, Mask)> = Vec::new();
     let mut inputs: Vec<Vec<f32>> = Vec::new();
     for (c, cam) in cameras.iter().enumerate() {
