@@ -1,4 +1,4 @@
-//! The demo-preset acceptance of the geometry pipeline (issue: training the geometry), on
+//! The demo-preset acceptance of the pipeline (issues: training the geometry; TexNet), on
 //! the test motions the networks never saw, seed 1. Part of `cargo test --release` (CI); it
 //! takes minutes on 2 cores: `cargo test --release -p ddc-cli --test demo_acceptance --
 //! --nocapture` prints the figures.
@@ -37,15 +37,43 @@ fn demo_preset_acceptance() {
         println!("{split}: AMVIoU skinning {skin:.2} eg {eg:.2} eg+delta {delta:.2}");
         assert!(eg > skin, "{split}: eg {eg} ≤ skinning {skin}");
         assert!(delta >= eg - 0.05, "{split}: eg+delta {delta} < eg {eg}");
-        let mse = |m: &str| row(rows, m, split)["mse"].as_f64().unwrap();
-        println!(
-            "{split}: static-texture MSE no light {:.1}, fitted light {:.1}",
-            mse("static"),
-            mse("eg")
+        // The texture rows (issue: TexNet), all on the eg+delta geometry: the static texture
+        // without light, under the fitted light, and TexNet's dynamic texture, unlit.
+        let value = |m: &str, key: &str| row(rows, m, split)[key].as_f64().unwrap();
+        for key in ["mse", "mse_inner", "ssim", "psnr"] {
+            println!(
+                "{split}: {key} static {:.4} static+light {:.4} dynamic {:.4}",
+                value("static", key),
+                value("static+light", key),
+                value("dynamic", key)
+            );
+        }
+        assert_eq!(
+            value("static+light", "mse"),
+            value("eg+delta", "mse"),
+            "{split}: static+light is the eg+delta geometry under the fitted light"
         );
+        for key in ["mse", "mse_inner"] {
+            let (st, lit, dy) = (
+                value("static", key),
+                value("static+light", key),
+                value("dynamic", key),
+            );
+            assert!(
+                st > lit && lit > dy,
+                "{split}: {key} not ordered static {st} > static+light {lit} > dynamic {dy}"
+            );
+        }
+        let ratio = value("dynamic", "mse_inner") / value("static+light", "mse_inner");
+        println!("{split}: dynamic / static+light mse_inner {ratio:.3}");
         assert!(
-            mse("eg") < mse("static"),
-            "the fitted light does not lower the MSE"
+            ratio <= 0.9,
+            "{split}: dynamic mse_inner is {ratio:.3} of static+light's (goal ≤ 0.9)"
+        );
+        let (ssim_lit, ssim_dy) = (value("static+light", "ssim"), value("dynamic", "ssim"));
+        assert!(
+            ssim_dy >= ssim_lit,
+            "{split}: dynamic SSIM {ssim_dy} < static+light {ssim_lit}"
         );
     }
     // The budget is 15 minutes on 2 cores: 30 core-minutes of CPU. Wall time depends on what

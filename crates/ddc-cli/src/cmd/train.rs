@@ -31,7 +31,7 @@ pub struct Args {
     /// Preset defaults for the schedule: tiny, demo or paper.
     #[arg(long, default_value = "demo")]
     pub preset: String,
-    /// The preset's schedule: default, or long (EGNet 5× and DeltaNet 4× the steps, the
+    /// The preset's schedule: default, or long (EGNet 5×, DeltaNet and TexNet 4× the steps, the
     /// learning rate decayed to a tenth; tiny and demo).
     #[arg(long, default_value = "default")]
     pub schedule: String,

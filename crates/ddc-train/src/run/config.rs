@@ -36,9 +36,9 @@ pub enum Preset {
 }
 
 /// How long the preset trains: its `default` schedule or a `long` one (`ddc train
-/// --schedule long`): for tiny and demo, EGNet 5× and DeltaNet 4× the default steps with the
-/// learning rate decayed by a half cosine to a tenth (the lighting unchanged); for paper the
-/// paper's schedule either way.
+/// --schedule long`): for tiny and demo, EGNet 5×, DeltaNet 4× and TexNet 4× the default steps
+/// with the learning rate decayed by a half cosine to a tenth (the lighting unchanged); for
+/// paper the paper's schedule either way.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Schedule {
@@ -395,6 +395,8 @@ impl TrainConfig {
             c.egnet.lr_final_fraction = 0.1;
             c.deltanet.iterations *= 4;
             c.deltanet.lr_final_fraction = 0.1;
+            c.texnet.iterations *= 4;
+            c.texnet.lr_final_fraction = 0.1;
         }
         c
     }
