@@ -5,7 +5,7 @@ mod common;
 
 use ddc_testkit::{assert_slices_close, signed_values, Tol};
 use ddc_texnet::kernels::{head, instance_norm, Act, ConvKind, ConvLayer};
-use ddc_texnet::{Isa, LayerShape, TexNetError, NORM_EPSILON};
+use ddc_texnet::{Isa, IsaLevel, LayerShape, TexNetError, NORM_EPSILON};
 
 /// Channel counts (odd ones, one below and above the 6-row block) and sides (narrower and
 /// wider than the 16-texel tile).
@@ -239,5 +239,178 @@ fn head_matches_sigmoid_of_logit_plus_h_and_stays_in_the_unit_interval() {
     );
     for (i, v) in got.iter().enumerate().skip(6) {
         assert!(*v > 0.0 && *v < 1.0, "texel {i}: {v} outside (0, 1)");
+    }
+}
+
+/// Naive weight gradient of a down convolution: `dw[o, c, ky, kx] = Σ g[o, y, x] ·
+/// x[c, 2y + ky − 1, 2x + kx − 1]`.
+fn naive_weight_grad(x: &[f32], ci: usize, side: usize, g: &[f32], co: usize) -> Vec<f32> {
+    let ho = side / 2;
+    let mut dw = vec![0.0f32; co * ci * 16];
+    for o in 0..co {
+        for c in 0..ci {
+            for ky in 0..4 {
+                for kx in 0..4 {
+                    let mut s = 0.0f64;
+                    for y in 0..ho {
+                        for xo in 0..ho {
+                            let iy = (2 * y + ky) as isize - 1;
+                            let ix = (2 * xo + kx) as isize - 1;
+                            if iy < 0 || ix < 0 || iy >= side as isize || ix >= side as isize {
+                                continue;
+                            }
+                            let v = x[(c * side + iy as usize) * side + ix as usize];
+                            s += f64::from(g[(o * ho + y) * ho + xo]) * f64::from(v);
+                        }
+                    }
+                    dw[((o * ci + c) * 4 + ky) * 4 + kx] = s as f32;
+                }
+            }
+        }
+    }
+    dw
+}
+
+#[test]
+fn weight_gradient_matches_the_naive_reference_on_every_isa() {
+    for isa in Isa::available() {
+        println!("isa: {isa}");
+        for (n, &(ci, co, side)) in CASES.iter().enumerate() {
+            // The AVX2 loop takes output grids that are a multiple of 8, the portable loop the rest.
+            let grid = side / 2;
+            let path = if isa.level() == IsaLevel::Avx2 && grid % 8 == 0 {
+                "avx2"
+            } else {
+                "portable"
+            };
+            println!("  dW {ci}→{co} at {side}²: {path} loop");
+            let x = signed_values(ci * side * side, 100 + n as u64);
+            let g = signed_values(co * (side / 2).pow(2), 110 + n as u64);
+            let shape = LayerShape {
+                c_in: ci,
+                c_out: co,
+                side_in: side,
+                side_out: side / 2,
+                norm: false,
+            };
+            let mut layer = ConvLayer::new(
+                ConvKind::Down,
+                shape,
+                &vec![0.0; ci * co * 16],
+                &vec![0.0; co],
+            )
+            .unwrap();
+            let mut dw = vec![f32::NAN; ci * co * 16];
+            layer.weight_grad(isa, &x, &g, &mut dw, false).unwrap();
+            let want = naive_weight_grad(&x, ci, side, &g, co);
+            let texels = (side / 2).pow(2);
+            assert_slices_close(
+                &format!("{isa} dW {ci}→{co} at {side}²"),
+                &dw,
+                &want,
+                tol(texels),
+            );
+            // Accumulating adds a second image's gradient.
+            layer.weight_grad(isa, &x, &g, &mut dw, true).unwrap();
+            let twice: Vec<f32> = want.iter().map(|v| 2.0 * v).collect();
+            assert_slices_close(&format!("{isa} dW accumulated"), &dw, &twice, tol(texels));
+        }
+    }
+}
+
+#[test]
+fn transposed_convolution_weight_gradient_is_the_down_layers_with_roles_swapped() {
+    // y = convT(x, W): dW[c, o, ky, kx] = Σ x[c, iy, ix] · g[o, 2iy + ky − 1, 2ix + kx − 1].
+    let (ci, co, side) = (5, 3, 8);
+    let x = signed_values(ci * side * side, 120);
+    let g = signed_values(co * 4 * side * side, 121);
+    let mut want = vec![0.0f32; ci * co * 16];
+    for c in 0..ci {
+        for o in 0..co {
+            for ky in 0..4 {
+                for kx in 0..4 {
+                    let mut s = 0.0f64;
+                    for iy in 0..side {
+                        for ix in 0..side {
+                            let oy = (2 * iy + ky) as isize - 1;
+                            let ox = (2 * ix + kx) as isize - 1;
+                            let out = 2 * side as isize;
+                            if oy < 0 || ox < 0 || oy >= out || ox >= out {
+                                continue;
+                            }
+                            let gv = g[(o * 2 * side + oy as usize) * 2 * side + ox as usize];
+                            s += f64::from(x[(c * side + iy) * side + ix]) * f64::from(gv);
+                        }
+                    }
+                    want[((c * co + o) * 4 + ky) * 4 + kx] = s as f32;
+                }
+            }
+        }
+    }
+    let adjoint = LayerShape {
+        c_in: co,
+        c_out: ci,
+        side_in: 2 * side,
+        side_out: side,
+        norm: false,
+    };
+    let mut layer = ConvLayer::new(
+        ConvKind::Down,
+        adjoint,
+        &vec![0.0; ci * co * 16],
+        &vec![0.0; ci],
+    )
+    .unwrap();
+    for isa in Isa::available() {
+        let mut dw = vec![0.0; ci * co * 16];
+        layer.weight_grad(isa, &g, &x, &mut dw, false).unwrap();
+        assert_slices_close(
+            &format!("{isa}: transposed dW"),
+            &dw,
+            &want,
+            tol(side * side),
+        );
+    }
+}
+
+#[test]
+fn each_convolution_is_the_adjoint_of_the_other_with_the_same_weight() {
+    // <down(x), g> = <x, up(g)> with both layers on the same [C_out, C_in, 4, 4] array.
+    let (ci, co, side) = (7, 5, 16);
+    let w = signed_values(co * ci * 16, 130);
+    let x = signed_values(ci * side * side, 131);
+    let g = signed_values(co * (side / 2).pow(2), 132);
+    let down_shape = LayerShape {
+        c_in: ci,
+        c_out: co,
+        side_in: side,
+        side_out: side / 2,
+        norm: false,
+    };
+    let up_shape = LayerShape {
+        c_in: co,
+        c_out: ci,
+        side_in: side / 2,
+        side_out: side,
+        norm: false,
+    };
+    for isa in Isa::available() {
+        let mut down = ConvLayer::new(ConvKind::Down, down_shape, &w, &vec![0.0; co]).unwrap();
+        let mut up = ConvLayer::new(ConvKind::Up, up_shape, &w, &vec![0.0; ci]).unwrap();
+        let (mut y, mut dx) = (vec![0.0; g.len()], vec![0.0; x.len()]);
+        down.run(isa, &[&x], Act::Identity, &mut y).unwrap();
+        up.run(isa, &[&g], Act::Identity, &mut dx).unwrap();
+        let dot = |a: &[f32], b: &[f32]| {
+            a.iter()
+                .zip(b)
+                .map(|(p, q)| f64::from(*p) * f64::from(*q))
+                .sum::<f64>()
+        };
+        let (lhs, rhs) = (dot(&y, &g), dot(&x, &dx));
+        println!("{isa}: <down x, g> = {lhs}, <x, up g> = {rhs}");
+        assert!(
+            (lhs - rhs).abs() <= 1e-4 * lhs.abs().max(1.0),
+            "{isa}: {lhs} vs {rhs}"
+        );
     }
 }

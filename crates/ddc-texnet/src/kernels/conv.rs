@@ -23,7 +23,7 @@
 use rayon::prelude::*;
 
 use super::gemm::{self, Rows, Taps, MR, NR};
-use super::Act;
+use super::{wgrad, Act};
 use crate::arch::LayerShape;
 use crate::isa::Isa;
 use crate::{check_len, TexNetError};
@@ -202,6 +202,48 @@ impl ConvLayer {
         check_len("convolution output", out.len(), s.output_len())?;
         self.fill_planes(sources, act);
         self.products(isa, out);
+        Ok(())
+    }
+
+    /// Down layers only, for training: the weight gradient `dw: [C_out, C_in, 4, 4]` of this
+    /// convolution at `input: [C_in, 2H, 2H]` (what the convolution saw, activation included)
+    /// and output gradient `grad_out: [C_out, H, H]`:
+    /// `dw[o, c, ky, kx] (+)= Σ_(y,x) grad_out[o, y, x] · input[c, 2y + ky − 1, 2x + kx − 1]`
+    /// (`accumulate` adds to `dw`, for a batch). The weights are not used.
+    ///
+    /// A transposed convolution `[C_in, H] → [C_out, 2H]` (weight `[C_in, C_out, 4, 4]`) has the
+    /// weight gradient of the Down layer `[C_out, 2H] → [C_in, H]` called with its output
+    /// gradient as `input` and its input as `grad_out`: the two sums are the same.
+    pub fn weight_grad(
+        &mut self,
+        isa: Isa,
+        input: &[f32],
+        grad_out: &[f32],
+        dw: &mut [f32],
+        accumulate: bool,
+    ) -> Result<(), TexNetError> {
+        let s = self.shape;
+        if self.kind != ConvKind::Down {
+            return Err(TexNetError::Arch {
+                field: "layer",
+                message: "the weight gradient is computed by a Down layer".into(),
+            });
+        }
+        check_len("weight gradient input", input.len(), s.input_len())?;
+        check_len(
+            "weight gradient output gradient",
+            grad_out.len(),
+            s.output_len(),
+        )?;
+        check_len("weight gradient", dw.len(), s.weight_len())?;
+        self.fill_planes(&[input], Act::Identity);
+        let planes = wgrad::Planes {
+            planes: &self.planes,
+            taps: &self.parities[0].taps,
+            pad: self.pad,
+            grid: self.grid,
+        };
+        wgrad::weight_grad(isa, planes, grad_out, dw, accumulate);
         Ok(())
     }
 

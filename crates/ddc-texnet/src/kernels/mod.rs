@@ -1,11 +1,14 @@
 //! TexNet's kernels on plain slices, channel-major (`[C, H, W]`): the two convolutions
 //! ([`ConvLayer`], with the block's activation fused into its input), the instance norm
-//! ([`instance_norm`]) and the output head ([`head`]). Each is tested against a naive
-//! reference (the crate's `tests/kernels.rs`), on every [`crate::Isa`] this CPU runs.
+//! ([`instance_norm`]) and the output head ([`head`]); for training, the convolutions' weight
+//! gradient ([`ConvLayer::weight_grad`]; their input gradients are the other convolution).
+//! Each is tested against a naive reference (the crate's `tests/kernels.rs`), on every
+//! [`crate::Isa`] this CPU runs.
 
 pub mod conv;
 pub mod gemm;
 mod norm;
+mod wgrad;
 
 pub use conv::{ConvKind, ConvLayer};
 pub use norm::{head, instance_norm};

@@ -3,16 +3,25 @@
 //! docs) from burn's `Conv2d`, `ConvTranspose2d`, `InstanceNorm` and `Dropout`, with the same
 //! weight layout, so [`TexNet::plain_weights`] is a copy.
 //!
+//! The convolutions run ddc-texnet's kernels as a custom autodiff op on the Flex backend
+//! ([`op`], a training step ~2.5× faster than with burn-flex's at 256²), burn's
+//! `Conv2d` / `ConvTranspose2d` elsewhere or when asked ([`ConvImpl`]); the parameters are
+//! burn's modules either way.
+//!
 //! Initialisation follows pix2pix: convolution weights N(0, 0.02), biases 0, norms γ = 1,
 //! β = 0; the head's transposed convolution is all zeros, so an untrained network outputs the
 //! (clamped) static texture: `sigmoid(static_logit + 0)`.
 
+pub mod op;
+
+use burn::backend::{Dispatch, DispatchDevice};
 use burn::module::{Module, Param};
 use burn::nn::conv::{Conv2d, Conv2dConfig, ConvTranspose2d, ConvTranspose2dConfig};
-use burn::nn::{Dropout, DropoutConfig, Initializer, InstanceNorm, InstanceNormConfig};
 use burn::nn::PaddingConfig2d;
+use burn::nn::{Dropout, DropoutConfig, Initializer, InstanceNorm, InstanceNormConfig};
 use burn::tensor::activation::{leaky_relu, relu, sigmoid};
-use burn::tensor::{Device, Tensor, TensorData};
+use burn::tensor::{DType, Device, Tensor, TensorData};
+use serde::{Deserialize, Serialize};
 
 pub use ddc_texnet::{static_logit, TexNetArch, TexNetWeights};
 use ddc_texnet::{BlockWeights, ConvWeights, NormWeights, LEAKY_SLOPE, NORM_EPSILON};
@@ -41,6 +50,16 @@ pub enum TexNetError {
         /// What went wrong.
         message: String,
     },
+}
+
+/// Which convolutions a [`TexNet`] runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum ConvImpl {
+    /// ddc-texnet's kernels ([`op`]) on Flex with `f32` tensors, burn's elsewhere.
+    #[default]
+    Auto,
+    /// Always burn's `Conv2d` / `ConvTranspose2d`.
+    Burn,
 }
 
 /// Down block i: [LeakyReLU] → Conv 4×4/2 → [InstanceNorm].
@@ -72,6 +91,8 @@ pub struct TexNet {
     pub up: Vec<UpBlock>,
     #[module(skip)]
     arch: TexNetArch,
+    #[module(skip)]
+    conv: ConvImpl,
 }
 
 impl TexNet {
@@ -82,7 +103,16 @@ impl TexNet {
             mean: 0.0,
             std: 0.02,
         };
-        let zero_bias = |b: Option<Param<Tensor<1>>>| b.map(|p| p.map(|t| t.zeros_like()));
+        // `zeros_like` makes an untracked tensor: keep the bias trained where it was (burn
+        // refuses `set_require_grad(true)` off autodiff, where nothing is tracked anyway).
+        let zero_bias = |b: Option<Param<Tensor<1>>>| {
+            b.map(|p| {
+                p.map(|t| {
+                    let tracked = t.is_require_grad();
+                    t.zeros_like().set_require_grad(tracked)
+                })
+            })
+        };
         let norm = |on: bool, c: usize| {
             on.then(|| {
                 InstanceNormConfig::new(c)
@@ -132,12 +162,24 @@ impl TexNet {
             down,
             up,
             arch: arch.clone(),
+            conv: ConvImpl::Auto,
         })
     }
 
     /// The architecture.
     pub fn arch(&self) -> &TexNetArch {
         &self.arch
+    }
+
+    /// Chooses the convolutions' implementation (the parameters stay).
+    pub fn with_conv_impl(mut self, conv: ConvImpl) -> Self {
+        self.conv = conv;
+        self
+    }
+
+    /// The convolutions' implementation.
+    pub fn conv_impl(&self) -> ConvImpl {
+        self.conv
     }
 
     /// `T_dyn: [B, 3, S, S]` in (0, 1) for `input: [B, C_in, S, S]` (normal maps then camera
@@ -175,7 +217,12 @@ impl TexNet {
             if i > 0 {
                 x = leaky_relu(x, f64::from(LEAKY_SLOPE));
             }
-            x = block.conv.forward(x);
+            x = match (&block.conv.bias, self.conv) {
+                (Some(b), ConvImpl::Auto) if op_applies(&x) => {
+                    tex_conv(x, block.conv.weight.val(), b.val(), false)?
+                }
+                _ => block.conv.forward(x),
+            };
             if let Some(n) = &block.norm {
                 x = n.forward(x);
             }
@@ -186,7 +233,13 @@ impl TexNet {
             if i < skips.len() {
                 x = Tensor::cat(vec![skips[i].clone(), x], 1);
             }
-            x = block.conv.forward(relu(x));
+            let x_in = relu(x);
+            x = match (&block.conv.bias, self.conv) {
+                (Some(b), ConvImpl::Auto) if op_applies(&x_in) => {
+                    tex_conv(x_in, block.conv.weight.val(), b.val(), true)?
+                }
+                _ => block.conv.forward(x_in),
+            };
             if let Some(n) = &block.norm {
                 x = n.forward(x);
             }
@@ -277,18 +330,67 @@ impl TexNet {
         };
         for (i, (d, w)) in net.down.iter_mut().zip(&weights.down).enumerate() {
             let s = a.down(i);
-            d.conv.weight = set4(d.conv.weight.clone(), &w.conv.weight, [s.c_out, s.c_in, 4, 4]);
+            d.conv.weight = set4(
+                d.conv.weight.clone(),
+                &w.conv.weight,
+                [s.c_out, s.c_in, 4, 4],
+            );
             d.conv.bias = d.conv.bias.take().map(|b| set1(b, &w.conv.bias));
             set_norm(&mut d.norm, &w.norm);
         }
         for (i, (u, w)) in net.up.iter_mut().zip(&weights.up).enumerate() {
             let s = a.up(i);
-            u.conv.weight = set4(u.conv.weight.clone(), &w.conv.weight, [s.c_in, s.c_out, 4, 4]);
+            u.conv.weight = set4(
+                u.conv.weight.clone(),
+                &w.conv.weight,
+                [s.c_in, s.c_out, 4, 4],
+            );
             u.conv.bias = u.conv.bias.take().map(|b| set1(b, &w.conv.bias));
             set_norm(&mut u.norm, &w.norm);
         }
         Ok(net)
     }
+}
+
+/// Whether the custom convolution runs on `x`: `f32` on the Flex backend (with or without
+/// autodiff; burn keeps parameters in the input's float type).
+fn op_applies(x: &Tensor<4>) -> bool {
+    let device = x.device().without_autodiff();
+    x.dtype() == DType::F32 && matches!(device.as_dispatch(), DispatchDevice::Flex(_))
+}
+
+/// TexNet's 4×4 stride-2 convolution through the custom op ([`op`]): `transposed = false`:
+/// `x: [B, C_in, 2H, 2H]`, `weight: [C_out, C_in, 4, 4]` → `[B, C_out, H, H]`; `true`:
+/// `x: [B, C_in, H, H]`, `weight: [C_in, C_out, 4, 4]` → `[B, C_out, 2H, 2H]`; `bias: [C_out]`.
+/// `f32` tensors on Flex (with or without autodiff) only. What [`TexNet::forward`] runs; public
+/// for the tests against burn's convolutions.
+pub fn tex_conv(
+    x: Tensor<4>,
+    weight: Tensor<4>,
+    bias: Tensor<1>,
+    transposed: bool,
+) -> Result<Tensor<4>, TexNetError> {
+    let [b, ci, h, w] = x.dims();
+    let [w0, w1, kh, kw] = weight.dims();
+    let (wi, wo) = if transposed { (w0, w1) } else { (w1, w0) };
+    let f32s = [weight.dtype(), bias.dtype()]
+        .iter()
+        .all(|d| *d == DType::F32);
+    let fits = b > 0 && ci == wi && h == w && h >= 1 && (transposed || (h >= 2 && h % 2 == 0));
+    if !(fits && (kh, kw) == (4, 4) && bias.dims() == [wo] && f32s && op_applies(&x)) {
+        return Err(TexNetError::Shape {
+            what: "custom convolution (f32 on Flex, x [B, C_in, H, H], weight 4×4, bias [C_out])",
+            expected: format!("x [B, {wi}, H, H], bias [{wo}]"),
+            got: vec![b, ci, h, w, w0, w1, kh, kw],
+        });
+    }
+    let out = <Dispatch as op::TexConvBackend>::tex_conv(
+        x.into_dispatch(),
+        weight.into_dispatch(),
+        bias.into_dispatch(),
+        transposed,
+    );
+    Ok(Tensor::from_dispatch(out))
 }
 
 /// `static_logit(texture)` as a `[1, 3, S, S]` tensor for `texture: [3, S, S]` in [0, 1].
