@@ -18,6 +18,7 @@ use ddc_render::RenderOptions;
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
+#[command(group(clap::ArgGroup::new("view").required(true).args(["camera", "azimuth"])))]
 pub struct Args {
     #[command(flatten)]
     drive: DriveArgs,
@@ -25,7 +26,7 @@ pub struct Args {
     #[arg(long)]
     frame: usize,
     /// Camera K of the capture's calibration (training or held-out).
-    #[arg(long, conflicts_with = "azimuth", required_unless_present = "azimuth")]
+    #[arg(long, conflicts_with = "azimuth")]
     camera: Option<usize>,
     /// A new view: degrees about the vertical axis on the capture cameras' circle.
     #[arg(long, allow_negative_numbers = true)]
