@@ -234,7 +234,10 @@ fn animate_writes_one_png_per_frame_and_rejects_bad_arguments_without_output() {
         .unwrap()
         .frame_count();
     assert_eq!(pngs, frames, "{e}");
-    assert!(e.contains("dynamic texture (TexNet)"), "the run has tex: {e}");
+    assert!(
+        e.contains("dynamic texture (TexNet)"),
+        "the run has tex: {e}"
+    );
     let img = image::open(out.join("frame_00000.png")).unwrap();
     assert_eq!((img.width(), img.height()), (40, 30));
     assert!(
@@ -300,8 +303,7 @@ fn render_writes_a_textured_frame_from_a_calibration_camera_and_a_new_view() {
     ] {
         let out = dir.path().join(format!("render-{name}.png"));
         let mut args = vec![
-            "render", "--run", run, "--motion", motion, "--frame", "5", "--size", "48x40",
-            "--out",
+            "render", "--run", run, "--motion", motion, "--frame", "5", "--size", "48x40", "--out",
         ];
         args.push(out.to_str().unwrap());
         args.extend(view);

@@ -54,8 +54,8 @@ use ddc_train::capture::{Capture, FrameRef, LoadOptions, MotionSplit};
 use ddc_train::pipeline::{
     latest_lighting, open_training_capture, run_capture_options, trained_texnet, trained_weights,
 };
-use ddc_train::stages::tex::static_planar;
 use ddc_train::run::RunDir;
+use ddc_train::stages::tex::static_planar;
 use rayon::prelude::*;
 use std::path::Path;
 use std::sync::Mutex;
@@ -284,7 +284,7 @@ pub fn evaluate_options(
                 .enumerate()
                 .map(|(i, &f)| {
                     let mut s = vec![Sums::default(); Method::ALL.len()];
-                    let textured = (b * FRAMES_PER_BLOCK + i) % texture_every == 0;
+                    let textured = (b * FRAMES_PER_BLOCK + i).is_multiple_of(texture_every);
                     ctx.frame(f, textured, &mut s)?;
                     Ok(s)
                 })

@@ -30,11 +30,11 @@ pub mod texture;
 pub mod textured;
 
 pub use ddc_sagc::{IsaLevel, PlainSagcn, Precision, SagcnWeights};
-pub use texture::TextureRuntime;
-pub use textured::TexturedRuntime;
 pub use runtime::{
     deltanet_adjacency, egnet_adjacency, GeometryRuntime, NetSource, RuntimeOptions, StageTimes,
 };
+pub use texture::TextureRuntime;
+pub use textured::TexturedRuntime;
 
 /// Errors of the runtime.
 #[derive(Debug, thiserror::Error)]

@@ -104,8 +104,8 @@ impl TexturedRuntime {
             )));
         }
         // Oldest first; the current frame last so its slot is posed last.
-        for k in 0..w {
-            slots[k] = self.posed(frames, t.saturating_sub(w - 1 - k))?;
+        for (k, slot) in slots[..w].iter_mut().enumerate() {
+            *slot = self.posed(frames, t.saturating_sub(w - 1 - k))?;
         }
         let normals: Vec<&[Vec3]> = slots[..w]
             .iter()
@@ -141,6 +141,11 @@ impl TexturedRuntime {
                 texture: &self.image,
             },
         };
-        Ok(render_rgb(camera, &surface, &ShLighting::identity(), options))
+        Ok(render_rgb(
+            camera,
+            &surface,
+            &ShLighting::identity(),
+            options,
+        ))
     }
 }

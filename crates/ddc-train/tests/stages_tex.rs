@@ -14,8 +14,8 @@ use ddc_core::glam::Vec3;
 use ddc_render::procedural::orbit_cameras;
 use ddc_render::uvmaps::{input_channels, texnet_input_into, UvAtlas};
 use ddc_render::{
-    rasterize, render_rgb, shade, Albedo, Mask, RasterOptions, RenderOptions, RgbImage,
-    ShLighting, ShadeOptions, Surface,
+    rasterize, render_rgb, shade, Albedo, Mask, RasterOptions, RenderOptions, RgbImage, ShLighting,
+    ShadeOptions, Surface,
 };
 use ddc_texnet::TexNetArch;
 use ddc_train::stages::tex::{render_unlit, static_planar};
@@ -132,7 +132,15 @@ fn one_tex_step_lowers_its_loss() {
         images.push((shaded.rgb, shaded.mask));
         let mut input = vec![0.0; input_channels(2) * atlas.plane()];
         let window = [normals.as_slice(), &normals, &normals];
-        texnet_input_into(&atlas, &mesh.faces, &window, verts, cam.center(), &mut input).unwrap();
+        texnet_input_into(
+            &atlas,
+            &mesh.faces,
+            &window,
+            verts,
+            cam.center(),
+            &mut input,
+        )
+        .unwrap();
         inputs.push(input);
     }
     let samples: Vec<TexSample<'_>> = (0..3)
@@ -159,7 +167,10 @@ fn one_tex_step_lowers_its_loss() {
         before.photometric, step.photometric, after.photometric, after.pixels
     );
     assert!(before.pixels > 300 && before.pixels == after.pixels);
-    assert!(before.photometric > 0.01, "the light is visible: {before:?}");
+    assert!(
+        before.photometric > 0.01,
+        "the light is visible: {before:?}"
+    );
     assert!(
         after.photometric < before.photometric,
         "one step did not lower the loss: {} → {}",
@@ -175,7 +186,10 @@ fn one_tex_step_lowers_its_loss() {
         .zip(&want)
         .map(|(a, b)| (a - b).abs())
         .fold(0.0f32, f32::max);
-    assert!(worst < 2e-3, "untrained TexNet differs from T_st by {worst}");
+    assert!(
+        worst < 2e-3,
+        "untrained TexNet differs from T_st by {worst}"
+    );
 }
 
 /// TexNet's texture for `input` through the plain runtime on the stage's exported weights.

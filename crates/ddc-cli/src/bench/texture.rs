@@ -83,7 +83,11 @@ pub struct TextureBench {
 }
 
 /// Frames per second of `render(t)` over `frames` frames, best of `rounds`.
-fn best_fps(rounds: usize, frames: usize, mut render: impl FnMut(usize) -> Result<()>) -> Result<f64> {
+fn best_fps(
+    rounds: usize,
+    frames: usize,
+    mut render: impl FnMut(usize) -> Result<()>,
+) -> Result<f64> {
     let mut best = 0f64;
     for r in 0..rounds.max(1) {
         let t0 = Instant::now();
@@ -111,7 +115,9 @@ pub fn bench_texture(config: &TextureBenchConfig) -> Result<TextureBench> {
     let (eg, delta) = studio_networks(&character)?;
     let frames = &motions[0].frames;
     let needed = config.frames * config.rounds.max(1);
-    let motion: Vec<Vec<f32>> = (0..needed).map(|t| frames[t % frames.len()].clone()).collect();
+    let motion: Vec<Vec<f32>> = (0..needed)
+        .map(|t| frames[t % frames.len()].clone())
+        .collect();
     let geometry = || {
         GeometryRuntime::new(
             character.clone(),
@@ -147,7 +153,10 @@ pub fn bench_texture(config: &TextureBenchConfig) -> Result<TextureBench> {
     let texture = RgbImage {
         width: tex.width(),
         height: tex.height(),
-        data: tex.pixels().map(|p| p.0.map(|c| c as f32 / 255.0)).collect(),
+        data: tex
+            .pixels()
+            .map(|p| p.0.map(|c| c as f32 / 255.0))
+            .collect(),
     };
     let mesh = &character.mesh;
     let fps_static = best_fps(config.rounds, config.frames, |t| {
@@ -163,7 +172,12 @@ pub fn bench_texture(config: &TextureBenchConfig) -> Result<TextureBench> {
                 texture: &texture,
             },
         };
-        render_rgb(&cameras[t % cameras.len()], &surface, &ShLighting::identity(), &options);
+        render_rgb(
+            &cameras[t % cameras.len()],
+            &surface,
+            &ShLighting::identity(),
+            &options,
+        );
         Ok(())
     })?;
 
@@ -221,7 +235,10 @@ mod tests {
             rounds: 1,
         })
         .unwrap();
-        assert!(r.fps > 0.0 && r.fps_static > 0.0 && r.texnet_ms > 0.0, "{r:?}");
+        assert!(
+            r.fps > 0.0 && r.fps_static > 0.0 && r.texnet_ms > 0.0,
+            "{r:?}"
+        );
         assert_eq!(r.texture, 64);
         assert_eq!(r.texnet_multiply_adds, TexNetArch::tiny().multiply_adds());
         assert!(r.peak_fraction > 0.0 && r.peak_fraction < 1.5, "{r:?}");

@@ -37,7 +37,8 @@ impl FrameRenderer {
         };
         let runtime = run.runtime()?;
         if let (Some(w), Some(_)) = (trained_texnet(&run.run)?, &run.weights.deltanet) {
-            let texture = TextureRuntime::new(&character.mesh, static_planar(tex, w.arch.size), &w)?;
+            let texture =
+                TextureRuntime::new(&character.mesh, static_planar(tex, w.arch.size), &w)?;
             return Ok(FrameRenderer::Dynamic(Box::new(TexturedRuntime::new(
                 runtime, texture,
             ))));

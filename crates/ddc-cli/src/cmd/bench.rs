@@ -133,7 +133,9 @@ pub fn run(args: &Args) -> Result<()> {
             report::print(&to_map(serde_json::to_value(&r)?), *json);
         }
         Which::Texture { json } => {
-            eprintln!("textured frames at demo scale (geometry → TexNet → render), against static ones …");
+            eprintln!(
+                "textured frames at demo scale (geometry → TexNet → render), against static ones …"
+            );
             let r = texture::bench_texture(&texture::TextureBenchConfig::default())?;
             report::print(&to_map(serde_json::to_value(&r)?), *json);
             eprintln!(

@@ -6,8 +6,8 @@
 use crate::progress;
 use anyhow::Result;
 use ddc_eval::{
-    evaluate_options, ErrorStats, EvalOptions, EvalRow, GeometryError, Oracle, OracleOptions, OracleProgress,
-    OracleSummary,
+    evaluate_options, ErrorStats, EvalOptions, EvalRow, GeometryError, Oracle, OracleOptions,
+    OracleProgress, OracleSummary,
 };
 use ddc_train::capture::{check_capture, CheckOptions};
 use ddc_train::run::RunDir;

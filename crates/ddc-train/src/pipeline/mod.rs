@@ -23,8 +23,8 @@ pub use train_light::{
     train_light,
 };
 pub use train_tex::{
-    frozen_geometry, load_stage_tex, tex_config, tex_input, texnet_arch, train_tex,
-    trained_texnet, FrozenGeometry,
+    frozen_geometry, load_stage_tex, tex_config, tex_input, texnet_arch, train_tex, trained_texnet,
+    FrozenGeometry,
 };
 
 use crate::capture::CaptureError;

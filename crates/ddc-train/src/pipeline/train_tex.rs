@@ -99,9 +99,7 @@ pub fn frozen_geometry(capture: &Capture, run: &RunDir) -> Result<FrozenGeometry
             let mut rt = runtimes[slot]
                 .lock()
                 .map_err(|_| PipelineError::Invalid("a runtime panicked".into()))?;
-            let v = rt
-                .frame(&window.dofs, window.dofs.len() - 1)?
-                .to_vec();
+            let v = rt.frame(&window.dofs, window.dofs.len() - 1)?.to_vec();
             let n = mesh.vertex_normals(&v);
             Ok((v, n))
         })

@@ -103,7 +103,7 @@ impl StageTex {
         }
         let net = TexNet::new(&config.arch, device)
             .map_err(|e| StageError::Config(format!("TexNet: {e}")))?;
-        let s = config.arch.size as usize;
+        let s = config.arch.size;
         let planar = static_planar(texture, config.arch.size);
         let logit = ddc_texnet::static_logit(&planar);
         let static_logit = Tensor::from_data(TensorData::new(logit, [1, 3, s, s]), device);
@@ -195,7 +195,7 @@ impl StageTex {
             .ok_or_else(|| StageError::Batch("no samples".into()))?;
         let (w, h) = first.image.size();
         let arch = &self.config.arch;
-        let s = arch.size as usize;
+        let s = arch.size;
         let plane = arch.in_channels * s * s;
         let n = self.mesh.vertex_count();
         let mut input = Vec::with_capacity(samples.len() * plane);
@@ -251,7 +251,8 @@ impl StageTex {
             .ok()
             .and_then(|v| v.first().copied())
             .unwrap_or(0.0) as usize;
-        let loss = photometric_loss(rendered, target, weight)? * (1.0 / (3 * supervised.max(1)) as f32);
+        let loss =
+            photometric_loss(rendered, target, weight)? * (1.0 / (3 * supervised.max(1)) as f32);
         Ok((loss, supervised))
     }
 
