@@ -15,6 +15,7 @@ pub mod hash;
 pub mod input;
 pub mod mesh;
 pub mod motion;
+pub mod pool;
 pub mod rng;
 pub mod safetensors_header;
 pub mod skeleton;

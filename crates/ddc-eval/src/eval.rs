@@ -46,10 +46,11 @@ use crate::texture::{float_texture, split_lighting, texture_error};
 use crate::vertex_error::VertexErrors;
 use ddc_character::{Character, Skinning};
 use ddc_core::glam::Vec3;
+use ddc_core::pool::Pool;
 use ddc_groundtruth::GroundTruth;
 use ddc_render::metrics::iou;
 use ddc_render::{rasterize, RasterOptions, RgbImage, ShLighting};
-use ddc_runtime::{GeometryRuntime, NetSource, RuntimeOptions, TextureRuntime};
+use ddc_runtime::{GeometryRuntime, NetSource, RuntimeError, RuntimeOptions, TextureRuntime};
 use ddc_train::capture::{Capture, FrameRef, LoadOptions, MotionSplit};
 use ddc_train::pipeline::{
     latest_lighting, open_training_capture, run_capture_options, trained_texnet, trained_weights,
@@ -58,7 +59,6 @@ use ddc_train::run::RunDir;
 use ddc_train::stages::tex::static_planar;
 use rayon::prelude::*;
 use std::path::Path;
-use std::sync::Mutex;
 
 /// Frames evaluated in parallel before their sums are merged (bounds the per-frame samples
 /// held at once).
@@ -119,18 +119,19 @@ struct GeometryErrors {
 /// The trained parts of a run, as far as they exist: the shipped methods as the runtime
 /// evaluates them (plain weights, batch norm with its running statistics). One runtime
 /// serves both `eg` and `eg+delta`: EGNet runs once per frame, and the `eg` row is the same
-/// pass posed without DeltaNet's displacements. Frames are evaluated in parallel, so there is
-/// one runtime per rayon thread (each poses whole windows: no state between frames).
-struct Trained {
-    /// EGNet, with DeltaNet where the run has a delta stage, one per rayon thread; empty
-    /// without an `eg` checkpoint.
-    runtimes: Vec<Mutex<GeometryRuntime>>,
+/// pass posed without DeltaNet's displacements. Frames are evaluated in parallel, each on a
+/// runtime of a pool ([`Pool`]: a worker per concurrent frame; each poses whole windows, no
+/// state between frames).
+struct Trained<'w> {
+    /// EGNet, with DeltaNet where the run has a delta stage; `None` without an `eg`
+    /// checkpoint.
+    runtimes: Option<Pool<'w, GeometryRuntime, RuntimeError>>,
     /// Whether the runtime holds DeltaNet (method `eg+delta`).
     has_delta: bool,
     lighting: Option<Vec<[f32; 27]>>,
-    /// TexNet (stage `tex`, method `dynamic`), one per rayon thread; empty without a `tex`
-    /// checkpoint or a delta stage.
-    texnets: Vec<Mutex<TextureRuntime>>,
+    /// TexNet (stage `tex`, method `dynamic`); `None` without a `tex` checkpoint or a delta
+    /// stage.
+    texnets: Option<Pool<'w, TextureRuntime, RuntimeError>>,
 }
 
 /// What [`evaluate_options`] evaluates.
@@ -194,39 +195,35 @@ pub fn evaluate_options(
         (Some(_), Some(d)) => Some(d),
         _ => None,
     };
-    let runtimes = match &weights {
-        Some(w) => (0..rayon::current_num_threads().max(1))
-            .map(|_| {
-                GeometryRuntime::new(
-                    character.clone(),
-                    NetSource::Weights(&w.egnet),
-                    deltanet.map(NetSource::Weights),
-                    RuntimeOptions {
-                        normalise: run.config().inputs.normalise(),
-                        ..RuntimeOptions::default()
-                    },
-                )
-                .map(Mutex::new)
-            })
-            .collect::<Result<Vec<_>, _>>()?,
-        None => Vec::new(),
+    let normalise = run.config().inputs.normalise();
+    let runtimes = weights.as_ref().map(|w| {
+        let character = &character;
+        Pool::new(move || {
+            GeometryRuntime::new(
+                character.clone(),
+                NetSource::Weights(&w.egnet),
+                deltanet.map(NetSource::Weights),
+                RuntimeOptions {
+                    normalise,
+                    ..RuntimeOptions::default()
+                },
+            )
+        })
+    });
+    let texnet = match (deltanet, trained_texnet(run)?, character.texture.as_ref()) {
+        (Some(_), Some(w), Some(t)) => Some((static_planar(t, w.arch.size), w)),
+        _ => None,
     };
-    let texnets = match (deltanet, trained_texnet(run)?, character.texture.as_ref()) {
-        (Some(_), Some(w), Some(t)) => {
-            let planar = static_planar(t, w.arch.size);
-            (0..rayon::current_num_threads().max(1))
-                .map(|_| TextureRuntime::new(&character.mesh, planar.clone(), &w).map(Mutex::new))
-                .collect::<Result<Vec<_>, _>>()?
-        }
-        _ => Vec::new(),
-    };
+    let texnets = texnet.as_ref().map(|(planar, w)| {
+        let mesh = &character.mesh;
+        Pool::new(move || TextureRuntime::new(mesh, planar.clone(), w))
+    });
     let trained = Trained {
         runtimes,
         has_delta: deltanet.is_some(),
         lighting,
         texnets,
     };
-    let normalise = run.config().inputs.normalise();
     let oracle = oracle
         .map(|o| OracleRuns::new(o, &character, normalise))
         .transpose()?;
@@ -328,7 +325,7 @@ pub(crate) type Geometries = Vec<(Method, Vec<Vec3>)>;
 struct SplitContext<'a> {
     capture: &'a Capture,
     character: &'a Character,
-    trained: &'a Trained,
+    trained: &'a Trained<'a>,
     texture: Option<&'a RgbImage>,
     lights: &'a Option<Vec<ShLighting>>,
     ground_truth: Option<&'a GroundTruth>,
@@ -352,20 +349,21 @@ impl SplitContext<'_> {
             Method::Skinning,
             self.character.pose(&window.dofs[row], Skinning::Dqs)?,
         )];
-        let runtimes = &self.trained.runtimes;
-        if !runtimes.is_empty() {
-            let slot = rayon::current_thread_index().unwrap_or(0) % runtimes.len();
-            let mut rt = runtimes[slot]
-                .lock()
-                .map_err(|_| EvalError::Invalid("a runtime panicked".into()))?;
-            let fine = rt.frame(&window.dofs, row)?.to_vec();
-            if self.trained.has_delta {
+        if let Some(runtimes) = &self.trained.runtimes {
+            let has_delta = self.trained.has_delta;
+            let posed = runtimes.with(|rt| -> Result<_, RuntimeError> {
+                let fine = rt.frame(&window.dofs, row)?.to_vec();
                 let mut coarse = Vec::new();
-                rt.coarse_vertices_into(&mut coarse)?;
-                out.push((Method::Eg, coarse));
-                out.push((Method::EgDelta, fine));
+                if has_delta {
+                    rt.coarse_vertices_into(&mut coarse)?;
+                }
+                Ok((fine, coarse))
+            })??;
+            if has_delta {
+                out.push((Method::Eg, posed.1));
+                out.push((Method::EgDelta, posed.0));
             } else {
-                out.push((Method::Eg, fine));
+                out.push((Method::Eg, posed.0));
             }
         }
         if let Some(oracle) = self.oracle {
@@ -412,12 +410,15 @@ impl SplitContext<'_> {
                 out.push(mesh.vertex_normals(current));
                 continue;
             }
-            let geometry = self.geometry(w)?;
-            let fine = geometry
-                .iter()
-                .find(|(m, _)| *m == Method::EgDelta)
-                .ok_or_else(|| EvalError::Invalid("TexNet without eg+delta geometry".into()))?;
-            out.push(mesh.vertex_normals(&fine.1));
+            // Only eg+delta's V_fi: the other methods (and the oracle's fits) are not needed.
+            let runtimes = self.trained.runtimes.as_ref().ok_or_else(|| {
+                EvalError::Invalid("TexNet without eg+delta geometry".into())
+            })?;
+            let earlier = self.capture.window(w)?;
+            let row = earlier.dofs.len() - 1;
+            let normals = runtimes
+                .with(|rt| rt.frame(&earlier.dofs, row).map(|v| mesh.vertex_normals(v)))??;
+            out.push(normals);
         }
         Ok(out)
     }
@@ -441,9 +442,9 @@ impl SplitContext<'_> {
         } else {
             Method::Eg
         };
-        let texnets = &self.trained.texnets;
+        let texnets = self.trained.texnets.as_ref();
         let dynamic = match geometry.iter().find(|(m, _)| *m == Method::EgDelta) {
-            Some((_, fine)) if textured && !texnets.is_empty() && self.texture.is_some() => {
+            Some((_, fine)) if textured && texnets.is_some() && self.texture.is_some() => {
                 Some((fine.as_slice(), self.window_normals(f, fine)?))
             }
             _ => None,
@@ -475,15 +476,12 @@ impl SplitContext<'_> {
                         Lighting::Fitted => (fitted, texture),
                         Lighting::Identity => (Some(&identity), texture),
                         Lighting::Dynamic => {
-                            let Some((fine, normals)) = &dynamic else {
+                            let (Some((fine, normals)), Some(texnets)) = (&dynamic, texnets) else {
                                 continue;
                             };
-                            let slot = rayon::current_thread_index().unwrap_or(0) % texnets.len();
-                            let mut rt = texnets[slot]
-                                .lock()
-                                .map_err(|_| EvalError::Invalid("a TexNet panicked".into()))?;
                             let refs: Vec<&[Vec3]> = normals.iter().map(Vec::as_slice).collect();
-                            dynamic_texture = rt.texture_image(&refs, fine, camera.center())?;
+                            dynamic_texture = texnets
+                                .with(|rt| rt.texture_image(&refs, fine, camera.center()))??;
                             (Some(&identity), &dynamic_texture)
                         }
                     };

@@ -24,13 +24,7 @@ pub(crate) fn split_lighting(
     if cameras == Split::Train && table.len() == n {
         return Some(table.iter().map(ShLighting::from_flat).collect());
     }
-    let mut mean = [0.0f32; 27];
-    for row in table {
-        for (m, v) in mean.iter_mut().zip(row) {
-            *m += v / table.len() as f32;
-        }
-    }
-    Some(vec![ShLighting::from_flat(&mean); n])
+    Some(vec![ShLighting::mean_of(table)?; n])
 }
 
 /// The character's texture with channels in `[0, 1]`.

@@ -135,6 +135,21 @@ impl ShLighting {
         ShLighting { coeffs }
     }
 
+    /// The mean of the rows of a light table (27 numbers per camera, as [`Self::from_flat`]):
+    /// the light of a view of no fitted camera. `None` for an empty table.
+    pub fn mean_of(table: &[[f32; 27]]) -> Option<Self> {
+        if table.is_empty() {
+            return None;
+        }
+        let mut mean = [0.0f32; 27];
+        for row in table {
+            for (m, v) in mean.iter_mut().zip(row) {
+                *m += v / table.len() as f32;
+            }
+        }
+        Some(ShLighting::from_flat(&mean))
+    }
+
     /// The 27 numbers laid out `[j * 3 + c]`.
     pub fn to_flat(&self) -> [f32; 27] {
         let mut flat = [0.0; 27];

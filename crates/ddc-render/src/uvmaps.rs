@@ -205,7 +205,18 @@ pub fn texnet_input_into(
 ) -> Result<(), RenderError> {
     let p = atlas.plane();
     let cam = 3 * window_normals.len() * p;
-    check_len("TexNet input", cam + CAMERA_CHANNELS * p, out.len())?;
+    // Exactly: a buffer for another window length would shift the camera planes.
+    if out.len() != cam + CAMERA_CHANNELS * p {
+        return Err(RenderError::InvalidArgument {
+            name: "TexNet input",
+            message: format!(
+                "{} values, a window of {} frames needs exactly {}",
+                out.len(),
+                window_normals.len(),
+                cam + CAMERA_CHANNELS * p
+            ),
+        });
+    }
     for (k, normals) in window_normals.iter().enumerate() {
         atlas.normal_map_into(faces, normals, &mut out[3 * k * p..3 * (k + 1) * p])?;
     }

@@ -6,7 +6,7 @@
 use crate::{Result, RuntimeError};
 use ddc_core::glam::Vec3;
 use ddc_core::Mesh;
-use ddc_render::uvmaps::{input_channels, planar_to_rgb, texnet_input_into};
+use ddc_render::uvmaps::{input_channels, planar_to_rgb, texnet_input_into, CAMERA_CHANNELS};
 use ddc_render::{RgbImage, UvAtlas};
 use ddc_texnet::{PlainTexNet, TexNetWeights};
 
@@ -20,6 +20,8 @@ pub struct TextureRuntime {
     window: usize,
     /// T_st at TexNet's size, planar `[3, S, S]` in 0–1.
     static_planar: Vec<f32>,
+    /// Vertices of the template (of every surface passed in).
+    vertices: usize,
     /// `[3(F+1) + 6, S, S]`.
     input: Vec<f32>,
     /// T_dyn, `[3, S, S]`.
@@ -40,7 +42,7 @@ impl TextureRuntime {
             return Err(config("the template has no uvs"));
         }
         let arch = weights.arch.clone();
-        let window = (arch.in_channels.checked_sub(6))
+        let window = (arch.in_channels.checked_sub(CAMERA_CHANNELS))
             .filter(|c| c % 3 == 0 && *c > 0)
             .map(|c| c / 3)
             .ok_or_else(|| {
@@ -62,6 +64,7 @@ impl TextureRuntime {
         Ok(TextureRuntime {
             atlas: UvAtlas::new(&mesh.face_uvs, &mesh.uvs, s as u32),
             faces: mesh.faces.clone(),
+            vertices: mesh.vertex_count(),
             net,
             window,
             static_planar,
@@ -85,6 +88,16 @@ impl TextureRuntime {
         self.net.isa().name()
     }
 
+    /// The plain network (e.g. to time its forward pass alone).
+    pub fn network(&mut self) -> &mut PlainTexNet {
+        &mut self.net
+    }
+
+    /// The last input [`Self::texture`] built, `[3(F+1) + 6, S, S]`, and T_st `[3, S, S]`.
+    pub fn last_input(&self) -> (&[f32], &[f32]) {
+        (&self.input, &self.static_planar)
+    }
+
     /// TexNet's multiply-adds per texture.
     pub fn multiply_adds(&self) -> u64 {
         self.net.multiply_adds()
@@ -104,6 +117,15 @@ impl TextureRuntime {
                 "TexNet takes {} normal maps, got {}",
                 self.window,
                 window_normals.len()
+            )));
+        }
+        let n = self.vertices;
+        if let Some(bad) = std::iter::once(positions.len())
+            .chain(window_normals.iter().map(|w| w.len()))
+            .find(|&len| len != n)
+        {
+            return Err(RuntimeError::Config(format!(
+                "TexNet: a surface of {bad} vertices for a template of {n}"
             )));
         }
         texnet_input_into(

@@ -103,7 +103,7 @@ impl PlainTexNet {
     }
 
     /// `out: [3, S, S] = T_dyn` in (0, 1) for `input: [C_in, S, S]` (channel-major: the
-    /// normal maps of frames t, t−1, …, then the camera maps) and `static_texture: [3, S, S]`
+    /// normal maps of the window's frames oldest first, then the camera map) and `static_texture: [3, S, S]`
     /// in [0, 1]. Allocates nothing.
     pub fn forward(
         &mut self,

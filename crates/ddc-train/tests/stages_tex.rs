@@ -156,6 +156,7 @@ fn one_tex_step_lowers_its_loss() {
         arch,
         learning_rate: 1e-3,
         erosion: 1,
+        photometric_weight: 1.0,
         seed: 7,
     };
     let mut stage = StageTex::new(mesh.clone(), &tex, config, &dev).unwrap();

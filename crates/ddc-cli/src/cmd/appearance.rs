@@ -23,6 +23,8 @@ pub enum FrameRenderer {
         texture: RgbImage,
         /// The light table (training cameras), when the run has a light stage.
         lighting: Option<Vec<[f32; 27]>>,
+        /// The capture's training cameras (the rows a light table of this capture has).
+        training_cameras: usize,
     },
     /// TexNet's dynamic texture, unlit.
     Dynamic(Box<TexturedRuntime>),
@@ -58,6 +60,7 @@ impl FrameRenderer {
             runtime: Box::new(runtime),
             texture,
             lighting: run.lighting.clone(),
+            training_cameras: run.capture.cameras().len(),
         })
     }
 
@@ -94,10 +97,11 @@ impl FrameRenderer {
                 runtime,
                 texture,
                 lighting,
+                training_cameras,
             } => {
                 let verts = runtime.frame(frames, t)?.to_vec();
                 let camera = camera_for(&verts);
-                let light = light_of(lighting.as_deref(), training_camera);
+                let light = light_of(lighting.as_deref(), training_camera, *training_cameras);
                 let mesh = &runtime.character().mesh;
                 let normals = mesh.vertex_normals(&verts);
                 let surface = Surface {
@@ -120,20 +124,19 @@ impl FrameRenderer {
     }
 }
 
-/// Row `k` of the light table, the mean of its rows for `None` (a view of no training
-/// camera) or a row it does not have, identity without a table.
-pub fn light_of(table: Option<&[[f32; 27]]>, k: Option<usize>) -> ShLighting {
+/// Row `k` of the light table — whose rows are the `training_cameras` training cameras in
+/// order — or the mean of its rows for `None` (a view of no training camera) and for a table
+/// of another camera set; identity without a table.
+pub fn light_of(
+    table: Option<&[[f32; 27]]>,
+    k: Option<usize>,
+    training_cameras: usize,
+) -> ShLighting {
     match (table, k) {
-        (Some(t), Some(k)) if k < t.len() => ShLighting::from_flat(&t[k]),
-        (Some(t), _) if !t.is_empty() => {
-            let mut mean = [0.0f32; 27];
-            for row in t {
-                for (m, v) in mean.iter_mut().zip(row) {
-                    *m += v / t.len() as f32;
-                }
-            }
-            ShLighting::from_flat(&mean)
+        (Some(t), Some(k)) if t.len() == training_cameras && k < t.len() => {
+            ShLighting::from_flat(&t[k])
         }
+        (Some(t), _) => ShLighting::mean_of(t).unwrap_or_else(ShLighting::identity),
         _ => ShLighting::identity(),
     }
 }

@@ -13,12 +13,12 @@ use crate::capture::{Capture, Rng};
 use crate::run::{Preset, RunDir, TrainConfig};
 use crate::stages::{StageTex, TexConfig, TexSample, TEXNET_WEIGHTS_FILE};
 use ddc_core::glam::Vec3;
+use ddc_core::pool::Pool;
 use ddc_render::UvAtlas;
 use ddc_runtime::{GeometryRuntime, NetSource, RuntimeOptions};
 use ddc_texnet::{TexNetArch, TexNetWeights};
 use rayon::prelude::*;
 use std::path::Path;
-use std::sync::Mutex;
 
 /// TexNet's architecture for `preset` (see [`TexNetArch`]'s constructors for the measurements
 /// behind each).
@@ -31,13 +31,14 @@ pub fn texnet_arch(preset: Preset) -> TexNetArch {
 }
 
 /// `tex` stage configuration from the run's config: the preset's architecture, the
-/// `[texnet]` learning rate, a one-pixel erosion of the foreground masks (the render and the
+/// `[texnet]` learning rate and photometric weight, a one-pixel erosion of the foreground masks (the render and the
 /// image disagree by about a pixel along the outline at the CPU presets' resolutions).
 pub fn tex_config(config: &TrainConfig) -> TexConfig {
     TexConfig {
         arch: texnet_arch(config.preset),
         learning_rate: config.texnet.lr,
         erosion: 1,
+        photometric_weight: config.texnet.weights.photometric as f32,
         seed: config.seed ^ name_salt("tex"),
     }
 }
@@ -67,7 +68,7 @@ pub struct FrozenGeometry {
 }
 
 /// V_fi of every frame of `capture` from `run`'s finished `eg` and `delta` stages, through the
-/// runtime (one per rayon thread, each posing whole windows).
+/// runtime (a pool of them, each posing whole windows).
 pub fn frozen_geometry(capture: &Capture, run: &RunDir) -> Result<FrozenGeometry, PipelineError> {
     finished_checkpoint(run, "delta", run.config().deltanet.iterations)?;
     let weights = trained_weights(capture, run)?
@@ -76,30 +77,25 @@ pub fn frozen_geometry(capture: &Capture, run: &RunDir) -> Result<FrozenGeometry
         .deltanet
         .as_ref()
         .ok_or_else(|| PipelineError::Invalid("the run has no delta checkpoint".into()))?;
-    let runtimes = (0..rayon::current_num_threads().max(1))
-        .map(|_| {
-            GeometryRuntime::new(
-                weights.character.clone(),
-                NetSource::Weights(&weights.egnet),
-                Some(NetSource::Weights(deltanet)),
-                RuntimeOptions {
-                    normalise: run.config().inputs.normalise(),
-                    ..RuntimeOptions::default()
-                },
-            )
-            .map(Mutex::new)
-        })
-        .collect::<Result<Vec<_>, _>>()?;
+    let normalise = run.config().inputs.normalise();
+    let runtimes = Pool::new(|| {
+        GeometryRuntime::new(
+            weights.character.clone(),
+            NetSource::Weights(&weights.egnet),
+            Some(NetSource::Weights(deltanet)),
+            RuntimeOptions {
+                normalise,
+                ..RuntimeOptions::default()
+            },
+        )
+    });
     let mesh = &weights.character.mesh;
     let frames = (0..capture.frames().len())
         .into_par_iter()
         .map(|f| {
             let window = capture.window(f)?;
-            let slot = rayon::current_thread_index().unwrap_or(0) % runtimes.len();
-            let mut rt = runtimes[slot]
-                .lock()
-                .map_err(|_| PipelineError::Invalid("a runtime panicked".into()))?;
-            let v = rt.frame(&window.dofs, window.dofs.len() - 1)?.to_vec();
+            let row = window.dofs.len() - 1;
+            let v = runtimes.with(|rt| rt.frame(&window.dofs, row).map(<[Vec3]>::to_vec))??;
             let n = mesh.vertex_normals(&v);
             Ok((v, n))
         })

@@ -46,6 +46,8 @@ pub struct TexConfig {
     pub learning_rate: f64,
     /// Erosion of the foreground mask F̂, pixels of the training images.
     pub erosion: usize,
+    /// Weight of L_texture in the loss the optimiser sees (`[texnet.weights] photometric`).
+    pub photometric_weight: f32,
     /// Mixed into the seed of each step's dropout masks.
     pub seed: u64,
 }
@@ -140,20 +142,18 @@ impl StageTex {
         self.steps
     }
 
-    /// One Adam step on `samples`; returns the loss before the update. A batch without a
-    /// supervised pixel counts as a step without an update (loss 0, `pixels` 0).
+    /// One Adam step on `samples`; returns the loss before the update (unweighted). A batch
+    /// without a supervised pixel has no loss (0 / 0): it is an error the stage loop treats as
+    /// a non-finite loss (no update, the step not counted, the batch redrawn).
     pub fn step(&mut self, samples: &[TexSample<'_>]) -> Result<TexLosses, StageError> {
         // Dropout masks from (seed, step): a resumed run draws what an uninterrupted one would.
         self.device
             .seed(self.config.seed ^ (self.steps + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
         let (loss, pixels) = self.loss(samples, true)?;
         if pixels == 0 {
-            // Nothing supervised (no view sees its frame inside the eroded mask): no update.
-            self.steps += 1;
-            return Ok(TexLosses {
-                photometric: 0.0,
-                pixels,
-            });
+            return Err(StageError::Batch(
+                "photometric loss is not finite: no supervised pixel in the batch".into(),
+            ));
         }
         let value = loss
             .clone()
@@ -163,7 +163,8 @@ impl StageTex {
             .and_then(|v| v.first().copied())
             .filter(|v| v.is_finite())
             .ok_or_else(|| StageError::Batch("photometric loss is non-finite".into()))?;
-        let grads = GradientsParams::from_grads(loss.backward(), &self.net);
+        let weighted = loss * self.config.photometric_weight;
+        let grads = GradientsParams::from_grads(weighted.backward(), &self.net);
         self.net = self
             .optim
             .step(self.config.learning_rate, self.net.clone(), grads);
@@ -239,18 +240,16 @@ impl StageTex {
             TensorData::new(images, [rows, 3]),
             &self.device,
         ));
+        // Counted on the host: exact (the weights are 0 / 1 per covered pixel).
+        let supervised = pixels
+            .pixel_rows()
+            .iter()
+            .filter(|&&r| masks.get(r as usize).is_some_and(|&m| m > 0.5))
+            .count();
         let weight = pixels.gather(Tensor::from_data(
             TensorData::new(masks, [rows, 1]),
             &self.device,
         ));
-        let supervised = weight
-            .clone()
-            .sum()
-            .into_data()
-            .try_into_vec::<f32>()
-            .ok()
-            .and_then(|v| v.first().copied())
-            .unwrap_or(0.0) as usize;
         let loss =
             photometric_loss(rendered, target, weight)? * (1.0 / (3 * supervised.max(1)) as f32);
         Ok((loss, supervised))

@@ -115,7 +115,8 @@ fn tensor(values: Vec<f32>, shape: Vec<usize>) -> FlexTensor {
     FlexTensor::from_data(TensorData::new(values, shape))
 }
 
-/// The forward on Flex; a size mismatch (an internal invariant) yields zeros.
+/// The forward on Flex. A size mismatch breaks an invariant the module checks before any
+/// convolution runs, so it panics naming the shapes rather than training on zeros.
 fn flex_forward(
     x: &FlexTensor,
     weight: &FlexTensor,
@@ -128,8 +129,14 @@ fn flex_forward(
     let out = ConvLayer::new(kind, s, &wv, &bv)
         .ok()
         .and_then(|mut layer| per_image(&mut layer, batch, &xv));
-    let len = batch * s.output_len();
-    tensor(out.unwrap_or_else(|| vec![0.0; len]), out_shape)
+    let out = out.unwrap_or_else(|| {
+        panic!(
+            "TexNet convolution {s:?} ({kind:?}) does not fit x {:?} and weight {:?}",
+            x.layout().shape(),
+            weight.layout().shape()
+        )
+    });
+    tensor(out, out_shape)
 }
 
 impl TexConvBackend for Flex {
@@ -204,10 +211,14 @@ impl Backward<Flex, 3> for TexConvBackward {
         let (dx, dw, db) = gradients(&x, &weight, &grad_out, transposed, px.is_some());
         let shape = |t: &FlexTensor| t.layout().shape().to_vec();
         let (x_shape, w_shape) = (shape(&x), shape(&weight));
-        if let (Some(node), Some(v)) = (px, dx) {
+        // A missing gradient breaks the same invariant as in the forward: panic, naming it.
+        let missing = format!("for x {x_shape:?}, weight {w_shape:?}");
+        if let Some(node) = px {
+            let v = dx.unwrap_or_else(|| panic!("TexNet convolution: no input gradient {missing}"));
             grads.register::<Flex>(node.id, tensor(v, x_shape));
         }
-        if let (Some(node), Some(v)) = (pw, dw) {
+        if let Some(node) = pw {
+            let v = dw.unwrap_or_else(|| panic!("TexNet convolution: no weight gradient {missing}"));
             grads.register::<Flex>(node.id, tensor(v, w_shape));
         }
         if let Some(node) = pb {
