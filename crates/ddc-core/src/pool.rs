@@ -45,7 +45,10 @@ impl<'a, T, E> Pool<'a, T, E> {
 
     /// Workers built so far and free now.
     pub fn free_workers(&self) -> usize {
-        self.free.lock().unwrap_or_else(PoisonError::into_inner).len()
+        self.free
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .len()
     }
 }
 

@@ -42,13 +42,14 @@ use crate::geometry_error::{GarmentMask, GeometryError};
 use crate::oracle::{Oracle, OracleRuns};
 use crate::p2s::{P2sErrors, SampledSurface, P2S_SAMPLES};
 use crate::rows::{fill_gap_ratios, EvalRow, EvalSplit, Lighting, Method};
-use crate::texture::{float_texture, split_lighting, texture_error};
+use crate::texture::{split_lighting, texture_error};
 use crate::vertex_error::VertexErrors;
 use ddc_character::{Character, Skinning};
 use ddc_core::glam::Vec3;
 use ddc_core::pool::Pool;
 use ddc_groundtruth::GroundTruth;
 use ddc_render::metrics::iou;
+use ddc_render::uvmaps::static_planar;
 use ddc_render::{rasterize, RasterOptions, RgbImage, ShLighting};
 use ddc_runtime::{GeometryRuntime, NetSource, RuntimeError, RuntimeOptions, TextureRuntime};
 use ddc_train::capture::{Capture, FrameRef, LoadOptions, MotionSplit};
@@ -56,7 +57,6 @@ use ddc_train::pipeline::{
     latest_lighting, open_training_capture, run_capture_options, trained_texnet, trained_weights,
 };
 use ddc_train::run::RunDir;
-use ddc_train::stages::tex::static_planar;
 use rayon::prelude::*;
 use std::path::Path;
 
@@ -229,7 +229,7 @@ pub fn evaluate_options(
         .transpose()?;
     let character = &character;
     let garment = GarmentMask::of_character(character)?;
-    let texture = character.texture.as_ref().map(float_texture);
+    let texture = character.texture.as_ref().map(RgbImage::from_image);
     let mut rows = Vec::new();
     // Per motion split (train, test, unseen-kind): its ground truth, loaded by its first
     // camera split, and the geometry errors of each method (indexed as `Method::ALL`),
@@ -411,9 +411,11 @@ impl SplitContext<'_> {
                 continue;
             }
             // Only eg+delta's V_fi: the other methods (and the oracle's fits) are not needed.
-            let runtimes = self.trained.runtimes.as_ref().ok_or_else(|| {
-                EvalError::Invalid("TexNet without eg+delta geometry".into())
-            })?;
+            let runtimes = self
+                .trained
+                .runtimes
+                .as_ref()
+                .ok_or_else(|| EvalError::Invalid("TexNet without eg+delta geometry".into()))?;
             let earlier = self.capture.window(w)?;
             let row = earlier.dofs.len() - 1;
             let normals = runtimes

@@ -27,15 +27,6 @@ pub(crate) fn split_lighting(
     Some(vec![ShLighting::mean_of(table)?; n])
 }
 
-/// The character's texture with channels in `[0, 1]`.
-pub(crate) fn float_texture(t: &image::RgbImage) -> RgbImage {
-    ddc_render::Image {
-        width: t.width(),
-        height: t.height(),
-        data: t.pixels().map(|p| p.0.map(|c| c as f32 / 255.0)).collect(),
-    }
-}
-
 /// The texture metrics of one view ([`texture_error`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct TextureScores {

@@ -23,6 +23,17 @@ pub type Mask = Image<bool>;
 /// One float per pixel (depths, distances, coverage).
 pub type GrayImage = Image<f32>;
 
+impl Image<[f32; 3]> {
+    /// An 8-bit RGB image (a texture or capture frame as decoded) as linear `[0, 1]` floats,
+    /// `value / 255` per channel ([`Self::from_rgb8`]): the conversion every reader of 8-bit
+    /// textures uses.
+    pub fn from_image(image: &image::RgbImage) -> RgbImage {
+        let (w, h) = image.dimensions();
+        // An `image::RgbImage` always holds w · h · 3 bytes, so this cannot fail.
+        Self::from_rgb8(w, h, image.as_raw()).unwrap_or_else(|_| Image::new(w, h, [0.0; 3]))
+    }
+}
+
 impl<T: Clone> Image<T> {
     /// A `width × height` image filled with `fill`.
     pub fn new(width: u32, height: u32, fill: T) -> Self {

@@ -261,3 +261,22 @@ pub fn rgb_to_planar(image: &crate::RgbImage) -> Vec<f32> {
     }
     out
 }
+
+/// The static texture T_st as planar `[3, S, S]` values in 0–1 at side `size` (bilinear
+/// resampling, as the renderer samples, when the texture has another size): TexNet's
+/// `static_texture` input, for training and the runtime alike.
+pub fn static_planar(texture: &image::RgbImage, size: usize) -> Vec<f32> {
+    let size = size as u32;
+    let rgb = crate::RgbImage::from_image(texture);
+    if rgb.size() == (size, size) {
+        return rgb_to_planar(&rgb);
+    }
+    let resampled = crate::Image::from_fn(size, size, |x, y| {
+        let uv = Vec2::new(
+            (x as f32 + 0.5) / size as f32,
+            1.0 - (y as f32 + 0.5) / size as f32,
+        );
+        crate::texture::sample_texture(&rgb, uv)
+    });
+    rgb_to_planar(&resampled)
+}

@@ -27,12 +27,7 @@ pub struct Scene<'a> {
 
 /// Converts an 8-bit texture into ddc-render's float image.
 pub fn float_texture(t: &image::RgbImage) -> ddc_render::RgbImage {
-    let (w, h) = t.dimensions();
-    ddc_render::Image {
-        width: w,
-        height: h,
-        data: t.pixels().map(|p| p.0.map(|c| c as f32 / 255.0)).collect(),
-    }
+    ddc_render::RgbImage::from_image(t)
 }
 
 /// Per-vertex fold darkening of the `garment` vertices at `positions`: vertices lying below

@@ -128,7 +128,7 @@ pub fn bench_texture(config: &TextureBenchConfig) -> Result<TextureBench> {
     };
     let weights = TexNetWeights::random(&arch, 1)?;
     let parameters = weights.tensors().iter().map(|(_, _, v)| v.len()).sum();
-    let planar = ddc_train::stages::tex::static_planar(&tex, arch.size);
+    let planar = ddc_render::uvmaps::static_planar(&tex, arch.size);
     let mut textured = TexturedRuntime::new(
         geometry()?,
         TextureRuntime::new(&character.mesh, planar.clone(), &weights)?,
@@ -150,14 +150,7 @@ pub fn bench_texture(config: &TextureBenchConfig) -> Result<TextureBench> {
 
     // The baseline: geometry and render with the static texture.
     let mut runtime = geometry()?;
-    let texture = RgbImage {
-        width: tex.width(),
-        height: tex.height(),
-        data: tex
-            .pixels()
-            .map(|p| p.0.map(|c| c as f32 / 255.0))
-            .collect(),
-    };
+    let texture = RgbImage::from_image(&tex);
     let mesh = &character.mesh;
     let fps_static = best_fps(config.rounds, config.frames, |t| {
         let verts = runtime.frame(&motion, t)?.to_vec();

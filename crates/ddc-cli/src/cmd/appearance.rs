@@ -8,10 +8,10 @@ use super::trained::TrainedRun;
 use anyhow::{bail, Result};
 use ddc_core::glam::Vec3;
 use ddc_core::Camera;
+use ddc_render::uvmaps::static_planar;
 use ddc_render::{render_rgb, Albedo, RenderOptions, RgbImage, ShLighting, Shaded, Surface};
 use ddc_runtime::{GeometryRuntime, TextureRuntime, TexturedRuntime};
 use ddc_train::pipeline::trained_texnet;
-use ddc_train::stages::tex::static_planar;
 
 /// Renders frames of a motion for one run.
 pub enum FrameRenderer {
@@ -48,14 +48,7 @@ impl FrameRenderer {
         if run.lighting.is_none() {
             eprintln!("note: the run has no light checkpoint: identity lighting");
         }
-        let texture = RgbImage {
-            width: tex.width(),
-            height: tex.height(),
-            data: tex
-                .pixels()
-                .map(|p| p.0.map(|c| c as f32 / 255.0))
-                .collect(),
-        };
+        let texture = RgbImage::from_image(tex);
         Ok(FrameRenderer::Static {
             runtime: Box::new(runtime),
             texture,

@@ -20,7 +20,7 @@ use std::path::Path;
 use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::tensor::{Device, Tensor, TensorData};
-use ddc_core::glam::{Vec2, Vec3};
+use ddc_core::glam::Vec3;
 use ddc_core::{Camera, Mesh};
 use ddc_learn::losses::{erode_mask, photometric_loss, LossError};
 use ddc_learn::nets::texnet::TexNet;
@@ -333,30 +333,7 @@ pub fn render_unlit(
     Ok((pixels, rendered))
 }
 
-/// The static texture as planar `[3, S, S]` values in 0–1 at side `size` (bilinear
-/// resampling when the texture has another size).
-pub fn static_planar(texture: &image::RgbImage, size: usize) -> Vec<f32> {
-    let size = size as u32;
-    let rgb = ddc_render::Image {
-        width: texture.width(),
-        height: texture.height(),
-        data: texture
-            .pixels()
-            .map(|p| p.0.map(|c| c as f32 / 255.0))
-            .collect(),
-    };
-    if rgb.size() == (size, size) {
-        return ddc_render::uvmaps::rgb_to_planar(&rgb);
-    }
-    let resampled = ddc_render::Image::from_fn(size, size, |x, y| {
-        let uv = Vec2::new(
-            (x as f32 + 0.5) / size as f32,
-            1.0 - (y as f32 + 0.5) / size as f32,
-        );
-        ddc_render::texture::sample_texture(&rgb, uv)
-    });
-    ddc_render::uvmaps::rgb_to_planar(&resampled)
-}
+pub use ddc_render::uvmaps::static_planar;
 
 /// The texture coordinate of every covered pixel of `pixels` (`[P, 2]` flattened), from the
 /// rasterizer's perspective-correct barycentrics and the mesh's per-corner uvs.

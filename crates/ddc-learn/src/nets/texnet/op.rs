@@ -218,7 +218,8 @@ impl Backward<Flex, 3> for TexConvBackward {
             grads.register::<Flex>(node.id, tensor(v, x_shape));
         }
         if let Some(node) = pw {
-            let v = dw.unwrap_or_else(|| panic!("TexNet convolution: no weight gradient {missing}"));
+            let v =
+                dw.unwrap_or_else(|| panic!("TexNet convolution: no weight gradient {missing}"));
             grads.register::<Flex>(node.id, tensor(v, w_shape));
         }
         if let Some(node) = pb {
