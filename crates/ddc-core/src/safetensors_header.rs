@@ -16,7 +16,8 @@ pub fn with_metadata(bare: &[u8], metadata: &BTreeMap<String, String>) -> Result
         .get(..8)
         .map(|b| u64::from_le_bytes(b.try_into().expect("8 bytes")) as usize)
         .ok_or("no header length")?;
-    let header = bare.get(8..8 + n).ok_or("header length past the end")?;
+    let end = n.checked_add(8).ok_or("header length past the end")?;
+    let header = bare.get(8..end).ok_or("header length past the end")?;
     let header = std::str::from_utf8(header).map_err(|e| e.to_string())?;
     let body = header
         .trim_end()

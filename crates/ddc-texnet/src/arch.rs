@@ -14,6 +14,10 @@ pub const MAX_SIZE: usize = 8192;
 /// Largest channel width accepted.
 pub const MAX_WIDTH: usize = 4096;
 
+/// The most activation values ([`TexNetArch::activation_values`]) an architecture may have:
+/// 2²⁹ values, 2 GiB of f32 (the `paper` network needs about 0.1 G).
+pub const MAX_ACTIVATION_VALUES: u64 = 1 << 29;
+
 /// The shape of a TexNet (serde). See the crate docs for the architecture.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TexNetArch {
@@ -175,7 +179,29 @@ impl TexNetArch {
                 ),
             );
         }
+        // The plain network allocates its activations from these numbers alone (a weight
+        // file's metadata): bound them, so a small file cannot ask for gigabytes.
+        let values = self.activation_values();
+        if values > MAX_ACTIVATION_VALUES {
+            return err(
+                "size",
+                format!(
+                    "{values} activation values (size {}, widths {}..{}) exceed the budget of \
+                     {MAX_ACTIVATION_VALUES}",
+                    self.size, self.base_width, self.max_width
+                ),
+            );
+        }
         Ok(())
+    }
+
+    /// Values of one forward pass's input, activations and output: what the plain network
+    /// allocates (`u64`: no overflow for any field values that pass the other checks).
+    pub fn activation_values(&self) -> u64 {
+        let layers: u64 = (0..self.depth)
+            .map(|i| (self.down(i).output_len() + self.up(i).output_len()) as u64)
+            .sum();
+        self.input_len() as u64 + layers + self.texture_len() as u64
     }
 
     /// Channels c_i of level `i`: min(base · 2^i, max).
@@ -257,6 +283,22 @@ impl TexNetArch {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn regression_a_weight_file_cannot_ask_for_gigabytes_of_activations() {
+        let paper = TexNetArch::paper();
+        assert!(paper.activation_values() < MAX_ACTIVATION_VALUES / 4);
+        let huge = TexNetArch {
+            size: MAX_SIZE,
+            base_width: 64,
+            max_width: 64,
+            depth: 4,
+            up_dropout_blocks: 1,
+            ..paper
+        };
+        let e = huge.validate().unwrap_err().to_string();
+        assert!(e.contains("size") && e.contains("budget"), "{e}");
+    }
 
     #[test]
     fn presets_validate_and_chain_their_layers() {

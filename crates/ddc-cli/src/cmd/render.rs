@@ -76,7 +76,12 @@ pub fn run(args: &Args) -> Result<()> {
             };
             (c.rescaled(w, h), cams.iter().position(|c| c.index == k))
         }
-        None => (cams[0].full.rescaled(w, h), None),
+        None => {
+            let Some(first) = cams.first() else {
+                bail!("the capture has no training camera to take the image size from");
+            };
+            (first.full.rescaled(w, h), None)
+        }
     };
     let n = cams.len().max(1) as f32;
     let radius = cams
