@@ -472,6 +472,9 @@ impl SplitContext<'_> {
                 if !textured {
                     continue;
                 }
+                // The fitted-light scores of this geometry and view: `static+light` is the
+                // finest geometry's own row, so it reuses them instead of shading again.
+                let mut fitted_scores = None;
                 for &(row, lighting) in method.shadings(method == finest) {
                     let dynamic_texture;
                     let (light, texture) = match lighting {
@@ -488,8 +491,18 @@ impl SplitContext<'_> {
                         }
                     };
                     let Some(light) = light else { continue };
-                    let t =
-                        texture_error(camera, character, verts, &raster, texture, light, &view)?;
+                    let t = match (lighting, fitted_scores) {
+                        (Lighting::Fitted, Some(t)) => t,
+                        _ => {
+                            let t = texture_error(
+                                camera, character, verts, &raster, texture, light, &view,
+                            )?;
+                            if lighting == Lighting::Fitted {
+                                fitted_scores = Some(t);
+                            }
+                            t
+                        }
+                    };
                     let sum = &mut sums[row.index()];
                     sum.mse.0 += t.mse;
                     sum.mse.1 += 1;

@@ -61,7 +61,7 @@ impl TexturedRuntime {
 
     /// Poses frame `t` of `frames` into the cache (if it is not there) and returns its slot.
     fn posed(&mut self, frames: &[Vec<f32>], t: usize) -> Result<usize> {
-        let slot = t % self.cache.len();
+        let slot = self.slot_of(t);
         if self.cache[slot].frame != Some(t) {
             let v = self.geometry.frame(frames, t)?;
             let c = &mut self.cache[slot];
@@ -71,6 +71,11 @@ impl TexturedRuntime {
             c.frame = Some(t);
         }
         Ok(slot)
+    }
+
+    /// The cache slot of frame `t`.
+    fn slot_of(&self, t: usize) -> usize {
+        t % self.cache.len()
     }
 
     /// V_fi `[N]` of frame `t` of `frames` (posed once, kept for [`Self::surface`]).
@@ -125,16 +130,16 @@ impl TexturedRuntime {
         options: &RenderOptions,
     ) -> Result<Shaded> {
         let size = self.texture.size();
-        let (verts, planes) = self.surface(frames, t, camera.center())?;
-        let verts = verts.to_vec();
+        let (_, planes) = self.surface(frames, t, camera.center())?;
         self.image = ddc_render::uvmaps::planar_to_rgb(planes, size)
             .map_err(|e| RuntimeError::Config(format!("TexNet output: {e}")))?;
+        // The frame's vertices and normals as `surface` posed them into the cache.
+        let posed = &self.cache[self.slot_of(t)];
         let mesh = &self.geometry.character().mesh;
-        let normals = mesh.vertex_normals(&verts);
         let surface = Surface {
-            positions: &verts,
+            positions: &posed.vertices,
             faces: &mesh.faces,
-            normals: &normals,
+            normals: &posed.normals,
             albedo: Albedo::Texture {
                 uvs: &mesh.uvs,
                 face_uvs: &mesh.face_uvs,

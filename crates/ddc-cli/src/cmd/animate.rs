@@ -51,6 +51,26 @@ pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
     Ok((side(w)?, side(h)?))
 }
 
+/// The mean horizontal distance from the vertical axis and the mean height of `cameras`'
+/// centres (0, 0 for none): the ring new views are placed on.
+pub fn camera_ring<'a>(cameras: impl ExactSizeIterator<Item = &'a Camera>) -> (f32, f32) {
+    let n = cameras.len().max(1) as f32;
+    let (radius, height) = cameras.fold((0.0, 0.0), |(r, h), c| {
+        let p = c.center();
+        (r + (p.x * p.x + p.z * p.z).sqrt(), h + p.y)
+    });
+    (radius / n, height / n)
+}
+
+/// The centre of the axis-aligned bounding box of `verts`.
+pub fn box_centre(verts: &[Vec3]) -> Vec3 {
+    let (lo, hi) = verts.iter().fold(
+        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+        |(lo, hi), v| (lo.min(*v), hi.max(*v)),
+    );
+    (lo + hi) * 0.5
+}
+
 /// World→camera extrinsics (OpenCV axes) of a camera at `eye` looking at `at`, y up.
 pub fn look_at(eye: Vec3, at: Vec3) -> Mat4 {
     let f = (at - eye).normalize_or(Vec3::NEG_Z);
@@ -93,16 +113,7 @@ pub fn run(args: &Args) -> Result<()> {
         run.fps()
     };
     // Orbit: the mean distance and height of the capture's cameras around the origin.
-    let n = cams.len() as f32;
-    let radius = cams
-        .iter()
-        .map(|c| {
-            let p = c.camera.center();
-            (p.x * p.x + p.z * p.z).sqrt()
-        })
-        .sum::<f32>()
-        / n;
-    let height = cams.iter().map(|c| c.camera.center().y).sum::<f32>() / n;
+    let (radius, height) = camera_ring(cams.iter().map(|c| &c.camera));
     let c0 = base.center();
     let azimuth0 = c0.x.atan2(c0.z);
 
@@ -125,11 +136,7 @@ pub fn run(args: &Args) -> Result<()> {
         let camera_for = |verts: &[Vec3]| match args.orbit {
             None => base.clone(),
             Some(deg) => {
-                let (lo, hi) = verts.iter().fold(
-                    (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
-                    |(lo, hi), v| (lo.min(*v), hi.max(*v)),
-                );
-                let at = (lo + hi) * 0.5;
+                let at = box_centre(verts);
                 let a = azimuth0 + (deg * t as f32 / fps).to_radians();
                 let eye = Vec3::new(at.x + radius * a.sin(), height, at.z + radius * a.cos());
                 Camera {

@@ -8,7 +8,7 @@
 //! and mean height), at DEG degrees about the vertical axis (0: looking along −z from +z),
 //! raised by `--elevation` degrees, looking at the centre of the posed character.
 
-use super::animate::{look_at, parse_size};
+use super::animate::{box_centre, camera_ring, look_at, parse_size};
 use super::appearance::FrameRenderer;
 use super::trained::DriveArgs;
 use anyhow::{bail, Context, Result};
@@ -83,26 +83,13 @@ pub fn run(args: &Args) -> Result<()> {
             (first.full.rescaled(w, h), None)
         }
     };
-    let n = cams.len().max(1) as f32;
-    let radius = cams
-        .iter()
-        .map(|c| {
-            let p = c.camera.center();
-            (p.x * p.x + p.z * p.z).sqrt()
-        })
-        .sum::<f32>()
-        / n;
-    let height = cams.iter().map(|c| c.camera.center().y).sum::<f32>() / n;
+    let (radius, height) = camera_ring(cams.iter().map(|c| &c.camera));
     let azimuth = args.azimuth;
     let elevation = args.elevation.unwrap_or(0.0).to_radians();
     let camera_for = |verts: &[Vec3]| match azimuth {
         None => base.clone(),
         Some(deg) => {
-            let (lo, hi) = verts.iter().fold(
-                (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
-                |(lo, hi), v| (lo.min(*v), hi.max(*v)),
-            );
-            let at = (lo + hi) * 0.5;
+            let at = box_centre(verts);
             let a = deg.to_radians();
             let flat = Vec3::new(radius * a.sin(), height - at.y, radius * a.cos());
             // Raise the view by `elevation` about the character's centre, keeping the distance.
