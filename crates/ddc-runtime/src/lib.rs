@@ -16,6 +16,7 @@
 //! | module | contents |
 //! | --- | --- |
 //! | [`runtime`] | [`GeometryRuntime`]: the per-frame pipeline, [`NetSource`] (plain weights in memory or in a file) |
+//! | [`bundle`] | [`Bundle`]: a trained character in one versioned file (`.ddcb`), read into a ready runtime |
 //! | [`synth`] | a procedural character of any size, public for the tests and the `ddc bench geometry` benchmark |
 //! | [`texture`] | [`TextureRuntime`]: the dynamic texture, TexNet on plain weights over the uv-space inputs of `ddc-render` |
 //! | [`textured`] | [`TexturedRuntime`]: a textured frame of any pose from any camera (geometry → TexNet → render) |
@@ -24,11 +25,13 @@
 
 #![warn(missing_docs)]
 
+pub mod bundle;
 pub mod runtime;
 pub mod synth;
 pub mod texture;
 pub mod textured;
 
+pub use bundle::{Bundle, BundleError};
 pub use ddc_sagc::{IsaLevel, PlainSagcn, Precision, SagcnWeights};
 pub use runtime::{
     deltanet_adjacency, egnet_adjacency, GeometryRuntime, NetSource, RuntimeOptions, StageTimes,

@@ -1,11 +1,14 @@
 //! A procedural character of any size, public for the tests (here and in the crates that compare
 //! with the runtime) and the paper-scale benchmark (`ddc bench geometry`): a closed tube
 //! (`rings × segments` vertices plus two caps) on an 11-DOF skeleton whose root chain is
-//! tx, ty, tz (prismatic), ry, rz, rx (revolute), with a two-joint spine and a leg, and a
-//! synthetic walk.
+//! tx, ty, tz (prismatic), ry, rz, rx (revolute), with a two-joint spine and a leg, a
+//! synthetic walk, and small EGNet / DeltaNet plain weights drawn at random (no training, no
+//! tensor framework) with the [`Bundle`](crate::Bundle) of the three.
 
 use ddc_character::{Character, CharacterParts, GraphParams};
+use ddc_core::rng::SplitMix64;
 use ddc_core::{Dof, Joint, JointKind, Mesh, Skeleton, Skin};
+use ddc_sagc::{BatchNormWeights, BlockWeights, DenseWeights, LayerWeights, SagcnWeights};
 use glam::Vec3;
 
 use crate::Result;
@@ -189,4 +192,102 @@ pub fn walk(frames: usize) -> Vec<Vec<f32>> {
             ]
         })
         .collect()
+}
+
+/// A layer `fin → fout` over `nodes` with kernels uniform in ±`scale`/√fin and biases in
+/// ±`scale`/10.
+fn random_layer(
+    rng: &mut SplitMix64,
+    nodes: usize,
+    fin: usize,
+    fout: usize,
+    scale: f32,
+) -> LayerWeights {
+    let a = scale / (fin as f32).sqrt();
+    LayerWeights {
+        fin,
+        fout,
+        kernels: (0..nodes * fin * fout)
+            .map(|_| rng.range_f32(-a, a))
+            .collect(),
+        bias: (0..nodes * fout)
+            .map(|_| rng.range_f32(-0.1 * scale, 0.1 * scale))
+            .collect(),
+    }
+}
+
+/// A batch norm over `h` features with running statistics near the identity.
+fn random_norm(rng: &mut SplitMix64, h: usize) -> Option<BatchNormWeights> {
+    let mut draw = |lo: f32, hi: f32| (0..h).map(|_| rng.range_f32(lo, hi)).collect();
+    Some(BatchNormWeights {
+        gamma: draw(0.8, 1.2),
+        beta: draw(-0.1, 0.1),
+        running_mean: draw(-0.1, 0.1),
+        running_var: draw(0.5, 1.5),
+        epsilon: 1e-5,
+    })
+}
+
+/// A SAGCN `input → hidden 8 → output` over `nodes` (2-ring): one residual block before and
+/// after a dense block, batch norm, an output layer scaled so that the result stays
+/// millimetres to centimetres.
+fn random_net(rng: &mut SplitMix64, nodes: usize, input: usize, output: usize) -> SagcnWeights {
+    let h = 8;
+    let block = |rng: &mut SplitMix64| BlockWeights {
+        bn1: random_norm(rng, h),
+        conv1: random_layer(rng, nodes, h, h, 1.0),
+        bn2: random_norm(rng, h),
+        conv2: random_layer(rng, nodes, h, h, 1.0),
+    };
+    let input_layer = random_layer(rng, nodes, input, h, 1.0);
+    let before = vec![block(rng)];
+    let dense = Some(DenseWeights {
+        bn: random_norm(rng, h),
+        conv: random_layer(rng, nodes, h, h, 0.2),
+    });
+    let after = vec![block(rng)];
+    SagcnWeights {
+        nodes,
+        rings: 2,
+        input,
+        hidden: h,
+        output,
+        dense_skip: true,
+        elu_alpha: 1.0,
+        input_layer,
+        before,
+        dense,
+        after,
+        output_layer: random_layer(rng, nodes, h, output, 0.02),
+    }
+}
+
+/// EGNet (`[K, 6(F+1)]` → `[K, 6]`) and DeltaNet (`[N, 3(F+1)]` → `[N, 3]`) for `character`
+/// with F = 2, weights drawn from `seed`: what the runtime evaluates, without training.
+pub fn plain_networks(character: &Character, seed: u64) -> (SagcnWeights, SagcnWeights) {
+    let f1 = ddc_motion::DEFAULT_FRAMES_BEFORE + 1;
+    let mut rng = SplitMix64::new(seed);
+    let eg = random_net(&mut rng, character.graph.node_count(), 6 * f1, 6);
+    let delta = random_net(&mut rng, character.vertex_count(), 3 * f1, 3);
+    (eg, delta)
+}
+
+/// The synthetic character of `spec` with [`plain_networks`] of `seed` as a
+/// [`Bundle`](crate::Bundle) (default runtime options, 25 fps, no cameras).
+pub fn bundle(spec: SynthSpec, seed: u64) -> Result<crate::Bundle> {
+    let character = character(spec)?;
+    let (egnet, deltanet) = plain_networks(&character, seed);
+    Ok(crate::Bundle {
+        name: format!("synthetic tube {}×{}", spec.rings, spec.segments),
+        character,
+        egnet,
+        deltanet: Some(deltanet),
+        texnet: None,
+        options: crate::RuntimeOptions::default(),
+        fps: 25.0,
+        cameras: Vec::new(),
+        lighting: None,
+        standardisation: crate::bundle::Standardisation::default(),
+        config: None,
+    })
 }
