@@ -552,3 +552,211 @@ fn export_and_animate_refuse_outputs_inside_the_capture_or_onto_their_motion() {
         "the motion file is unchanged"
     );
 }
+
+/// Every file of folder `a` has a byte-identical twin in folder `b` (and `b` no other file).
+fn same_files(a: &Path, b: &Path) -> usize {
+    let names = |d: &Path| {
+        let mut v: Vec<_> = std::fs::read_dir(d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        v.sort();
+        v
+    };
+    let (na, nb) = (names(a), names(b));
+    assert_eq!(
+        na,
+        nb,
+        "{} and {} hold other files",
+        a.display(),
+        b.display()
+    );
+    for n in &na {
+        let (x, y) = (
+            std::fs::read(a.join(n)).unwrap(),
+            std::fs::read(b.join(n)).unwrap(),
+        );
+        let at = x.iter().zip(&y).position(|(p, q)| p != q);
+        assert!(
+            x == y,
+            "{n:?}: {} vs {} bytes, first difference at byte {at:?}",
+            x.len(),
+            y.len()
+        );
+    }
+    na.len()
+}
+
+#[test]
+fn a_bundle_poses_exports_and_animates_as_its_run_folder_does() {
+    use ddc_runtime::{Bundle, GeometryRuntime, NetSource, RuntimeOptions};
+    use ddc_train::pipeline::{open_training_capture, trained_texnet, trained_weights};
+
+    let (dir, cap, run) = tiny_run();
+    let run_s = run.to_str().unwrap();
+    let out = tempfile::tempdir_in(dir.path()).unwrap();
+    let o = |name: &str| out.path().join(name).to_str().unwrap().to_string();
+    let file = o("tiny.ddcb");
+    let (ok, _, e) = ddc(&[
+        "export", "--run", run_s, "--format", "bundle", "--out", &file,
+    ]);
+    assert!(ok, "export bundle: {e}");
+    println!("{}", e.trim());
+    assert!(
+        e.contains("EGNet + DeltaNet + TexNet") && e.contains("with their lighting"),
+        "{e}"
+    );
+    let again = o("again.ddcb");
+    let (ok, _, e) = ddc(&[
+        "export", "--run", run_s, "--format", "bundle", "--out", &again,
+    ]);
+    assert!(ok, "export bundle again: {e}");
+    assert!(
+        std::fs::read(&file).unwrap() == std::fs::read(&again).unwrap(),
+        "two exports of one run differ"
+    );
+
+    // Refusals, each naming what is wrong, writing nothing.
+    for (args, needle) in [
+        (
+            vec!["--run", run_s, "--format", "obj", "--out", &o("no-motion")],
+            "needs --motion",
+        ),
+        (
+            vec!["--run", run_s, "--format", "bundle", "--out", &o("b.glb")],
+            ".ddcb",
+        ),
+        (
+            vec![
+                "--bundle",
+                &file,
+                "--format",
+                "bundle",
+                "--out",
+                &o("c.ddcb"),
+            ],
+            "--run",
+        ),
+        (
+            vec![
+                "--bundle",
+                &file,
+                "--format",
+                "ply",
+                "--out",
+                &file,
+                "--motion",
+                &cmu_walk(),
+            ],
+            "folder",
+        ),
+    ] {
+        let mut a = vec!["export"];
+        a.extend(args.iter().map(|s| &**s));
+        let (ok, _, e) = ddc(&a);
+        assert!(!ok && e.contains(needle), "{args:?}: want {needle:?}: {e}");
+    }
+    for name in ["no-motion", "b.glb", "c.ddcb"] {
+        assert!(!out.path().join(name).exists(), "{name} written");
+    }
+
+    // The library: the bundle's character, options and networks are the run's, and posing the
+    // frames of a training motion through both gives the same bits.
+    let bundle = Bundle::read(Path::new(&file)).unwrap();
+    let run_dir = ddc_train::run::RunDir::open(run).unwrap();
+    let capture = open_training_capture(cap, &run_dir).unwrap();
+    let weights = trained_weights(&capture, &run_dir).unwrap().unwrap();
+    let options = RuntimeOptions {
+        normalise: run_dir.config().inputs.normalise(),
+        ..RuntimeOptions::default()
+    };
+    assert_eq!(bundle.options, options);
+    assert!(bundle.egnet == weights.egnet && bundle.deltanet == weights.deltanet);
+    let texnet = trained_texnet(&run_dir).unwrap();
+    assert!(
+        texnet.is_some() && bundle.texnet == texnet,
+        "the bundle's TexNet is not the run's"
+    );
+    let mut character = weights.character.clone();
+    character.mesh.texture_path = None;
+    assert!(
+        format!("{character:?}") == format!("{:?}", bundle.character),
+        "the bundle's character is not the run's"
+    );
+    let motion_file = std::fs::read_dir(cap.join("motions"))
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .find(|p| p.extension().is_some_and(|e| e == "motion"))
+        .expect("a training motion");
+    let frames = ddc_formats::skeletool::read_motion(&motion_file)
+        .unwrap()
+        .frames;
+    let mut from_run = GeometryRuntime::new(
+        weights.character.clone(),
+        NetSource::Weights(&weights.egnet),
+        weights.deltanet.as_ref().map(NetSource::Weights),
+        options,
+    )
+    .unwrap();
+    let mut from_bundle = bundle.runtime().unwrap();
+    for t in 0..frames.len() {
+        let a = from_run.frame(&frames, t).unwrap().to_vec();
+        let b = from_bundle.frame(&frames, t).unwrap();
+        for (i, (x, y)) in a.iter().zip(b).enumerate() {
+            assert!(
+                x.to_array().map(f32::to_bits) == y.to_array().map(f32::to_bits),
+                "frame {t} vertex {i}: run {x} vs bundle {y} (|Δ| {:e} m)",
+                (*x - *y).abs().max_element()
+            );
+        }
+    }
+    println!(
+        "bundle vs run folder: {} frames bit-identical",
+        frames.len()
+    );
+
+    // The commands: a retargeted BVH exported as PLY, one pose, and an animation.
+    let walk = cmu_walk();
+    let motion = motion_file.to_str().unwrap();
+    let (ra, rb) = (o("run-ply"), o("bundle-ply"));
+    for (src, path, out) in [("--run", run_s, &ra), ("--bundle", &*file, &rb)] {
+        let a = [
+            "export", src, path, "--motion", &walk, "--format", "ply", "--out", out,
+        ];
+        let (ok, _, e) = ddc(&a);
+        assert!(ok, "export {src}: {e}");
+    }
+    let n = same_files(Path::new(&ra), Path::new(&rb));
+    println!("export --format ply of the CMU walk: {n} frames byte-identical");
+    for (src, path, out) in [
+        ("--run", run_s, o("run.ply")),
+        ("--bundle", &*file, o("bundle.ply")),
+    ] {
+        let a = [
+            "pose", src, path, "--motion", motion, "--frame", "7", "--out", &out,
+        ];
+        let (ok, _, e) = ddc(&a);
+        assert!(ok, "pose {src}: {e}");
+    }
+    assert!(std::fs::read(o("run.ply")).unwrap() == std::fs::read(o("bundle.ply")).unwrap());
+    let (aa, ab) = (o("run-anim"), o("bundle-anim"));
+    for (src, path, out) in [("--run", run_s, &aa), ("--bundle", &*file, &ab)] {
+        let a = [
+            "animate", src, path, "--motion", motion, "--camera", "1", "--size", "40x30", "--out",
+            out,
+        ];
+        let (ok, _, e) = ddc(&a);
+        assert!(ok, "animate {src}: {e}");
+        assert!(e.contains("dynamic texture (TexNet)"), "animate {src}: {e}");
+    }
+    let n = same_files(Path::new(&aa), Path::new(&ab));
+    println!("animate --camera 1 (dynamic texture): {n} files byte-identical");
+    let png = o("bundle-render.png");
+    let a = [
+        "render", "--bundle", &*file, "--motion", motion, "--frame", "1", "--camera", "0", "--out",
+        &png,
+    ];
+    let (ok, _, e) = ddc(&a);
+    assert!(!ok && e.contains("needs --run"), "render --bundle: {e}");
+    assert!(!Path::new(&png).exists(), "render --bundle wrote {png}");
+}

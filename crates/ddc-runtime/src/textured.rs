@@ -9,6 +9,9 @@ use ddc_core::glam::Vec3;
 use ddc_core::Camera;
 use ddc_render::{render_rgb, Albedo, RenderOptions, RgbImage, ShLighting, Shaded, Surface};
 
+/// Most frames in TexNet's motion window (F + 1) that [`TexturedRuntime`] serves.
+pub const MAX_TEXNET_WINDOW: usize = 8;
+
 /// V_fi and its normals of one frame, kept for the next frames' windows.
 #[derive(Debug, Clone, Default)]
 struct CachedFrame {
@@ -101,7 +104,7 @@ impl TexturedRuntime {
             )));
         }
         let w = self.cache.len();
-        let mut slots = [0usize; 8];
+        let mut slots = [0usize; MAX_TEXNET_WINDOW];
         if w > slots.len() {
             return Err(RuntimeError::Config(format!(
                 "a window of {w} frames (at most {})",

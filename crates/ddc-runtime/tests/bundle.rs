@@ -3,19 +3,19 @@
 //! byte flips (each a typed error or a valid bundle, never a panic). The mutation fuzzer is
 //! in `bundle_fuzz.rs`.
 
-use std::collections::BTreeMap;
 use std::path::Path;
 
 use ddc_core::{Camera, Mesh};
-use ddc_runtime::bundle::{RawSection, RawTensor, Standardisation, VERSION_MAJOR};
+use ddc_runtime::bundle::{Standardisation, VERSION_MAJOR};
 use ddc_runtime::synth::{self, SynthSpec};
 use ddc_runtime::{Bundle, BundleError};
 use ddc_sagc::InputStandardisation;
+use ddc_texnet::{TexNetArch, TexNetWeights};
 use glam::{Mat3, Mat4, Vec2, Vec3};
 
 /// The synthetic character with every optional part filled: uvs, normals, colours, a
 /// texture, segmentation (rigidity kept from before it: the bundle stores rigidity as is),
-/// two cameras with lighting, standardisations, a TexNet slot and a config.
+/// two cameras with lighting, standardisations, a small TexNet and a config.
 pub fn full_bundle() -> Bundle {
     let mut b = synth::bundle(SynthSpec::tiny(), 11).expect("synthetic bundle");
     let c = &mut b.character;
@@ -59,16 +59,17 @@ pub fn full_bundle() -> Bundle {
         }),
         deltanet: None,
     };
-    b.texnet = Some(RawSection {
-        metadata: BTreeMap::from([("arch".to_string(), "{\"size\":4}".to_string())]),
-        tensors: BTreeMap::from([(
-            "head.bias".to_string(),
-            RawTensor {
-                shape: vec![3],
-                values: vec![0.0, 1.0, -2.5],
-            },
-        )]),
-    });
+    // A small TexNet on the bundle's window: 16², widths 2 → 4, 3 levels.
+    let arch = TexNetArch {
+        in_channels: 3 * (b.options.frames_before + 1) + 6,
+        size: 16,
+        base_width: 2,
+        max_width: 4,
+        depth: 3,
+        dropout: 0.5,
+        up_dropout_blocks: 1,
+    };
+    b.texnet = Some(TexNetWeights::random(&arch, 5).expect("TexNet weights"));
     b.config = Some("preset = \"tiny\"\n".into());
     b.fps = 30.0;
     b
@@ -332,4 +333,98 @@ fn every_truncation_and_header_byte_flip_is_a_typed_error_or_a_bundle() {
         bytes.len()
     );
     assert!(refused > 0);
+}
+
+#[test]
+fn a_read_bundles_dynamic_texture_equals_the_bundle_it_was_written_from() {
+    let dir = tempfile::tempdir().unwrap();
+    let b = full_bundle();
+    let path = dir.path().join("tex.ddcb");
+    b.write(&path).unwrap();
+    let read = Bundle::read(&path).unwrap();
+    let walk = synth::walk(6);
+    let mut ta = b.textured_runtime().unwrap().expect("TexNet and DeltaNet");
+    let mut tb = read
+        .textured_runtime()
+        .unwrap()
+        .expect("TexNet and DeltaNet");
+    let camera = &b.cameras[0];
+    let options = ddc_render::RenderOptions::default();
+    let mut lit = 0usize;
+    for t in 0..walk.len() {
+        let (va, xa) = ta.surface(&walk, t, camera.center()).unwrap();
+        let (va, xa) = (va.to_vec(), xa.to_vec());
+        let (vb, xb) = tb.surface(&walk, t, camera.center()).unwrap();
+        assert_eq!(va.len(), vb.len());
+        for (i, (x, y)) in xa.iter().zip(xb).enumerate() {
+            assert!(
+                x.to_bits() == y.to_bits(),
+                "frame {t}: texel value {i}: {x} vs {y} (|Δ| {})",
+                (x - y).abs()
+            );
+        }
+        let (ia, ib) = (
+            ta.render(&walk, t, camera, &options).unwrap(),
+            tb.render(&walk, t, camera, &options).unwrap(),
+        );
+        assert!(
+            ia.rgb.data == ib.rgb.data,
+            "frame {t}: rendered images differ"
+        );
+        lit += ia.mask.data.iter().filter(|&&m| m).count();
+    }
+    assert!(lit > 0, "the character must be in view of camera 0");
+    // Without DeltaNet there is no textured runtime (TexNet was trained on delta geometry).
+    let mut no_delta = b.clone();
+    no_delta.deltanet = None;
+    assert!(no_delta.textured_runtime().unwrap().is_none());
+}
+
+#[test]
+fn a_texnet_that_does_not_fit_is_refused_before_writing() {
+    let mut b = full_bundle();
+    let mut arch = b.texnet.as_ref().unwrap().arch.clone();
+    arch.in_channels = 3 * 9 + 6;
+    b.texnet = Some(TexNetWeights::random(&arch, 1).unwrap());
+    let e = b.to_bytes().unwrap_err();
+    assert!(e.to_string().contains("more than"), "{e}");
+    let mut b = full_bundle();
+    b.character.texture = None;
+    let e = b.to_bytes().unwrap_err();
+    assert!(e.to_string().contains("no static texture"), "{e}");
+}
+
+/// The README's "Load a bundle" lines are the visible lines of the module's doctest (which
+/// compiles and runs), so the README cannot drift from code that works.
+#[test]
+fn the_readme_bundle_example_is_the_doctested_one() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let readme = std::fs::read_to_string(root.join("../../README.md")).unwrap();
+    let section = readme
+        .split_once("### Load a bundle")
+        .expect("README has a `Load a bundle` section")
+        .1;
+    let block = section
+        .split_once("```rust\n")
+        .and_then(|(_, rest)| rest.split_once("```"))
+        .expect("a rust block in the section")
+        .0;
+    let module = std::fs::read_to_string(root.join("src/bundle/mod.rs")).unwrap();
+    let doc: Vec<&str> = module
+        .lines()
+        .map_while(|l| l.strip_prefix("//!"))
+        .map(|l| l.strip_prefix(' ').unwrap_or(l))
+        .collect();
+    let start = doc.iter().position(|l| *l == "```").expect("a doctest") + 1;
+    let len = doc[start..].iter().position(|l| *l == "```").unwrap();
+    let visible: Vec<&str> = doc[start..start + len]
+        .iter()
+        .copied()
+        .filter(|l| !l.starts_with("# ") && *l != "#")
+        .collect();
+    let shown: Vec<&str> = block.lines().collect();
+    assert_eq!(
+        shown, visible,
+        "README's bundle example differs from the doctest of ddc_runtime::bundle"
+    );
 }

@@ -62,6 +62,9 @@ pub enum ServeError {
     /// The run folder could not be opened.
     #[error(transparent)]
     Run(#[from] ddc_train::run::TrainError),
+    /// A bundle could not be read.
+    #[error(transparent)]
+    Bundle(#[from] ddc_runtime::BundleError),
     /// Something the model or the options hold is unusable.
     #[error("{0}")]
     Invalid(String),

@@ -204,6 +204,13 @@ impl Model {
         )
     }
 
+    /// The trained character of the bundle `path` (`ddc export --format bundle`), without
+    /// motions (the viewer's sliders pose it). Errors name the file and the part of it.
+    pub fn from_bundle(path: &Path) -> Result<Model> {
+        let b = ddc_runtime::Bundle::read(path)?;
+        Model::new(b.character, b.egnet, b.deltanet, b.options, Vec::new())
+    }
+
     /// A fresh runtime of the model's networks (the pool holds a few).
     pub fn runtime(&self) -> Result<GeometryRuntime> {
         Ok(GeometryRuntime::new(

@@ -89,31 +89,33 @@ pub fn look_at(eye: Vec3, at: Vec3) -> Mat4 {
 pub fn run(args: &Args) -> Result<()> {
     let out = &args.out;
     super::checks::empty_or_absent_folder(out)?;
-    let run = args.drive.open_run()?;
-    super::checks::out_outside_capture(out, &run.data)?;
-    let cams = run.capture.cameras();
+    let run = args.drive.open()?;
+    if let Some(data) = run.capture_dir() {
+        super::checks::out_outside_capture(out, data)?;
+    }
+    let cams = run.cameras();
     let k = args.camera.unwrap_or(0);
     if k >= cams.len() {
         bail!(
-            "--camera {k}: the capture has {} training cameras (0–{})",
+            "--camera {k}: the character has {} training cameras (0–{})",
             cams.len(),
             cams.len().saturating_sub(1)
         );
     }
-    let mut base = cams[k].camera.clone();
+    let mut base = cams[k].clone();
     if let Some((w, h)) = args.size {
         base = base.rescaled(w, h);
     }
-    let mut renderer = FrameRenderer::of_run(&run)?;
+    let mut renderer = FrameRenderer::of(&run)?;
     let training_camera = args.orbit.is_none().then_some(k);
-    let motion = args.drive.motion(&run)?;
+    let motion = args.drive.motion(&run, "ddc animate")?;
     let fps = if motion.fps > 0.0 {
         motion.fps
     } else {
         run.fps()
     };
     // Orbit: the mean distance and height of the capture's cameras around the origin.
-    let (radius, height) = camera_ring(cams.iter().map(|c| &c.camera));
+    let (radius, height) = camera_ring(cams.iter());
     let c0 = base.center();
     let azimuth0 = c0.x.atan2(c0.z);
 

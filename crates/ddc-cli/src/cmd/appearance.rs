@@ -4,14 +4,12 @@
 //! under the camera's fitted light — a training camera's own row of the light table, the mean
 //! of the rows for a view of no training camera, identity without a light stage.
 
-use super::trained::TrainedRun;
+use super::trained::Trained;
 use anyhow::{bail, Result};
 use ddc_core::glam::Vec3;
 use ddc_core::Camera;
-use ddc_render::uvmaps::static_planar;
 use ddc_render::{render_rgb, Albedo, RenderOptions, RgbImage, ShLighting, Shaded, Surface};
-use ddc_runtime::{GeometryRuntime, TextureRuntime, TexturedRuntime};
-use ddc_train::pipeline::trained_texnet;
+use ddc_runtime::{GeometryRuntime, TexturedRuntime};
 
 /// Renders frames of a motion for one run.
 pub enum FrameRenderer {
@@ -31,29 +29,25 @@ pub enum FrameRenderer {
 }
 
 impl FrameRenderer {
-    /// The renderer of `run`: dynamic when the run has a `tex` checkpoint (and a delta stage).
-    pub fn of_run(run: &TrainedRun) -> Result<FrameRenderer> {
-        let character = &run.weights.character;
-        let Some(tex) = character.texture.as_ref() else {
-            bail!("the capture's character has no static texture");
+    /// The renderer of `trained`: dynamic when it has TexNet (a run's `tex` checkpoint, a
+    /// bundle's `texnet`) and DeltaNet, static otherwise.
+    pub fn of(trained: &Trained) -> Result<FrameRenderer> {
+        let Some(tex) = trained.character().texture.as_ref() else {
+            bail!("the character has no static texture");
         };
-        let runtime = run.runtime()?;
-        if let (Some(w), Some(_)) = (trained_texnet(&run.run)?, &run.weights.deltanet) {
-            let texture =
-                TextureRuntime::new(&character.mesh, static_planar(tex, w.arch.size), &w)?;
-            return Ok(FrameRenderer::Dynamic(Box::new(TexturedRuntime::new(
-                runtime, texture,
-            ))));
+        if let Some(textured) = trained.textured_runtime()? {
+            return Ok(FrameRenderer::Dynamic(Box::new(textured)));
         }
-        if run.lighting.is_none() {
-            eprintln!("note: the run has no light checkpoint: identity lighting");
+        let lighting = trained.lighting().map(<[_]>::to_vec);
+        if lighting.is_none() {
+            eprintln!("note: no fitted lighting (no light stage): identity lighting");
         }
         let texture = RgbImage::from_image(tex);
         Ok(FrameRenderer::Static {
-            runtime: Box::new(runtime),
+            runtime: Box::new(trained.runtime()?),
             texture,
-            lighting: run.lighting.clone(),
-            training_cameras: run.capture.cameras().len(),
+            lighting,
+            training_cameras: trained.cameras().len(),
         })
     }
 

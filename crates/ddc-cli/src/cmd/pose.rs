@@ -5,8 +5,12 @@
 //! character — EGNet and, when the run has a `delta` checkpoint, DeltaNet from the run's newest
 //! checkpoints, evaluated by the runtime on the motion window of frame N (first-frame
 //! padding), then Eq. 2–3 with DQS.
+//!
+//! `ddc pose --bundle FILE.ddcb --motion FILE --frame N --out FILE`: the same for the trained
+//! character of a bundle (`ddc export --format bundle`).
 
 use super::motion_arg::{extension, frame_dofs, read_motion};
+use super::trained::{Trained, TrainedRun};
 use anyhow::{bail, Result};
 use ddc_character::graph::GraphParams;
 use ddc_character::load::LoadOptions;
@@ -18,12 +22,16 @@ use std::path::{Path, PathBuf};
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// A `.character` (Skeletool) or `.glb`/`.gltf` file (skinning only; or give `--run`).
-    #[arg(required_unless_present = "run", conflicts_with = "run")]
+    /// A `.character` (Skeletool) or `.glb`/`.gltf` file (skinning only; or give `--run` or
+    /// `--bundle`).
+    #[arg(required_unless_present_any = ["run", "bundle"], conflicts_with_all = ["run", "bundle"])]
     character: Option<PathBuf>,
     /// A run folder written by `ddc train`: pose the trained character instead.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "bundle")]
     run: Option<PathBuf>,
+    /// A bundle written by `ddc export --format bundle`: pose its trained character.
+    #[arg(long)]
+    bundle: Option<PathBuf>,
     /// The run's capture folder (default: the one the run was trained on).
     #[arg(long, requires = "run")]
     data: Option<PathBuf>,
@@ -55,13 +63,20 @@ pub fn run(args: &Args) -> Result<()> {
     if out_ext != "ply" && out_ext != "obj" {
         bail!("{}: --out must end in .ply or .obj", args.out.display());
     }
-    let inputs = super::checks::pose_inputs(args.character.as_deref(), &args.motion);
+    let mut inputs = super::checks::pose_inputs(args.character.as_deref(), &args.motion);
+    inputs.extend(args.bundle.iter().cloned());
     super::checks::out_not_an_input(&args.out, &inputs)?;
     let motion = read_motion(&args.motion, args.bvh_scale)?;
-    let mesh = match (&args.run, &args.character) {
-        (Some(run), _) => trained_pose(run, args.data.as_deref(), &motion, args.frame)?,
-        (None, Some(path)) => skinned_pose(path, &motion, args.frame, args.skinning)?,
-        (None, None) => bail!("give a CHARACTER or --run"),
+    let mesh = match (&args.run, &args.bundle, &args.character) {
+        (Some(run), _, _) => {
+            let trained = Trained::Run(TrainedRun::open(run, args.data.as_deref())?);
+            trained_pose(&trained, &motion, args.frame)?
+        }
+        (None, Some(bundle), _) => {
+            trained_pose(&Trained::open_bundle(bundle)?, &motion, args.frame)?
+        }
+        (None, None, Some(path)) => skinned_pose(path, &motion, args.frame, args.skinning)?,
+        (None, None, None) => bail!("give a CHARACTER, --run or --bundle"),
     };
     if out_ext == "ply" {
         ply::write_ply(&args.out, &mesh, ply::PlyEncoding::BinaryLittleEndian)?;
@@ -101,11 +116,10 @@ fn skinned_pose(path: &Path, motion: &Motion, frame: usize, skinning: SkinningAr
     Ok(mesh)
 }
 
-/// The trained character of `run` at `frame` of `motion`, through the runtime.
-fn trained_pose(run: &Path, data: Option<&Path>, motion: &Motion, frame: usize) -> Result<Mesh> {
-    let trained = super::trained::TrainedRun::open(run, data)?;
-    let character = &trained.weights.character;
-    let first = frame.saturating_sub(trained.options.frames_before);
+/// The trained character of `trained` at `frame` of `motion`, through the runtime.
+fn trained_pose(trained: &Trained, motion: &Motion, frame: usize) -> Result<Mesh> {
+    let character = trained.character();
+    let first = frame.saturating_sub(trained.frames_before());
     let window = (first..=frame)
         .map(|f| frame_dofs(character, motion, f))
         .collect::<Result<Vec<_>>>()?;

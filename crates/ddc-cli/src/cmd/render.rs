@@ -10,7 +10,7 @@
 
 use super::animate::{box_centre, camera_ring, look_at, parse_size};
 use super::appearance::FrameRenderer;
-use super::trained::DriveArgs;
+use super::trained::{DriveArgs, Trained};
 use anyhow::{bail, Context, Result};
 use ddc_core::glam::Vec3;
 use ddc_core::Camera;
@@ -46,9 +46,12 @@ pub fn run(args: &Args) -> Result<()> {
     if super::motion_arg::extension(&args.out) != "png" {
         bail!("--out {}: write a .png", args.out.display());
     }
-    let run = args.drive.open_run()?;
+    let trained = args.drive.open()?;
+    let motion = args.drive.motion(&trained, "ddc render")?;
+    let Trained::Run(run) = &trained else {
+        bail!("ddc render needs --run: a bundle has no calibration of held-out cameras (ddc animate --bundle renders its training cameras)");
+    };
     super::checks::out_outside_capture(&args.out, &run.data)?;
-    let motion = args.drive.motion(&run)?;
     if args.frame >= motion.frame_count() {
         bail!(
             "--frame {}: the motion has {} frames",
@@ -104,7 +107,7 @@ pub fn run(args: &Args) -> Result<()> {
             }
         }
     };
-    let mut renderer = FrameRenderer::of_run(&run)?;
+    let mut renderer = FrameRenderer::of(&trained)?;
     let opts = RenderOptions {
         supersample: 2,
         ..RenderOptions::default()

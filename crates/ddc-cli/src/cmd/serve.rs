@@ -1,7 +1,8 @@
 //! `ddc serve --run RUN [--data DIR] [--addr 127.0.0.1:PORT] [--workers N]`: a local web viewer
 //! of the trained character (`ddc-serve`): a slider per DOF, the capture's motions, play/pause
 //! and an orbit camera, posed by the runtime. Loopback unless `--addr` says otherwise; Ctrl-C
-//! stops it.
+//! stops it. `--bundle FILE.ddcb` instead of `--run` serves a bundle's character (sliders only:
+//! a bundle holds no motions).
 
 use anyhow::Result;
 use ddc_serve::server::{is_loopback, run_until_ctrl_c, DEFAULT_BODY_LIMIT};
@@ -13,10 +14,13 @@ use std::sync::Arc;
 #[derive(clap::Args)]
 pub struct Args {
     /// A run folder written by `ddc train` (its newest eg and delta checkpoints).
+    #[arg(long, required_unless_present = "bundle", conflicts_with = "bundle")]
+    run: Option<PathBuf>,
+    /// A bundle written by `ddc export --format bundle`, instead of `--run`.
     #[arg(long)]
-    run: PathBuf,
+    bundle: Option<PathBuf>,
     /// The run's capture folder (default: the one the run was trained on).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "bundle")]
     data: Option<PathBuf>,
     /// Address to listen on; anything but loopback is reachable from other machines.
     #[arg(long, default_value = "127.0.0.1:8000")]
@@ -27,7 +31,11 @@ pub struct Args {
 }
 
 pub fn run(args: &Args) -> Result<()> {
-    let model = Model::from_run(&args.run, args.data.as_deref())?;
+    let model = match (&args.run, &args.bundle) {
+        (_, Some(b)) => Model::from_bundle(b)?,
+        (Some(r), None) => Model::from_run(r, args.data.as_deref())?,
+        (None, None) => anyhow::bail!("give --run RUN or --bundle FILE.ddcb"),
+    };
     if !is_loopback(&args.addr) {
         eprintln!(
             "warning: listening on {}, not loopback: other machines can reach the viewer",

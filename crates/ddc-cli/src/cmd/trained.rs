@@ -1,17 +1,22 @@
-//! The trained character of a run, shared by `ddc pose --run`, `ddc animate` and `ddc export`:
-//! the run, its capture (`--data` overrides the one it names), the plain weights of its newest
-//! checkpoints, the fitted lighting, and the runtime that poses it. Also the motion that drives
-//! it: a clip of the character's own DOFs as is, any other rig retargeted.
+//! The trained character shared by `ddc pose`, `ddc animate` and `ddc export`: a run (its
+//! capture — `--data` overrides the one it names —, the plain weights of its newest
+//! checkpoints, the fitted lighting) or a bundle written by `ddc export --format bundle`
+//! ([`Trained`]), and the runtime that poses it. Also the motion that drives it: a clip of the
+//! character's own DOFs as is, any other rig retargeted.
 
 use super::motion_arg::{extension, match_dofs, read_motion};
 use anyhow::{bail, Context, Result};
 use ddc_character::retarget::{self, JointMap, RetargetOptions, SourceClip};
-use ddc_core::Motion;
+use ddc_character::Character;
+use ddc_core::{Camera, Motion};
 use ddc_formats::{bvh, gltf_import};
-use ddc_runtime::{GeometryRuntime, NetSource, RuntimeOptions};
+use ddc_render::uvmaps::static_planar;
+use ddc_runtime::bundle::{Bundle, Standardisation};
+use ddc_runtime::{GeometryRuntime, NetSource, RuntimeOptions, TextureRuntime, TexturedRuntime};
 use ddc_train::capture::Capture;
 use ddc_train::pipeline::{
-    latest_lighting, open_training_capture, run_capture_dir, trained_weights, TrainedWeights,
+    latest_lighting, open_training_capture, run_capture_dir, trained_standardisation,
+    trained_texnet, trained_weights, TrainedWeights,
 };
 use ddc_train::run::RunDir;
 use std::path::{Path, PathBuf};
@@ -87,18 +92,168 @@ impl TrainedRun {
             .filter(|f| f.is_finite() && *f > 0.0)
             .unwrap_or(25.0)
     }
+
+    /// The run's trained character as a [`Bundle`]: the character, the networks' plain
+    /// weights, the runtime settings, the training cameras with their fitted lighting, the
+    /// input standardisations and the run's configuration. Named after the capture's
+    /// character file.
+    pub fn bundle(&self) -> Result<Bundle> {
+        let (egnet, deltanet) = trained_standardisation(&self.run)?;
+        let cameras: Vec<Camera> = self
+            .capture
+            .cameras()
+            .iter()
+            .map(|c| c.camera.clone())
+            .collect();
+        let lighting = match &self.lighting {
+            Some(rows) if rows.len() == cameras.len() => Some(rows.clone()),
+            Some(rows) => bail!(
+                "{}: the light checkpoint has {} rows for {} training cameras",
+                self.run.root().display(),
+                rows.len(),
+                cameras.len()
+            ),
+            None => None,
+        };
+        let character_file = &self.capture.layout().character;
+        let name = character_file
+            .file_stem()
+            .map_or_else(|| "character".into(), |s| s.to_string_lossy().into_owned());
+        Ok(Bundle {
+            name,
+            character: self.weights.character.clone(),
+            egnet: self.weights.egnet.clone(),
+            deltanet: self.weights.deltanet.clone(),
+            texnet: trained_texnet(&self.run)?,
+            options: self.options,
+            fps: self.fps(),
+            cameras,
+            lighting,
+            standardisation: Standardisation { egnet, deltanet },
+            config: Some(self.run.config().to_toml_string()?),
+        })
+    }
+}
+
+/// A trained character to drive: a run folder or a bundle.
+#[allow(clippy::large_enum_variant)]
+pub enum Trained {
+    /// A run folder and its capture.
+    Run(TrainedRun),
+    /// What a bundle file holds.
+    Bundle(Bundle),
+}
+
+impl Trained {
+    /// Reads the bundle at `path`.
+    pub fn open_bundle(path: &Path) -> Result<Trained> {
+        Ok(Trained::Bundle(Bundle::read(path)?))
+    }
+
+    /// The character (template, skeleton, graph, texture).
+    pub fn character(&self) -> &Character {
+        match self {
+            Trained::Run(r) => &r.weights.character,
+            Trained::Bundle(bundle) => &bundle.character,
+        }
+    }
+
+    /// A runtime posing its networks on its character.
+    pub fn runtime(&self) -> Result<GeometryRuntime> {
+        match self {
+            Trained::Run(r) => r.runtime(),
+            Trained::Bundle(bundle) => Ok(bundle.runtime()?),
+        }
+    }
+
+    /// Frames before the current one in the motion window.
+    pub fn frames_before(&self) -> usize {
+        match self {
+            Trained::Run(r) => r.options.frames_before,
+            Trained::Bundle(bundle) => bundle.options.frames_before,
+        }
+    }
+
+    /// Frames per second of the training motions.
+    pub fn fps(&self) -> f32 {
+        match self {
+            Trained::Run(r) => r.fps(),
+            Trained::Bundle(bundle) => bundle.fps,
+        }
+    }
+
+    /// `EGNet` or `EGNet + DeltaNet`, for messages.
+    pub fn networks(&self) -> &'static str {
+        match self {
+            Trained::Run(r) => r.networks(),
+            Trained::Bundle(bundle) => match bundle.deltanet {
+                Some(_) => "EGNet + DeltaNet",
+                None => "EGNet (the bundle has no DeltaNet)",
+            },
+        }
+    }
+
+    /// The training cameras at training resolution, in the order of [`Self::lighting`].
+    pub fn cameras(&self) -> Vec<Camera> {
+        match self {
+            Trained::Run(r) => r
+                .capture
+                .cameras()
+                .iter()
+                .map(|c| c.camera.clone())
+                .collect(),
+            Trained::Bundle(bundle) => bundle.cameras.clone(),
+        }
+    }
+
+    /// The fitted lighting, one row of 27 SH coefficients per training camera.
+    pub fn lighting(&self) -> Option<&[[f32; 27]]> {
+        match self {
+            Trained::Run(r) => r.lighting.as_deref(),
+            Trained::Bundle(bundle) => bundle.lighting.as_deref(),
+        }
+    }
+
+    /// Geometry and TexNet together when a dynamic texture was trained (a run's `tex`
+    /// checkpoint, a bundle's `texnet`) on DeltaNet's geometry; `None` otherwise.
+    pub fn textured_runtime(&self) -> Result<Option<TexturedRuntime>> {
+        match self {
+            Trained::Run(r) => {
+                let character = &r.weights.character;
+                let (Some(w), Some(_), Some(tex)) = (
+                    trained_texnet(&r.run)?,
+                    &r.weights.deltanet,
+                    character.texture.as_ref(),
+                ) else {
+                    return Ok(None);
+                };
+                let planar = static_planar(tex, w.arch.size);
+                let texture = TextureRuntime::new(&character.mesh, planar, &w)?;
+                Ok(Some(TexturedRuntime::new(r.runtime()?, texture)))
+            }
+            Trained::Bundle(bundle) => Ok(bundle.textured_runtime()?),
+        }
+    }
+
+    /// The capture folder an output must stay out of (none for a bundle).
+    pub fn capture_dir(&self) -> Option<&Path> {
+        match self {
+            Trained::Run(r) => Some(&r.data),
+            Trained::Bundle(_) => None,
+        }
+    }
 }
 
 /// The DOF frames `[F][D]` of `spec` for `run`'s character: a `.motion`, or a glTF clip that
 /// names the character's DOFs, as is; a BVH or any other glTF clip retargeted (built-in joint
 /// maps, `map` laid over them) at the training motions' frame rate, the report on stderr.
 pub fn drive_motion(
-    run: &TrainedRun,
+    run: &Trained,
     spec: &str,
     map: Option<&Path>,
     bvh_scale: f32,
 ) -> Result<Motion> {
-    let skeleton = &run.weights.character.skeleton;
+    let skeleton = &run.character().skeleton;
     let (file, clip) = match spec.rsplit_once('#') {
         Some((f, c)) => (f, Some(c)),
         None => (spec, None),
@@ -174,8 +329,8 @@ pub fn drive_motion(
     Ok(out.motion)
 }
 
-fn own_dofs(run: &TrainedRun, motion: Motion) -> Result<Motion> {
-    let skeleton = &run.weights.character.skeleton;
+fn own_dofs(run: &Trained, motion: Motion) -> Result<Motion> {
+    let skeleton = &run.character().skeleton;
     let frames = motion
         .frames
         .iter()
@@ -197,7 +352,7 @@ fn own_dofs(run: &TrainedRun, motion: Motion) -> Result<Motion> {
 /// Poses every frame of `motion` (`[F][D]`, the character's DOFs) through the runtime, calling
 /// `each(frame, vertices)`.
 pub fn pose_frames(
-    run: &TrainedRun,
+    run: &Trained,
     motion: &Motion,
     mut each: impl FnMut(usize, &[ddc_core::glam::Vec3]) -> Result<()>,
 ) -> Result<()> {
@@ -209,19 +364,23 @@ pub fn pose_frames(
     Ok(())
 }
 
-/// The arguments `ddc animate` and `ddc export` share: the run, its capture, and the motion
-/// that drives it (retargeted when it is of another rig).
+/// The arguments `ddc animate` and `ddc export` share: the trained character (a run and its
+/// capture, or a bundle), and the motion that drives it (retargeted when it is of another rig).
 #[derive(clap::Args)]
 pub struct DriveArgs {
     /// A run folder written by `ddc train`.
+    #[arg(long, required_unless_present = "bundle", conflicts_with = "bundle")]
+    pub run: Option<PathBuf>,
+    /// A bundle written by `ddc export --format bundle` (`FILE.ddcb`), instead of `--run`.
     #[arg(long)]
-    pub run: PathBuf,
+    pub bundle: Option<PathBuf>,
     /// The run's capture folder (default: the one the run was trained on).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "bundle")]
     pub data: Option<PathBuf>,
-    /// `FILE.motion`, `FILE.bvh`, or `FILE.glb[#CLIP]`; other rigs are retargeted.
+    /// `FILE.motion`, `FILE.bvh`, or `FILE.glb[#CLIP]`; other rigs are retargeted (required,
+    /// except by `ddc export --format bundle`).
     #[arg(long)]
-    pub motion: String,
+    pub motion: Option<String>,
     /// A TOML joint map (`[joints] "source" = "bone"`) laid over the built-in maps.
     #[arg(long)]
     pub map: Option<PathBuf>,
@@ -231,13 +390,37 @@ pub struct DriveArgs {
 }
 
 impl DriveArgs {
-    /// [`TrainedRun::open`] of `--run` on `--data`.
-    pub fn open_run(&self) -> Result<TrainedRun> {
-        TrainedRun::open(&self.run, self.data.as_deref())
+    /// [`TrainedRun::open`] of `--run` on `--data`, or the bundle of `--bundle`.
+    pub fn open(&self) -> Result<Trained> {
+        match (&self.run, &self.bundle) {
+            (_, Some(b)) => Trained::open_bundle(b),
+            (Some(r), None) => Ok(Trained::Run(TrainedRun::open(r, self.data.as_deref())?)),
+            (None, None) => bail!("give --run RUN or --bundle FILE.ddcb"),
+        }
     }
 
-    /// [`drive_motion`] of `--motion` (with `--map`, `--bvh-scale`) for `run`.
-    pub fn motion(&self, run: &TrainedRun) -> Result<Motion> {
-        drive_motion(run, &self.motion, self.map.as_deref(), self.bvh_scale)
+    /// `--motion`, which `what` (e.g. `--format obj`) needs.
+    pub fn motion_spec(&self, what: &str) -> Result<&str> {
+        match &self.motion {
+            Some(m) => Ok(m),
+            None => bail!("{what} needs --motion FILE (a .motion, .bvh or .glb[#CLIP] to drive the character)"),
+        }
+    }
+
+    /// [`drive_motion`] of `--motion` (with `--map`, `--bvh-scale`) for `run`; `what` names
+    /// the command in the error when `--motion` is missing.
+    pub fn motion(&self, run: &Trained, what: &str) -> Result<Motion> {
+        let spec = self.motion_spec(what)?;
+        drive_motion(run, spec, self.map.as_deref(), self.bvh_scale)
+    }
+
+    /// The files an output must not replace: the motion (and a bundle).
+    pub fn inputs(&self) -> Vec<PathBuf> {
+        let mut files = match &self.motion {
+            Some(m) => super::checks::pose_inputs(None, m),
+            None => Vec::new(),
+        };
+        files.extend(self.bundle.iter().cloned());
+        files
     }
 }

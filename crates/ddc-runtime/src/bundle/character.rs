@@ -332,7 +332,7 @@ pub(super) fn read(r: &Reader<'_>) -> Result<Character, BundleError> {
     })
     .map_err(|source| BundleError::Character {
         path: r.path().to_path_buf(),
-        source,
+        source: Box::new(source),
     })?;
     character.rigidity = rigidity;
     Ok(character)

@@ -2,8 +2,8 @@
 //! needs to pose it without the run folder or the capture — the character (template, skeleton,
 //! skin, embedded graph, rigidity, static texture), EGNet and DeltaNet as plain weights, the
 //! runtime settings they were trained with, the training cameras with their fitted lighting,
-//! the input standardisations and the run's configuration — written by
-//! `ddc export --format bundle`.
+//! the input standardisations, TexNet (the dynamic texture) when the run trained one, and the
+//! run's configuration — written by `ddc export --format bundle`.
 //!
 //! ```
 //! use ddc_runtime::bundle::Bundle;
@@ -46,7 +46,7 @@
 //! | `runtime` | JSON: `frames_before` F, `translation_frame` (`World`\|`Heading`), `wrap_rotation_y`, `input_skinning`, `rotation`, `node_translation` (how M_eg / M_delta are built), `skinning` (`dqs`\|`lbs`, Eq. 3), `fps` of the training motions |
 //! | `egnet` | JSON object: EGNet's own weight-file metadata (`format = ddc-sagcn`, `version`, `nodes`, `rings`, `input`, `hidden`, `output`, `blocks_before`, `blocks_after`, `dense_block`, `dense_skip`, `batch_norm`, `elu_alpha`) |
 //! | `deltanet` | the same for DeltaNet; absent for an EGNet-only character |
-//! | `texnet` | reserved for TexNet (the dynamic texture): a JSON object of strings; absent |
+//! | `texnet` | JSON object: TexNet's own weight-file metadata (`format = ddc-texnet`, `version`, `in_channels` = 3(F+1) + 6, `size` S, `base_width`, `max_width`, `depth`, `dropout`, `up_dropout_blocks`); absent without a dynamic texture |
 //! | `cameras` | JSON `[{name, sensor [2] mm, width, height}]`: the training cameras at training resolution, in the order of the lighting rows; absent without cameras |
 //! | `config` | the run's `config.toml` (informational); absent when unknown |
 //!
@@ -71,7 +71,7 @@
 //! | `texture.png` | U8 `[bytes]` | optional: the static texture, an 8-bit RGB PNG |
 //! | `egnet.*` | F32 | EGNet's tensors with the names of its own `.safetensors` file (`egnet.input.kernels [K, 6(F+1), H]`, `egnet.before.0.bn1.gamma [H]`, …, `egnet.output.bias [K, 6]`): plain weights for raw inputs, batch norm with running statistics |
 //! | `deltanet.*` | F32 | the same for DeltaNet (`[N, …]`, output `[N, 3]`) |
-//! | `texnet.*` | F32 | reserved for TexNet |
+//! | `texnet.*` | F32 | TexNet's tensors with the names of its own `.safetensors` file (`texnet.down.0.conv.weight [C_out, C_in, 4, 4]`, …, `texnet.up.0.conv.bias [3]`); needs the static texture and uvs |
 //! | `cameras.intrinsics`, `cameras.extrinsics` | F32 `[C, 3, 3]`, `[C, 4, 4]` | K (OpenCV), world → camera (metres) |
 //! | `lighting.sh` | F32 `[C, 27]` | optional: each camera's fitted SH lighting (9 coefficients × RGB, as `lighting.json`) |
 //! | `standardisation.egnet.mean`, `.scale` | F32 `[K, 6(F+1)]` | optional: μ, σ EGNet was trained with — already folded into `egnet.input`, never applied again |
@@ -86,14 +86,15 @@ mod json;
 mod sections;
 mod tensors;
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use ddc_character::Character;
 use ddc_core::Camera;
 use ddc_sagc::{InputStandardisation, SagcnWeights};
 
-use crate::{GeometryRuntime, NetSource, RuntimeOptions};
+use ddc_texnet::TexNetWeights;
+
+use crate::{GeometryRuntime, NetSource, RuntimeOptions, TextureRuntime, TexturedRuntime};
 pub use sections::MAX_FRAMES_BEFORE;
 
 /// Value of the `format` metadata key.
@@ -156,7 +157,14 @@ pub enum BundleError {
         /// `egnet` or `deltanet`.
         section: &'static str,
         /// The weight reader's error.
-        source: ddc_sagc::WeightsError,
+        source: Box<ddc_sagc::WeightsError>,
+    },
+    /// TexNet's section is not valid TexNet weights (its reader's error names
+    /// `FILE#texnet` and the tensor or key).
+    #[error("network `texnet`: {source}")]
+    TexNet {
+        /// The weight reader's error (boxed: it is large).
+        source: Box<ddc_texnet::TexNetError>,
     },
     /// The character's parts do not fit together.
     #[error("{}: character: {source}", path.display())]
@@ -164,7 +172,7 @@ pub enum BundleError {
         /// The file.
         path: PathBuf,
         /// What the character refused.
-        source: ddc_character::CharacterError,
+        source: Box<ddc_character::CharacterError>,
     },
     /// The skeleton cannot drive the networks' inputs with the bundle's runtime settings (e.g.
     /// it has no root chain the window normalisation needs).
@@ -173,7 +181,7 @@ pub enum BundleError {
         /// The file.
         path: PathBuf,
         /// What the input builder refused.
-        source: ddc_motion::MotionError,
+        source: Box<ddc_motion::MotionError>,
     },
     /// A bundle in memory that cannot be written as it is.
     #[error("cannot write the bundle: {what}: {message}")]
@@ -183,25 +191,6 @@ pub enum BundleError {
         /// What is wrong.
         message: String,
     },
-}
-
-/// One tensor of a raw section: `values` of `shape` (row-major).
-#[derive(Clone, Debug, PartialEq)]
-pub struct RawTensor {
-    /// Its shape.
-    pub shape: Vec<usize>,
-    /// Its values, as many as the shape's product.
-    pub values: Vec<f32>,
-}
-
-/// A section this version stores without interpreting it (TexNet's slot): string metadata
-/// and `F32` tensors, names without the section prefix.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct RawSection {
-    /// The section's metadata.
-    pub metadata: BTreeMap<String, String>,
-    /// Its tensors by name.
-    pub tensors: BTreeMap<String, RawTensor>,
 }
 
 /// The input standardisations the networks were trained with (already folded into their
@@ -225,8 +214,9 @@ pub struct Bundle {
     pub egnet: SagcnWeights,
     /// DeltaNet (`[N, 3(F+1)]` → `[N, 3]`), when the character has one.
     pub deltanet: Option<SagcnWeights>,
-    /// TexNet's reserved slot (this version neither writes nor evaluates TexNet).
-    pub texnet: Option<RawSection>,
+    /// TexNet (the dynamic texture, `[3(F+1) + 6, S, S]` → `[3, S, S]`), when the run trained
+    /// one; it refines [`Character::texture`] and needs the template's uvs.
+    pub texnet: Option<TexNetWeights>,
     /// How the networks' inputs are built and the pose is skinned. Read back with f32 weights
     /// and the best instruction set (the machine's choices, not stored).
     pub options: RuntimeOptions,
@@ -260,6 +250,21 @@ impl Bundle {
         )
     }
 
+    /// The textured runtime (geometry + TexNet, [`TexturedRuntime`]) when the bundle has a
+    /// TexNet and a DeltaNet (the dynamic texture was trained on `delta`-stage geometry);
+    /// `None` otherwise.
+    pub fn textured_runtime(&self) -> crate::Result<Option<TexturedRuntime>> {
+        let (Some(weights), Some(_)) = (&self.texnet, &self.deltanet) else {
+            return Ok(None);
+        };
+        let Some(texture) = &self.character.texture else {
+            return Ok(None);
+        };
+        let planar = ddc_render::uvmaps::static_planar(texture, weights.arch.size);
+        let texture = TextureRuntime::new(&self.character.mesh, planar, weights)?;
+        Ok(Some(TexturedRuntime::new(self.runtime()?, texture)))
+    }
+
     /// `EGNet + DeltaNet` or `EGNet`, for messages.
     pub fn networks(&self) -> &'static str {
         if self.deltanet.is_some() {
@@ -279,6 +284,9 @@ impl Bundle {
             &self.egnet,
             self.deltanet.as_ref(),
         )?;
+        if let Some(t) = &self.texnet {
+            sections::check_texnet(&self.character, t, "texnet")?;
+        }
         let mut w = tensors::Writer::default();
         w.meta("format", FORMAT.to_string());
         w.meta(
@@ -296,7 +304,7 @@ impl Bundle {
             sections::write_net(&mut w, "deltanet", d)?;
         }
         if let Some(t) = &self.texnet {
-            sections::write_raw(&mut w, "texnet", t)?;
+            sections::write_texnet(&mut w, t)?;
         }
         sections::write_cameras(&mut w, &self.cameras, self.lighting.as_deref())?;
         sections::write_standardisation(&mut w, &self.standardisation)?;
@@ -335,14 +343,18 @@ impl Bundle {
         ddc_motion::MotionInputs::new(&character, o.frames_before, o.features, o.normalise)
             .map_err(|source| BundleError::Inputs {
                 path: origin.to_path_buf(),
-                source,
+                source: Box::new(source),
             })?;
         let f1 = options.frames_before + 1;
         let (k, n) = (character.graph.node_count(), character.vertex_count());
         let egnet = sections::read_net(&r, "egnet", ("graph nodes K", k), 6 * f1, 6)?
             .ok_or_else(|| r.meta_error("egnet", "missing"))?;
         let deltanet = sections::read_net(&r, "deltanet", ("template vertices N", n), 3 * f1, 3)?;
-        let texnet = sections::read_raw(&r, "texnet")?;
+        let texnet = sections::read_texnet(&r)?;
+        if let Some(t) = &texnet {
+            let origin = r.origin("texnet").display().to_string();
+            sections::check_texnet(&character, t, &origin)?;
+        }
         let (cameras, lighting) = sections::read_cameras(&r)?;
         let standardisation = sections::read_standardisation(&r, &egnet, deltanet.as_ref())?;
         Ok(Bundle {

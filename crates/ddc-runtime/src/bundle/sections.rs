@@ -1,21 +1,24 @@
-//! The sections of a bundle besides the character: the networks (`egnet`, `deltanet`, the
-//! reserved `texnet`), the runtime settings, the training cameras with their fitted lighting,
+//! The sections of a bundle besides the character: the networks (`egnet`, `deltanet`,
+//! `texnet`), the runtime settings, the training cameras with their fitted lighting,
 //! and the input standardisations.
-
-use std::collections::BTreeMap;
 
 use ddc_character::Character;
 use ddc_core::camera::MAX_IMAGE_SIDE;
 use ddc_core::Camera;
 use ddc_motion::{FeatureConfig, NormaliseConfig};
 use ddc_sagc::{InputStandardisation, SagcnWeights};
+use ddc_texnet::TexNetWeights;
 use glam::Mat3;
 
 use super::character::mat4s;
 use super::json::{CameraJson, RuntimeJson, SkinningName, F};
 use super::tensors::{Any, Is, Reader, Writer};
-use super::{BundleError, RawSection, RawTensor, Standardisation};
+use super::{BundleError, Standardisation};
+use crate::textured::MAX_TEXNET_WINDOW;
 use crate::RuntimeOptions;
+
+/// The training cameras and their fitted lighting rows (one of 27 per camera).
+type CamerasAndLighting = (Vec<Camera>, Option<Vec<[f32; 27]>>);
 
 /// Most frames before the current one a bundle may ask for (the paper: 2).
 pub const MAX_FRAMES_BEFORE: usize = 64;
@@ -45,7 +48,7 @@ pub(super) fn read_net(
     let net = SagcnWeights::from_bytes(&file, &r.origin(name)).map_err(|source| {
         BundleError::Network {
             section: name,
-            source,
+            source: Box::new(source),
         }
     })?;
     let checks = [
@@ -61,39 +64,68 @@ pub(super) fn read_net(
     Ok(Some(net))
 }
 
-/// Writes the reserved TexNet section (raw `F32` tensors and string metadata).
-pub(super) fn write_raw(w: &mut Writer, name: &str, s: &RawSection) -> Result<(), BundleError> {
-    for (t, raw) in &s.tensors {
-        let count: usize = raw.shape.iter().product();
-        if count != raw.values.len() {
-            return Err(BundleError::Invalid {
-                what: format!("{name}.{t}"),
-                message: format!(
-                    "shape {:?} holds {count} values, got {}",
-                    raw.shape,
-                    raw.values.len()
-                ),
-            });
-        }
-        w.f32(&format!("{name}.{t}"), raw.shape.clone(), &raw.values);
-    }
-    w.json(name, &s.metadata)
+/// Writes TexNet's section: its tensors under `texnet.`, its own metadata (architecture) as
+/// the JSON object of key `texnet`.
+pub(super) fn write_texnet(w: &mut Writer, net: &TexNetWeights) -> Result<(), BundleError> {
+    let file = net.to_bytes().map_err(|e| BundleError::Invalid {
+        what: "texnet".into(),
+        message: e.to_string(),
+    })?;
+    w.section("texnet", &file)
 }
 
-/// The reserved section `name`, when present.
-pub(super) fn read_raw(r: &Reader<'_>, name: &str) -> Result<Option<RawSection>, BundleError> {
-    let Some(metadata) = r.json_opt::<BTreeMap<String, String>>(name)? else {
+/// TexNet's section, when the bundle has one (read by TexNet's own weight reader).
+pub(super) fn read_texnet(r: &Reader<'_>) -> Result<Option<TexNetWeights>, BundleError> {
+    let Some(file) = r.section("texnet")? else {
         return Ok(None);
     };
-    let mut tensors = BTreeMap::new();
-    for full in r.names_under(name) {
-        let (shape, values) = r.f32_any_shape(&full)?;
-        tensors.insert(
-            full[name.len() + 1..].to_string(),
-            RawTensor { shape, values },
-        );
+    TexNetWeights::from_bytes(&file, &r.origin("texnet"))
+        .map(Some)
+        .map_err(|e| BundleError::TexNet {
+            source: Box::new(e),
+        })
+}
+
+/// TexNet fits the character: a window input of `3(F+1) + 6` channels with F + 1 at most
+/// [`MAX_TEXNET_WINDOW`], a static texture to refine and uvs to sample it (`what` names the
+/// section in errors).
+pub(super) fn check_texnet(
+    character: &Character,
+    net: &TexNetWeights,
+    what: &str,
+) -> Result<(), BundleError> {
+    let invalid = |message: String| BundleError::Invalid {
+        what: what.to_string(),
+        message,
+    };
+    let cameras = ddc_render::uvmaps::CAMERA_CHANNELS;
+    let c = net.arch.in_channels;
+    let window = c
+        .checked_sub(cameras)
+        .filter(|w| w % 3 == 0 && *w > 0)
+        .map(|w| w / 3);
+    match window {
+        None => {
+            return Err(invalid(format!(
+                "input channels {c} are not 3(F+1) + {cameras}"
+            )))
+        }
+        Some(w) if w > MAX_TEXNET_WINDOW => {
+            return Err(invalid(format!(
+                "a window of {w} frames is more than {MAX_TEXNET_WINDOW}"
+            )))
+        }
+        Some(_) => {}
     }
-    Ok(Some(RawSection { metadata, tensors }))
+    if character.texture.is_none() {
+        return Err(invalid(
+            "the character has no static texture to refine".into(),
+        ));
+    }
+    if !character.mesh.has_uvs() {
+        return Err(invalid("the template has no uvs".into()));
+    }
+    Ok(())
 }
 
 /// Writes metadata `runtime` of `options` and `fps`.
@@ -199,9 +231,7 @@ pub(super) fn write_cameras(
 }
 
 /// The training cameras and, where the bundle has it, one lighting row per camera.
-pub(super) fn read_cameras(
-    r: &Reader<'_>,
-) -> Result<(Vec<Camera>, Option<Vec<[f32; 27]>>), BundleError> {
+pub(super) fn read_cameras(r: &Reader<'_>) -> Result<CamerasAndLighting, BundleError> {
     let meta: Vec<CameraJson> = r.json_opt("cameras")?.unwrap_or_default();
     let c = meta.len();
     let lighting = r.f32_opt("lighting.sh", &[Is(c), Is(27)])?.map(|(_, v)| {

@@ -175,6 +175,9 @@ pub(super) struct Reader<'a> {
     path: &'a Path,
 }
 
+/// A tensor's shape and values.
+type Shaped<T> = (Vec<usize>, Vec<T>);
+
 impl<'a> Reader<'a> {
     /// Parses the safetensors container of `bytes` (`path` names it in errors).
     pub(super) fn new(bytes: &'a [u8], path: &'a Path) -> Result<Reader<'a>, BundleError> {
@@ -287,7 +290,7 @@ impl<'a> Reader<'a> {
         &self,
         name: &str,
         shape: &[Dim],
-    ) -> Result<Option<(Vec<usize>, Vec<f32>)>, BundleError> {
+    ) -> Result<Option<Shaped<f32>>, BundleError> {
         Ok(self
             .view(name, Dtype::F32, Some(shape))?
             .map(|t| (t.shape().to_vec(), f32s(t.data()))))
@@ -298,7 +301,7 @@ impl<'a> Reader<'a> {
         &self,
         name: &str,
         shape: &[Dim],
-    ) -> Result<Option<(Vec<usize>, Vec<u32>)>, BundleError> {
+    ) -> Result<Option<Shaped<u32>>, BundleError> {
         Ok(self.view(name, Dtype::U32, Some(shape))?.map(|t| {
             let v = t
                 .data()
@@ -314,7 +317,7 @@ impl<'a> Reader<'a> {
         &self,
         name: &str,
         shape: &[Dim],
-    ) -> Result<Option<(Vec<usize>, Vec<u16>)>, BundleError> {
+    ) -> Result<Option<Shaped<u16>>, BundleError> {
         Ok(self.view(name, Dtype::U16, Some(shape))?.map(|t| {
             let v = t
                 .data()
@@ -330,14 +333,6 @@ impl<'a> Reader<'a> {
         Ok(self
             .view(name, Dtype::U8, Some(&[Any]))?
             .map(|t| t.data().to_vec()))
-    }
-
-    /// `F32` tensor `name` of any shape (its shape and values).
-    pub(super) fn f32_any_shape(&self, name: &str) -> Result<(Vec<usize>, Vec<f32>), BundleError> {
-        let t = self
-            .view(name, Dtype::F32, None)?
-            .map(|t| (t.shape().to_vec(), f32s(t.data())));
-        self.required(name, t)
     }
 
     fn required<T>(&self, name: &str, v: Option<T>) -> Result<T, BundleError> {

@@ -12,7 +12,7 @@ mod train_eg;
 mod train_light;
 mod train_tex;
 
-pub use shipped::{trained_weights, TrainedWeights};
+pub use shipped::{trained_standardisation, trained_weights, TrainedWeights};
 pub use stage_loop::{latest_checkpoint, StageProgress, StageSummary};
 pub use train_delta::{delta_config, delta_samples, load_stage_delta, train_delta};
 pub use train_eg::{

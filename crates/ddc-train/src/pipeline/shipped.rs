@@ -12,7 +12,7 @@ use crate::capture::Capture;
 use crate::run::RunDir;
 use crate::stages::{DELTANET_WEIGHTS_FILE, EGNET_WEIGHTS_FILE};
 use ddc_character::Character;
-use ddc_sagc::SagcnWeights;
+use ddc_sagc::{InputStandardisation, SagcnWeights};
 use std::path::Path;
 
 /// The trained networks of a run as plain weights, with the character they were trained on.
@@ -77,4 +77,23 @@ pub fn trained_weights(
         egnet,
         deltanet,
     }))
+}
+
+/// The input standardisations (μ, σ) EGNet and DeltaNet of the newest `eg` and `delta`
+/// checkpoints were trained with, where they were (`[inputs] standardise`,
+/// `standardise_delta`). They are folded into the plain weights already: this is the record
+/// of them (e.g. for a bundle), not something to apply again.
+pub fn trained_standardisation(
+    run: &RunDir,
+) -> Result<(Option<InputStandardisation>, Option<InputStandardisation>), PipelineError> {
+    let read = |stage: &str, file: &str| -> Result<Option<InputStandardisation>, PipelineError> {
+        match latest_checkpoint(&run.checkpoint_dir(stage))? {
+            None => Ok(None),
+            Some((_, dir)) => Ok(crate::stages::standardised::load(&dir.join(file))?),
+        }
+    };
+    Ok((
+        read("eg", crate::stages::eg::STANDARDISATION_FILE)?,
+        read("delta", crate::stages::delta::STANDARDISATION_FILE)?,
+    ))
 }

@@ -43,7 +43,7 @@ pub const DELTANET_WEIGHTS_FILE: &str = "deltanet.safetensors";
 const OPTIM_FILE: &str = "deltanet-adam.bpk";
 const STEPS_FILE: &str = "deltanet-steps.txt";
 /// The input standardisation DeltaNet is trained with (JSON), where it has one.
-const STANDARDISATION_FILE: &str = "deltanet-inputs.json";
+pub(crate) const STANDARDISATION_FILE: &str = "deltanet-inputs.json";
 
 /// Every number of stage `delta` (serde; defaults are the paper's, Sec. 3.7).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

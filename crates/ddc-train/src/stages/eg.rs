@@ -39,7 +39,7 @@ const NET_FILE: &str = "egnet.bpk";
 pub const EGNET_WEIGHTS_FILE: &str = "egnet.safetensors";
 const OPTIM_FILE: &str = "egnet-adam.bpk";
 /// The input standardisation EGNet is trained with (JSON), where it has one.
-const STANDARDISATION_FILE: &str = "egnet-inputs.json";
+pub(crate) const STANDARDISATION_FILE: &str = "egnet-inputs.json";
 
 /// Every number of stage `eg` (serde; defaults are the paper's, Sec. 3.7).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -17,7 +17,7 @@ pub mod features;
 mod io;
 pub mod light;
 mod silhouette_fit;
-mod standardised;
+pub(crate) mod standardised;
 pub mod tex;
 
 pub use delta::{
