@@ -1,7 +1,8 @@
 // The ddc viewer: asks the server for the character's topology once, then for posed, deformed
 // vertices (POST /api/pose, binary little-endian f32 [N, 3]) when a DOF slider moves, and
 // plays a motion over the WebSocket /api/stream (one binary message per frame: u32 frame
-// index, then the positions).
+// index, then the positions). While a motion plays (or its frame slider moves) the DOF
+// sliders show that frame's DOF values, fetched once per motion from /api/motion.
 import * as THREE from "three";
 import { OrbitControls } from "three/addons/controls/OrbitControls.js";
 
@@ -27,6 +28,10 @@ const state = {
   socket: null,
   streamTimes: [],
   renderTimes: [],
+  streamed: 0, // stream frames received
+  sliders: [], // [{input, out}] per DOF
+  motionFrames: new Map(), // motion name → Promise of its DOF frames [T][D]
+  frames: null, // the current motion's DOF frames [T][D], once loaded
 };
 
 function showError(message) {
@@ -194,8 +199,21 @@ function buildDofSliders() {
       stop();
       schedulePose({ dofs: state.dofs });
     });
+    state.sliders.push({ input, out });
     row.append(label, input, out);
     box.append(row);
+  });
+}
+
+// Shows DOF values on the sliders without posing (the mesh comes from the motion); a later
+// slider move poses from them.
+function showDofs(values) {
+  values.forEach((v, i) => {
+    const s = state.sliders[i];
+    if (!s) return;
+    state.dofs[i] = v;
+    s.input.value = v;
+    s.out.textContent = v.toFixed(2);
   });
 }
 
@@ -204,14 +222,34 @@ function setFrame(f) {
   const m = state.info.motions[state.motion];
   $("frame").value = f;
   $("frameText").textContent = m ? `frame ${f} / ${m.frames - 1}` : "";
+  if (state.frames && state.frames[f]) showDofs(state.frames[f]);
+}
+
+// Fetches motion i's DOF frames once; the sliders follow them while it is the current motion.
+function loadMotionFrames(i) {
+  const m = state.info.motions[i];
+  if (!m) return;
+  if (!state.motionFrames.has(m.name)) {
+    const q = new URLSearchParams({ name: m.name });
+    state.motionFrames.set(m.name, fetchJson(`/api/motion?${q}`).then((j) => j.frames));
+  }
+  state.motionFrames
+    .get(m.name)
+    .then((frames) => {
+      if (state.motion !== i) return;
+      state.frames = frames;
+    })
+    .catch((e) => showError(`motion: ${e.message}`));
 }
 
 function selectMotion(i) {
   stop();
   state.motion = i;
+  state.frames = null;
   const m = state.info.motions[i];
   $("frame").max = m ? m.frames - 1 : 0;
   setFrame(0);
+  loadMotionFrames(i);
   if (m) schedulePose({ motion: m.name, frame: 0 });
 }
 
@@ -227,6 +265,7 @@ function play() {
     const frame = new DataView(ev.data).getUint32(0, true);
     setPositions(new Float32Array(ev.data, 4));
     setFrame(frame);
+    state.streamed += 1;
     state.streamTimes.push(performance.now());
   };
   ws.onclose = () => {
@@ -334,12 +373,27 @@ async function main() {
 
   buildDofSliders();
   buildMotionList();
+  loadMotionFrames(state.motion);
 
   // Hooks for the browser test: the mesh's projected box in canvas pixels and the counters.
   window.ddc = {
     get ready() { return state.ready; },
     get poses() { return state.poses; },
     get rendered() { return state.rendered; },
+    get streamed() { return state.streamed; },
+    // What the sliders show and the frame they should show, read in one go.
+    sliders() {
+      return {
+        frame: state.frame,
+        playing: state.socket !== null,
+        expected: state.frames ? state.frames[state.frame] : null,
+        values: state.sliders.map((s) => Number(s.input.value)),
+        min: state.sliders.map((s) => Number(s.input.min)),
+        max: state.sliders.map((s) => Number(s.input.max)),
+        step: state.sliders.map((s) => Number(s.input.step)),
+        rest: state.info.dofs.map((d) => d.value),
+      };
+    },
     background: new THREE.Color(BACKGROUND).toArray().map((c) => Math.round(255 * c)),
     canvas: renderer.domElement,
     projectedBox() {

@@ -5,6 +5,7 @@
 //! | `GET /api/character` | JSON: `vertices` N, `faces` F, `nodes` K, `frames_before` F, `deltanet`, `texture` (bools), `dofs` `[{name, min, max, value, translation}]`, `motions` `[{name, split, fps, frames}]` |
 //! | `GET /api/mesh` | JSON: `vertices` N, `faces` `[F·3]` (vertex indices), `uvs` `[U·2]`, `face_uvs` `[F·3]` (uv indices; both uv arrays empty without uvs) |
 //! | `GET /api/texture.png` | the static texture, `image/png` (404 without one) |
+//! | `GET /api/motion?name=NAME` | JSON: `name`, `split`, `fps`, `frames` `[T][D]` — the motion's DOF values, in the order of `/api/character`'s `dofs` (the page sets its sliders from them while it plays) |
 //! | `POST /api/pose` | body `{"dofs": [D numbers]}` (a still pose) or `{"motion": NAME, "frame": t}` (frame t with its motion window; `frame` defaults to 0). Answer: JSON `{"vertices": N, "frame": t or null, "positions": [N·3]}`, or with `Accept: application/octet-stream` the positions alone as little-endian `f32` `[N, 3]` (header `x-ddc-vertices: N`) |
 //! | `GET /api/stream?motion=NAME…` | WebSocket playback ([`crate::stream`]) |
 //!
@@ -16,8 +17,8 @@
 use std::sync::Arc;
 
 use axum::body::Bytes;
-use axum::extract::rejection::BytesRejection;
-use axum::extract::{DefaultBodyLimit, State};
+use axum::extract::rejection::{BytesRejection, QueryRejection};
+use axum::extract::{DefaultBodyLimit, Query, State};
 use axum::http::{header, HeaderMap, HeaderValue, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
@@ -180,6 +181,7 @@ pub fn router(state: AppState, body_limit: usize) -> Router {
         .route("/api/character", get(character))
         .route("/api/mesh", get(mesh))
         .route("/api/texture.png", get(texture))
+        .route("/api/motion", get(motion))
         .route("/api/pose", post(pose))
         .route("/api/stream", get(crate::stream::handler))
         .fallback(unknown_path)
@@ -202,6 +204,31 @@ async fn character(State(s): State<AppState>) -> Response {
 
 async fn mesh(State(s): State<AppState>) -> Response {
     json_response(StatusCode::OK, s.mesh_json.clone())
+}
+
+/// The query of `GET /api/motion`.
+#[derive(Debug, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MotionQuery {
+    /// Motion name.
+    pub name: String,
+}
+
+async fn motion(
+    State(s): State<AppState>,
+    query: Result<Query<MotionQuery>, QueryRejection>,
+) -> Response {
+    let name = match query {
+        Ok(Query(q)) => q.name,
+        Err(e) => return ApiError::bad_request(format!("bad motion query: {e}")).into_response(),
+    };
+    let model = s.model();
+    let Some(i) = model.motion_index(&name) else {
+        return ApiError::not_found(format!("no motion named {name:?}")).into_response();
+    };
+    let m = &model.motions()[i];
+    let body = json!({"name": m.name, "split": m.split, "fps": m.fps, "frames": m.frames});
+    json_response(StatusCode::OK, body.to_string().into_bytes())
 }
 
 async fn texture(State(s): State<AppState>) -> Response {

@@ -97,8 +97,8 @@ fn motion_pose_uses_the_motion_window() {
 }
 
 #[test]
-fn character_mesh_and_assets_are_served() {
-    let (_model, server) = common::start();
+fn character_mesh_motions_and_assets_are_served() {
+    let (model, server) = common::start();
     let mut c = HttpClient::new(server.addr(), TIMEOUT);
     let info = c
         .get("/api/character")
@@ -129,6 +129,25 @@ fn character_mesh_and_assets_are_served() {
     );
     assert!(faces.iter().all(|f| f.as_u64().is_some_and(|i| i < 66)));
     assert_eq!(c.get("/api/texture.png").expect("texture").status, 404);
+    // A motion's DOF frames, as the model holds them.
+    let walk = c
+        .get("/api/motion?name=walk")
+        .expect("motion")
+        .json()
+        .expect("json");
+    let clip = &model.motions()[0];
+    assert_eq!(walk["name"], "walk");
+    let frames = walk["frames"].as_array().expect("frames");
+    assert_eq!(frames.len(), clip.frames.len());
+    for (t, (got, want)) in frames.iter().zip(&clip.frames).enumerate() {
+        let got: Vec<f32> = got
+            .as_array()
+            .expect("a frame")
+            .iter()
+            .map(|v| v.as_f64().unwrap_or(f64::NAN) as f32)
+            .collect();
+        assert!(got == *want, "frame {t}: {got:?} vs {want:?}");
+    }
     for (path, kind) in [
         ("/", "text/html"),
         ("/app.js", "text/javascript"),
@@ -230,6 +249,9 @@ fn bad_requests_get_json_4xx() {
             422,
         ),
         ("stream without a motion", "/api/stream", 400),
+        ("motion without a name", "/api/motion", 400),
+        ("unknown motion's frames", "/api/motion?name=fly", 404),
+        ("motion with an unknown key", "/api/motion?name=walk&x=1", 400),
         ("unknown asset", "/assets/secret", 404),
     ] {
         let r = c.get(path).unwrap_or_else(|e| panic!("{what}: {e}"));

@@ -1,6 +1,7 @@
 //! The viewer in headless Chromium (`web/viewer_test.mjs`, playwright-core driving the system's
 //! chromium): the page loads with no console error, the canvas inside the mesh's projected box
-//! differs from the background, and moving a DOF slider changes those pixels.
+//! differs from the background, moving a DOF slider changes those pixels, and while a motion
+//! plays the DOF sliders show the streamed frame's DOF values.
 //!
 //! Needs node, `/usr/bin/chromium` (or `$CHROMIUM`) and `npm ci` in `crates/ddc-serve/web`.
 //! Without them the test prints `skipped: …` and passes, unless `DDC_REQUIRE_WEB=1` (set by
@@ -40,7 +41,7 @@ fn missing(web: &Path, chromium: &Path) -> Option<String> {
 }
 
 #[test]
-fn viewer_renders_the_mesh_and_a_slider_changes_it() {
+fn viewer_renders_the_mesh_a_slider_changes_it_and_the_sliders_follow_a_playing_motion() {
     let web = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("web");
     let chromium = std::env::var_os("CHROMIUM")
         .map(PathBuf::from)

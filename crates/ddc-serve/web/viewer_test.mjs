@@ -3,8 +3,9 @@
 //   node viewer_test.mjs URL DOF_NAME [SCREENSHOT.png]
 //
 // Checks that the page loads with no console error, that the canvas inside the mesh's
-// projected box differs from the background, and that moving the slider of DOF_NAME changes
-// those pixels. Prints one JSON line of measurements; exits 1 on a failed check, 2 when
+// projected box differs from the background, that moving the slider of DOF_NAME changes
+// those pixels, and that while a motion plays every DOF slider shows the streamed frame's DOF
+// value (within one slider step). Prints one JSON line of measurements; exits 1 on a failed check, 2 when
 // the browser cannot be started. Run by the Rust test crates/ddc-serve/tests/viewer.rs.
 import { chromium } from "playwright-core";
 
@@ -115,6 +116,35 @@ try {
   if (second.fraction < 0.01) {
     failures.push(`moving the slider changed only ${(100 * second.fraction).toFixed(2)} % of the box`);
   }
+  // Play the first motion: the sliders follow the frames as they stream in.
+  const streamedBefore = await page.evaluate(() => window.ddc.streamed);
+  await page.click("#play");
+  await page.waitForFunction((n) => window.ddc.streamed >= n + 5, streamedBefore, { timeout: TIMEOUT });
+  const snapshots = [];
+  for (let k = 0; k < 3; k++) {
+    snapshots.push(await page.evaluate(() => window.ddc.sliders()));
+    await page.waitForTimeout(120);
+  }
+  await page.click("#play"); // pause
+  let worst = 0, moved = 0;
+  const framesSeen = new Set();
+  for (const s of snapshots) {
+    if (!s.playing) failures.push("the motion stopped playing before the sliders were read");
+    if (!s.expected) {
+      failures.push(`frame ${s.frame}: the motion's DOF frames were not loaded`);
+      continue;
+    }
+    framesSeen.add(s.frame);
+    s.values.forEach((v, i) => {
+      const want = Math.min(s.max[i], Math.max(s.min[i], s.expected[i]));
+      worst = Math.max(worst, Math.abs(v - want) / s.step[i]);
+      if (Math.abs(v - s.rest[i]) > s.step[i]) moved++;
+    });
+  }
+  report.sliders_follow = { frames: [...framesSeen], worst_error_steps: worst, dofs_off_rest: moved };
+  if (worst > 1) failures.push(`a slider is ${worst.toFixed(2)} steps from the streamed frame's DOF value`);
+  if (moved === 0) failures.push("no slider left its rest value while the motion played");
+  if (framesSeen.size < 2) failures.push(`the sliders were read at one frame only: ${[...framesSeen]}`);
   if (screenshot) await page.screenshot({ path: screenshot });
   report.errors = errors;
   if (errors.length) failures.push(`console or network errors: ${errors.join(" | ")}`);
