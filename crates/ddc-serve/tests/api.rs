@@ -251,7 +251,11 @@ fn bad_requests_get_json_4xx() {
         ("stream without a motion", "/api/stream", 400),
         ("motion without a name", "/api/motion", 400),
         ("unknown motion's frames", "/api/motion?name=fly", 404),
-        ("motion with an unknown key", "/api/motion?name=walk&x=1", 400),
+        (
+            "motion with an unknown key",
+            "/api/motion?name=walk&x=1",
+            400,
+        ),
         ("unknown asset", "/assets/secret", 404),
     ] {
         let r = c.get(path).unwrap_or_else(|e| panic!("{what}: {e}"));
