@@ -351,3 +351,40 @@ fn rigid_prior_is_the_canonical_offset_of_rigid_vertices() {
         );
     }
 }
+
+/// The frozen EGNet of the later stages (`StageEg::untracked`) gives the tracked network's A
+/// and T exactly, and none of its parameters is tracked: before, every `light` and `delta` step
+/// evaluated EGNet with tracked parameters, leaving autodiff nodes that no backward consumed
+/// and that burn swept at every later backward (step time grew with the step count).
+#[test]
+fn regression_frozen_egnet_registers_no_autodiff_nodes() {
+    let dev = device();
+    let s = scene();
+    let b = batch(&s);
+    let mut stage = StageEg::new(s.character.clone(), config(), &dev).unwrap();
+    for _ in 0..3 {
+        stage.step(&b).unwrap();
+    }
+    let (a, t) = stage.predict(&b.samples).unwrap();
+    let tracked = stage.tracked_parameters();
+    assert!(tracked > 0, "a training EGNet has tracked parameters");
+    let frozen = stage.untracked();
+    assert_eq!(
+        frozen.tracked_parameters(),
+        0,
+        "of {tracked}, some are still tracked"
+    );
+    let (fa, ft) = frozen.predict(&b.samples).unwrap();
+    for (name, x, y) in [("A", a, fa), ("T", t, ft)] {
+        let (x, y) = (
+            x.into_data().try_to_vec::<f32>().unwrap(),
+            y.into_data().try_to_vec::<f32>().unwrap(),
+        );
+        for (i, (p, q)) in x.iter().zip(&y).enumerate() {
+            assert!(
+                p.to_bits() == q.to_bits(),
+                "{name}[{i}]: tracked {p} vs frozen {q}"
+            );
+        }
+    }
+}

@@ -20,10 +20,12 @@ pub fn light_config(config: &TrainConfig) -> LightConfig {
     }
 }
 
-/// Stage `eg` restored from its finished checkpoint: the frozen geometry of the later stages.
+/// Stage `eg` restored from its finished checkpoint: the frozen geometry of the later stages,
+/// its parameters untracked ([`StageEg::untracked`]) so that evaluating it every step leaves
+/// nothing in the autodiff graph.
 pub fn finished_stage_eg(capture: &Capture, run: &RunDir) -> Result<StageEg, PipelineError> {
     finished_checkpoint(run, "eg", run.config().egnet.iterations)?;
-    load_stage_eg(capture, run)
+    Ok(load_stage_eg(capture, run)?.untracked())
 }
 
 /// Builds stage `light` for the capture's training cameras and restores the newest checkpoint

@@ -15,6 +15,7 @@
 
 use std::path::{Path, PathBuf};
 
+use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::tensor::{Device, Tensor, TensorData};
 use ddc_character::rigidity::neighbor_rigidity;
@@ -283,6 +284,32 @@ impl StageEg {
     pub fn predict(&self, samples: &[EgSample]) -> Result<(Tensor<3>, Tensor<3>), StageError> {
         let x = self.features(samples)?;
         Ok(split_egnet_output(self.net.forward(x)?))
+    }
+
+    /// The stage with EGNet's parameters no longer tracked by autodiff, for the later stages
+    /// that only evaluate it (`light`, `delta`). Batch norm keeps its training behaviour (the
+    /// batch's statistics), so A and T are exactly what they were with tracked parameters.
+    /// Why: a forward of tracked parameters registers autodiff nodes that no backward ever
+    /// consumes; burn keeps them while the parameters live and sweeps all of them at every
+    /// backward, so step time grew with the step count (stage `delta` of `--schedule long`
+    /// slowed from ~0.3 s to over 3 s a step; on `tiny`, 12 → 4 steps/s within 700 steps).
+    pub fn untracked(mut self) -> Self {
+        self.net = self.net.no_grad();
+        self
+    }
+
+    /// How many of EGNet's parameter tensors autodiff tracks: all of them while the stage
+    /// trains, none once [`Self::untracked`].
+    pub fn tracked_parameters(&self) -> usize {
+        struct Count(usize);
+        impl burn::module::ModuleVisitor for Count {
+            fn visit_float<const D: usize>(&mut self, param: &burn::module::Param<Tensor<D>>) {
+                self.0 += usize::from(param.val().is_require_grad());
+            }
+        }
+        let mut c = Count(0);
+        self.net.visit(&mut c);
+        c.0
     }
 
     /// V_co `[B, N, 3]` of the samples (Eq. 4, `eq:coarseCharacter`: EGNet's A, T, D = 0, the
