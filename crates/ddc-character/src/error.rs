@@ -47,6 +47,14 @@ pub enum CharacterError {
     /// The file extension is not one `Character::load` knows.
     #[error("unsupported character file `{0}` (expected .character, .glb or .gltf)")]
     UnsupportedFile(String),
+    /// A name that the input it should refer to does not have.
+    #[error("{what}: no `{name}`")]
+    UnknownName {
+        /// What the name should name, e.g. `"bone in the segmentation overrides"`.
+        what: &'static str,
+        /// The name.
+        name: String,
+    },
     /// The static texture exists but could not be decoded.
     #[error("texture `{path}`: {message}")]
     Texture {

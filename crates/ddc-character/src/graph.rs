@@ -195,6 +195,36 @@ impl EmbeddedGraph {
         build(template, &eg, nodes.to_vec(), snapped, edges)
     }
 
+    /// From nodes that sit on given template vertices (`node_vertex: [K]`, e.g. a graph file
+    /// written by `ddc character build`), at rest positions `positions: [K]`, with edges `[E]`.
+    pub fn from_placed_nodes(
+        template: &Mesh,
+        positions: &[Vec3],
+        node_vertex: &[u32],
+        edges: &[(u32, u32)],
+    ) -> Result<EmbeddedGraph> {
+        check_template(template)?;
+        check_len("graph node vertices", positions.len(), node_vertex.len())?;
+        let n = template.vertex_count();
+        for (k, (&v, p)) in node_vertex.iter().zip(positions).enumerate() {
+            if v as usize >= n || !p.is_finite() {
+                return Err(CharacterError::Invalid {
+                    what: "graph node",
+                    index: k,
+                    message: format!("on vertex {v} of {n}, at {p}"),
+                });
+            }
+        }
+        let eg = EdgeGraph::from_mesh(template)?;
+        build(
+            template,
+            &eg,
+            positions.to_vec(),
+            node_vertex.to_vec(),
+            edges,
+        )
+    }
+
     /// Samples about `params.target_nodes` nodes on the template (see the module docs).
     pub fn sample(template: &Mesh, params: &GraphParams) -> Result<EmbeddedGraph> {
         check_template(template)?;

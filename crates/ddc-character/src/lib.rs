@@ -14,6 +14,9 @@
 //! | [`geodesic`], [`graph`] | mesh edge graph, Dijkstra, the embedded graph and w_ik |
 //! | [`rings`] | R-ring neighbourhoods and SAGC weights a_kl (Eq. 5–6, unlabelled) |
 //! | [`rigidity`] | s_i from segmentation labels, u_kl for ARAP (Eq. 9, `eq:lossARAP`) |
+//! | [`build`] | `ddc character build`: the trainable files (segmentation, graph, atlas, texture) from a rig |
+//! | [`atlas`] | a generated uv atlas for a template without uvs |
+//! | [`segment`] | a segmentation from skin-bone names (rig tables, name words, geometry) |
 //! | [`deform`] | Euler angles, embedded deformation (Eq. 2, `eq:vnr`) |
 //! | [`character`] | the [`Character`] bundle and its posing functions (Eq. 1, `eq:character`) |
 //! | [`load`] | [`Character::load`] for `.character` and `.glb`/`.gltf` files |
@@ -21,6 +24,8 @@
 
 #![warn(missing_docs)]
 
+pub mod atlas;
+pub mod build;
 pub mod character;
 pub mod deform;
 pub mod dualquat;
@@ -32,6 +37,7 @@ pub mod load;
 pub mod retarget;
 pub mod rigidity;
 pub mod rings;
+pub mod segment;
 pub mod skinning;
 
 pub use character::{pose_character, Character, CharacterParts, PoseBuffers};

@@ -11,8 +11,9 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, Clone, Default)]
 pub struct LoadOptions {
     /// A graph OBJ (decimated template: vertices = nodes, edges = graph edges). In millimetres
-    /// for `.character` files (like their template), in metres for glTF characters. `None`
-    /// samples a graph with `graph_params`.
+    /// for `.character` files (like their template), in metres for glTF characters. `None`:
+    /// the `.graph` file a `.character` names (`graph` keyword), else a graph sampled with
+    /// `graph_params`.
     pub graph_obj: Option<PathBuf>,
     /// Sampling parameters; `None`: [`GraphParams::for_vertex_count`] of the template.
     pub graph_params: Option<GraphParams>,
@@ -37,17 +38,23 @@ impl Character {
             .extension()
             .map(|e| e.to_string_lossy().to_ascii_lowercase())
             .unwrap_or_default();
-        let (parts, graph_scale) = match ext.as_str() {
+        let ((parts, graph_file), graph_scale) = match ext.as_str() {
             "character" => (skeletool_parts(path)?, SKELETOOL_OBJ_SCALE),
-            "glb" | "gltf" => (gltf_parts(path)?, 1.0),
+            "glb" | "gltf" => ((gltf_parts(path)?, None), 1.0),
             _ => return Err(CharacterError::UnsupportedFile(path.display().to_string())),
         };
-        let graph = match &options.graph_obj {
-            Some(obj) => {
+        let graph = match (&options.graph_obj, graph_file) {
+            (Some(obj), _) => {
                 let graph_mesh = read_obj_scaled(obj, graph_scale)?;
                 Some(EmbeddedGraph::from_graph_mesh(&parts.mesh, &graph_mesh)?)
             }
-            None => None,
+            (None, Some(g)) => Some(EmbeddedGraph::from_placed_nodes(
+                &parts.mesh,
+                &g.positions,
+                &g.node_vertex,
+                &g.edges,
+            )?),
+            (None, None) => None,
         };
         let graph_params = options
             .graph_params
@@ -60,7 +67,10 @@ impl Character {
     }
 }
 
-fn skeletool_parts(path: &Path) -> Result<CharacterParts> {
+/// The parts of a `.character` file and the graph file it names, if any.
+fn skeletool_parts(
+    path: &Path,
+) -> Result<(CharacterParts, Option<ddc_formats::skeletool::GraphFile>)> {
     let files = ddc_formats::skeletool::read_character(path)?;
     let rest_pose = files
         .pose
@@ -78,7 +88,7 @@ fn skeletool_parts(path: &Path) -> Result<CharacterParts> {
         ),
         _ => None,
     };
-    Ok(CharacterParts {
+    let parts = CharacterParts {
         mesh: files.mesh,
         skeleton: files.skeleton,
         skin: files.skin,
@@ -86,7 +96,8 @@ fn skeletool_parts(path: &Path) -> Result<CharacterParts> {
         segmentation: files.segmentation,
         texture,
         ..Default::default()
-    })
+    };
+    Ok((parts, files.graph))
 }
 
 fn gltf_parts(path: &Path) -> Result<CharacterParts> {

@@ -21,6 +21,8 @@ enum Command {
     Inspect(cmd::inspect::Args),
     /// Write the skinned template at one frame of a motion (no learned deformation).
     Pose(cmd::pose::Args),
+    /// Build the trainable character files (graph, segmentation, uv atlas) from a rig.
+    Character(cmd::character::Args),
     /// Synthesise a capture with 3D ground truth (the studio), or film a rigged character.
     Synth(cmd::synth::Args),
     /// Train the stage(s) (eg, light, delta, tex) on a capture into a run folder (resumable).
@@ -48,6 +50,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Inspect(args) => cmd::inspect::run(&args),
         Command::Pose(args) => cmd::pose::run(&args),
+        Command::Character(args) => cmd::character::run(&args),
         Command::Synth(args) => cmd::synth::run(&args),
         Command::Train(args) => cmd::train::run(&args),
         Command::Eval(args) => cmd::eval::run(&args),

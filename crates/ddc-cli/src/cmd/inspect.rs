@@ -12,7 +12,8 @@ use std::path::PathBuf;
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// A .character, .skeleton, .motion, .skin, .calibration, .obj, .ply, .glb/.gltf or .bvh file.
+    /// A .character, .skeleton, .motion, .skin, .calibration, .graph, segmentation.txt, .obj,
+    /// .mtl, .ply, .png, .glb/.gltf or .bvh file.
     path: PathBuf,
     /// Print one JSON object with the keys kind, vertices, faces, joints, dofs, frames, fps,
     /// cameras, bbox_min, bbox_max (null where not applicable).
@@ -158,6 +159,49 @@ fn summarise(args: &Args) -> Result<Summary> {
                 ..Summary::default()
             }
         }
+        "graph" => {
+            let g = skeletool::read_graph(path)?;
+            eprintln!("embedded graph: {} nodes, {} edges", g.positions.len(), g.edges.len());
+            Summary {
+                kind: "graph",
+                vertices: Some(g.positions.len()),
+                bbox: Aabb::of_points(&g.positions),
+                ..Summary::default()
+            }
+        }
+        "txt" if path.file_name().is_some_and(|n| n == skeletool::SEGMENTATION_FILE) => {
+            let labels = skeletool::read_segmentation(path)?;
+            let mut hist = std::collections::BTreeMap::new();
+            for l in &labels {
+                *hist.entry(*l).or_insert(0usize) += 1;
+            }
+            let parts: Vec<String> = hist.iter().map(|(l, n)| format!("{l}: {n}")).collect();
+            eprintln!("labels (label: vertices): {}", parts.join(", "));
+            Summary {
+                kind: "segmentation",
+                vertices: Some(labels.len()),
+                ..Summary::default()
+            }
+        }
+        "mtl" => {
+            let text = ddc_core::input::read_text_bounded(path, 1 << 20)?;
+            for l in text.lines().map(str::trim).filter(|l| l.starts_with("map_")) {
+                eprintln!("{l}");
+            }
+            Summary {
+                kind: "material",
+                ..Summary::default()
+            }
+        }
+        "png" => {
+            let (w, h) = image::image_dimensions(path)
+                .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+            eprintln!("image: {w}×{h}");
+            Summary {
+                kind: "image",
+                ..Summary::default()
+            }
+        }
         "bvh" => {
             let clip = bvh::read_bvh(path, args.bvh_scale)?;
             // The bounding box of the joints over the whole clip: what a user checks units by.
@@ -177,7 +221,7 @@ fn summarise(args: &Args) -> Result<Summary> {
             }
         }
         other => bail!(
-            "{}: unsupported file kind {other:?} (expected .character, .skeleton, .motion, .skin, .calibration, .obj, .ply, .glb, .gltf or .bvh)",
+            "{}: unsupported file kind {other:?} (expected .character, .skeleton, .motion, .skin, .calibration, .graph, segmentation.txt, .obj, .mtl, .ply, .png, .glb, .gltf or .bvh)",
             path.display()
         ),
     };

@@ -1,6 +1,7 @@
 pub mod animate;
 pub mod appearance;
 pub mod bench;
+pub mod character;
 pub mod checks;
 pub mod compare;
 pub mod demo;

@@ -1,6 +1,8 @@
-//! `.character` files: keyword lines (`skeleton`, `mesh`, `skin`, `pose`) each followed by a
-//! path relative to the `.character` file's folder, plus `segmentation.txt` beside it.
+//! `.character` files: keyword lines (`skeleton`, `mesh`, `skin`, `pose`, and ddc's `graph`)
+//! each followed by a path relative to the `.character` file's folder, plus `segmentation.txt`
+//! beside it.
 
+use super::graph::{read_graph, write_graph, GraphFile};
 use super::skin::{read_skin_with_line, resolve_bones_at, write_skin};
 use super::{
     read_motion, read_segmentation, read_skeleton, write_lines, write_motion, write_segmentation,
@@ -31,6 +33,8 @@ pub struct CharacterFiles {
     pub pose: Option<Motion>,
     /// Per-vertex labels from `segmentation.txt` beside the `.character` file, if present.
     pub segmentation: Option<Vec<u8>>,
+    /// The embedded graph (`graph` keyword, a `.graph` file), when the file names one.
+    pub graph: Option<GraphFile>,
     /// Where each part was read from (empty for a character built in memory).
     pub paths: CharacterPaths,
 }
@@ -52,6 +56,8 @@ pub struct CharacterPaths {
     pub pose: Option<PathBuf>,
     /// `segmentation.txt`, when present.
     pub segmentation: Option<PathBuf>,
+    /// The `.graph` file, when named.
+    pub graph: Option<PathBuf>,
 }
 
 /// Reads a `.character` file and everything it references: skeleton, mesh (millimetres →
@@ -79,8 +85,8 @@ pub fn read_character(path: &Path) -> Result<CharacterFiles> {
         let msg = format!("expected `{HEADER}`, found `{}`", head.text.trim());
         return Err(head.error(ErrorKind::BadHeader, "header", msg));
     }
-    let mut found: [Option<PathBuf>; 4] = Default::default();
-    const KEYS: [&str; 4] = ["skeleton", "mesh", "skin", "pose"];
+    let mut found: [Option<PathBuf>; 5] = Default::default();
+    const KEYS: [&str; 5] = ["skeleton", "mesh", "skin", "pose", "graph"];
     while let Some(k) = r.next_line() {
         let key = k.text.trim().to_ascii_lowercase();
         let p = r.expect_line(&key)?;
@@ -110,7 +116,7 @@ pub fn read_character(path: &Path) -> Result<CharacterFiles> {
         }
         found[slot] = Some(full);
     }
-    let [skeleton, mesh, skin, pose] = found;
+    let [skeleton, mesh, skin, pose, graph] = found;
     let need = |p: Option<PathBuf>, key: &str| {
         p.ok_or_else(|| r.eof_error(key, format!("no `{key}` entry")))
     };
@@ -123,6 +129,7 @@ pub fn read_character(path: &Path) -> Result<CharacterFiles> {
         pose,
         // Present when anything of that name exists: a device or folder there is an error.
         segmentation: Some(dir.join(SEGMENTATION_FILE)).filter(|p| p.exists()),
+        graph,
     };
 
     let skeleton = read_skeleton(&paths.skeleton)?;
@@ -191,19 +198,43 @@ pub fn read_character(path: &Path) -> Result<CharacterFiles> {
         }
         None => None,
     };
+    let graph = match &paths.graph {
+        Some(p) => {
+            let g = read_graph(p)?;
+            if let Some((k, v)) = g
+                .node_vertex
+                .iter()
+                .enumerate()
+                .find(|(_, &v)| v as usize >= n)
+            {
+                let msg = format!("node {k} sits on vertex {v} of a template of {n} vertices");
+                return Err(InputError::new(
+                    ErrorKind::IndexOutOfRange,
+                    p,
+                    Location::File,
+                    "vertex",
+                    msg,
+                ));
+            }
+            Some(g)
+        }
+        None => None,
+    };
     Ok(CharacterFiles {
         skeleton,
         mesh,
         skin,
         pose,
         segmentation,
+        graph,
         paths,
     })
 }
 
 /// Writes `dir/stem.character` with `stem.skeleton`, `stem.obj` (millimetres; plus
 /// `stem.obj.mtl` when the mesh has a texture), `stem.skin`, `stem.motion` (when `pose` is
-/// set) and `segmentation.txt` (when `segmentation` is set). `files.paths` is ignored. The
+/// set), `segmentation.txt` (when `segmentation` is set) and `stem.graph` (when `graph` is
+/// set). `files.paths` is ignored. The
 /// `.character` file is written last, so it never names a file that is not there yet.
 pub fn write_character(dir: &Path, stem: &str, files: &CharacterFiles) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| InputError::io(dir, &e))?;
@@ -223,6 +254,10 @@ pub fn write_character(dir: &Path, stem: &str, files: &CharacterFiles) -> Result
     }
     if let Some(seg) = &files.segmentation {
         write_segmentation(&dir.join(SEGMENTATION_FILE), seg)?;
+    }
+    if let Some(graph) = &files.graph {
+        write_graph(&dir.join(name("graph")), graph)?;
+        s.push_str(&format!("graph\n  {}\n", name("graph")));
     }
     write_lines(&dir.join(name("character")), &s)
 }

@@ -1,10 +1,11 @@
 //! The Skeletool text formats used by DynaCap/DeepCap-style captures: `.character`,
-//! `.skeleton`, `.motion` (plain and normalised), `.skin`, `.calibration` and
-//! `segmentation.txt`. Files are in millimetres; everything returned is in metres (see each
+//! `.skeleton`, `.motion` (plain and normalised), `.skin`, `.calibration`,
+//! `segmentation.txt`, and ddc's `.graph` (the embedded graph). Files are in millimetres; everything returned is in metres (see each
 //! reader for the exact conversions). Writers invert the readers and write atomically.
 
 mod calibration;
 mod character;
+mod graph;
 mod motion;
 mod segmentation;
 mod skeleton;
@@ -14,6 +15,7 @@ pub use calibration::{read_calibration, write_calibration};
 pub use character::{
     read_character, write_character, CharacterFiles, CharacterPaths, SEGMENTATION_FILE,
 };
+pub use graph::{read_graph, write_graph, GraphFile, MAX_GRAPH_NODES};
 pub use motion::{
     read_motion, read_motion_windows, write_motion, write_motion_windows, MotionWindows,
     SKELETOOL_FPS,
