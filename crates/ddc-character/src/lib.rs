@@ -16,6 +16,7 @@
 //! | [`rigidity`] | s_i from segmentation labels, u_kl for ARAP (Eq. 9, `eq:lossARAP`) |
 //! | [`build`] | `ddc character build`: the trainable files (segmentation, graph, atlas, texture) from a rig |
 //! | [`atlas`] | a generated uv atlas for a template without uvs |
+//! | [`dress`] | a skirt or dress fitted to any humanoid rig, for the studio to simulate |
 //! | [`segment`] | a segmentation from skin-bone names (rig tables, name words, geometry) |
 //! | [`deform`] | Euler angles, embedded deformation (Eq. 2, `eq:vnr`) |
 //! | [`character`] | the [`Character`] bundle and its posing functions (Eq. 1, `eq:character`) |
@@ -28,6 +29,7 @@ pub mod atlas;
 pub mod build;
 pub mod character;
 pub mod deform;
+pub mod dress;
 pub mod dualquat;
 pub mod error;
 pub mod geodesic;

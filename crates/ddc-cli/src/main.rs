@@ -45,8 +45,24 @@ enum Command {
     Serve(cmd::serve::Args),
 }
 
+/// Restores the default action of SIGPIPE (Rust ignores it), so that a report piped into a
+/// reader that stops early (`ddc inspect F | head -1`) ends quietly, as Unix tools do,
+/// instead of panicking on the failed write. Not for the commands that write to sockets
+/// (`serve`, `bench serve`): a client that hangs up must not end the server.
+fn quiet_broken_pipes() {
+    #[cfg(unix)]
+    // SAFETY: called once at start-up, before any thread is spawned; SIG_DFL is a valid
+    // disposition for SIGPIPE.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if !matches!(cli.command, Command::Serve(_) | Command::Bench(_)) {
+        quiet_broken_pipes();
+    }
     let result = match cli.command {
         Command::Inspect(args) => cmd::inspect::run(&args),
         Command::Pose(args) => cmd::pose::run(&args),

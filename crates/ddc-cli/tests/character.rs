@@ -184,3 +184,54 @@ fn a_gltf_without_a_skin_or_a_bad_config_is_refused_naming_it_and_writes_nothing
         assert_eq!(leftovers, 0, "{config}: a temporary folder was left");
     }
 }
+
+#[test]
+fn synth_dresses_a_rig_in_a_skirt_that_the_cloth_moves() {
+    let dir = tempfile::tempdir().unwrap();
+    let rig = asset("greenman/greenman.glb");
+    let rig = rig.to_str().unwrap();
+    let cap = dir.path().join("capture");
+    let (ok, out, e) = ddc(&[
+        "synth",
+        "--preset",
+        "tiny",
+        "--character",
+        rig,
+        "--garment",
+        "skirt",
+        "--motion",
+        &format!("{rig}#1_idle"),
+        "--test-motion",
+        &format!("{rig}#2_move"),
+        "--out",
+        cap.to_str().unwrap(),
+    ]);
+    assert!(ok, "synth --garment: {e}");
+    println!("{e}");
+    let labels =
+        ddc_formats::skeletool::read_segmentation(&cap.join("character/segmentation.txt")).unwrap();
+    let skirt = labels.iter().filter(|&&l| l == 12).count();
+    assert!(skirt > 100, "{skirt} skirt vertices");
+    // The studio reports how far the cloth moved the garment from skinning.
+    let line = out
+        .lines()
+        .chain(e.lines())
+        .find(|l| l.starts_with("garment deviation from skinning"))
+        .expect("a garment deviation line");
+    let mean: f32 = line
+        .split("mean ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|v| v.parse().ok())
+        .expect("a mean");
+    assert!(mean > 0.5, "the cloth barely moved the skirt: {line}");
+    // --garment-length must be a positive length, and --garment needs --character.
+    let (ok, _, e) = ddc(&[
+        "synth",
+        "--garment",
+        "dress",
+        "--out",
+        dir.path().join("x").to_str().unwrap(),
+    ]);
+    assert!(!ok && e.contains("--character"), "{e}");
+}

@@ -424,3 +424,23 @@ fn demo_tiny_runs_end_to_end() {
     assert_eq!(vertex_lines(&a), vertex_lines(&b), "vertex counts differ");
     assert_ne!(a, b, "the trained pose equals the skinned template");
 }
+
+/// A report written into a pipe whose reader has gone (`ddc inspect F | head -0`) ends the
+/// process quietly, as Unix tools do; it used to panic with "failed printing to stdout".
+#[cfg(unix)]
+#[test]
+fn regression_a_closed_stdout_pipe_is_not_a_panic() {
+    let (reader, writer) = std::io::pipe().expect("a pipe");
+    drop(reader);
+    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../ddc-formats/tests/data/greenman/greenman.glb");
+    let out = Command::new(env!("CARGO_BIN_EXE_ddc"))
+        .args(["inspect", file.to_str().unwrap()])
+        .stdout(writer)
+        .stderr(std::process::Stdio::piped())
+        .output()
+        .expect("run ddc");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "ddc panicked: {stderr}");
+    println!("status with a closed stdout: {:?}", out.status);
+}

@@ -5,7 +5,8 @@
 //! - `ddc synth --character FILE --motion FILE [--motion FILE …] [--test-motion FILE …] --out DIR`:
 //!   films any rigged character (Skeletool `.character` or glTF) performing the given motions
 //!   with the preset's cameras and appearance model; skinning-only ground truth unless the
-//!   character's segmentation marks a skirt (12) or dress (6) for the cloth simulation.
+//!   character's segmentation marks a skirt (12) or dress (6) for the cloth simulation, or
+//!   `--garment skirt|dress [--garment-length M]` dresses it in one ([`ddc_character::dress`]).
 
 use super::motion_arg::{extension, match_dofs, read_motion};
 use crate::progress;
@@ -45,6 +46,26 @@ pub struct Args {
     /// Metres per BVH unit (0.01 for centimetres).
     #[arg(long, default_value_t = ddc_formats::bvh::CENTIMETRES, value_parser = super::checks::bvh_scale)]
     bvh_scale: f32,
+    /// Dress --character in a loose garment fitted to its hips and legs, simulated as cloth.
+    #[arg(long, value_enum, requires = "character")]
+    garment: Option<Garment>,
+    /// The garment's length from its top ring to the hem, in the rig's units (default: from
+    /// the leg length).
+    #[arg(long, requires = "garment", value_parser = positive_length)]
+    garment_length: Option<f32>,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum Garment {
+    Skirt,
+    Dress,
+}
+
+fn positive_length(s: &str) -> Result<f32, String> {
+    match s.parse::<f32>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        _ => Err(format!("`{s}` is not a positive length")),
+    }
 }
 
 pub fn run(args: &Args) -> Result<()> {
@@ -103,8 +124,43 @@ fn film_character(
         ),
     };
     // A flat mid-grey albedo when the character has no texture of its own.
-    let texture =
+    let mut texture =
         texture.unwrap_or_else(|| image::RgbImage::from_pixel(4, 4, image::Rgb([160; 3])));
+    let (mut mesh, mut skin, mut segmentation) = (mesh, skin, segmentation);
+    if let Some(g) = args.garment {
+        let bones = ddc_character::segment::segment_from_bones(
+            &mesh,
+            &skeleton,
+            &skin,
+            &Default::default(),
+        )?;
+        if segmentation.len() != mesh.vertex_count() {
+            segmentation = bones.labels.clone();
+        }
+        let kind = match g {
+            Garment::Skirt => ddc_character::dress::GarmentKind::Skirt,
+            Garment::Dress => ddc_character::dress::GarmentKind::Dress,
+        };
+        let rest_dofs = rest
+            .clone()
+            .unwrap_or_else(|| vec![0.0; skeleton.dofs.len()]);
+        let f = ddc_character::dress::dress(
+            kind,
+            args.garment_length,
+            &mut mesh,
+            &skeleton,
+            &mut skin,
+            &mut segmentation,
+            &bones,
+            &mut texture,
+            &rest_dofs,
+        )
+        .with_context(|| format!("{}: fit a garment", path.display()))?;
+        eprintln!(
+            "garment: {} vertices from y {:.3} down {:.3} (leg length {:.3}), top half-widths {:.3} × {:.3}, hem {:.3} × {:.3}",
+            f.vertices, f.top, f.length, f.leg_length, f.top_radius.x, f.top_radius.y, f.hem_radius.x, f.hem_radius.y
+        );
+    }
     let mut motions = Vec::new();
     for (spec, test) in args
         .motion
