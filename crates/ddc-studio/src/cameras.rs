@@ -41,6 +41,21 @@ pub fn look_at(name: &str, eye: Vec3, target: Vec3, size: u32, fov: f32) -> Came
 /// named `0 … count−1`, each framing the 3 m-wide capture volume. Returns the cameras and the
 /// indices held out for testing (`test` of them, spread over the dome).
 pub fn dome(count: usize, test: usize, size: u32, seed: u64) -> (Vec<Camera>, Vec<usize>) {
+    dome_at(count, test, size, seed, TARGET, 1.0, 40f32.to_radians())
+}
+
+/// [`dome`] looking at `centre` instead of [`TARGET`], every distance (and the jitter of the
+/// camera heights) multiplied by `scale`, with vertical field of view `fov` radians: the
+/// same rings, azimuths and seeded jitter. `dome_at(…, TARGET, 1.0, 40°)` is [`dome`].
+pub fn dome_at(
+    count: usize,
+    test: usize,
+    size: u32,
+    seed: u64,
+    centre: Vec3,
+    scale: f32,
+    fov: f32,
+) -> (Vec<Camera>, Vec<usize>) {
     let mut rng = SplitMix64::for_stream(seed, 7);
     let count = count.max(1);
     let rings = count.div_ceil(12).clamp(1, 5);
@@ -57,21 +72,15 @@ pub fn dome(count: usize, test: usize, size: u32, seed: u64) -> (Vec<Camera>, Ve
         for i in 0..in_ring {
             let az = std::f32::consts::TAU * (i as f32 + 0.5 * ring as f32) / in_ring as f32
                 + rng.range_f32(-0.08, 0.08);
-            let dist = 4.2 + rng.range_f32(-0.2, 0.2);
+            let dist = (4.2 + rng.range_f32(-0.2, 0.2)) * scale;
             let eye = Vec3::new(
-                dist * elev.cos() * az.sin(),
-                TARGET.y + dist * elev.sin() + rng.range_f32(-0.1, 0.1),
-                dist * elev.cos() * az.cos(),
+                centre.x + dist * elev.cos() * az.sin(),
+                centre.y + dist * elev.sin() + rng.range_f32(-0.1, 0.1) * scale,
+                centre.z + dist * elev.cos() * az.cos(),
             );
             let target =
-                TARGET + Vec3::new(rng.range_f32(-0.05, 0.05), rng.range_f32(-0.05, 0.05), 0.0);
-            cams.push(look_at(
-                &k.to_string(),
-                eye,
-                target,
-                size,
-                40f32.to_radians(),
-            ));
+                centre + Vec3::new(rng.range_f32(-0.05, 0.05), rng.range_f32(-0.05, 0.05), 0.0);
+            cams.push(look_at(&k.to_string(), eye, target, size, fov));
             k += 1;
         }
     }

@@ -1,10 +1,11 @@
 //! Writing a capture to disk: the Skeletool character, calibration and motions, images and
 //! masks per camera and frame, `capture.toml`, and the separate `groundTruth/` folder.
 
-use crate::cameras::{dome, lights};
+use crate::cameras::lights;
 use crate::character::{procedural_character, Character};
 use crate::cloth::{Capsule, Cloth, ClothParams};
 use crate::dynamics::{mean_p95, GroundTruth};
+use crate::framing::{framed_dome, Framing};
 use crate::motions::{generate_frames, library, MotionKind, FPS};
 use crate::output::{mkdir, prepare, write_gray, write_rgb};
 use crate::performance::{frames_of, simulate_take, take, BLEND_SECONDS, PRE_ROLL_SECONDS};
@@ -81,6 +82,10 @@ pub struct FilmOptions {
     pub overwrite: bool,
     /// Recorded in `capture.toml`.
     pub preset: String,
+    /// Refit the dome to the performance when the studio's fixed dome does not frame it
+    /// ([`crate::framing`]); off for the studio's own captures, whose dome is pinned with the
+    /// rest of the studio so that every figure measured on them stays comparable.
+    pub fit_dome: bool,
 }
 
 /// Which part of the work a progress report is about.
@@ -128,6 +133,8 @@ pub struct SynthReport {
     pub motions: Vec<GroundTruthMotion>,
     /// Garment deviation from skinning pooled over the test motions: mean, 95th percentile (m).
     pub test_deviation: (f32, f32),
+    /// Where the dome is and how it frames the actor.
+    pub framing: Framing,
 }
 
 /// Writes the synthetic capture of `preset` with `seed` to `out_dir` (see the crate docs for
@@ -156,6 +163,7 @@ pub fn synth(
         },
         overwrite: true,
         preset: preset.name().into(),
+        fit_dome: false,
     };
     film_capture(&ch, &motions, out_dir, &opts, progress)
 }
@@ -256,11 +264,6 @@ fn film_capture(
             ..CharacterFiles::default()
         },
     )?;
-    // Cameras.
-    let (cams, test_cams) = dome(o.cameras, o.test_cameras, o.image, o.seed);
-    let light = lights(cams.len(), o.seed);
-    write_calibration(&out.join("cameras.calibration"), &cams)?;
-    let train_cams: Vec<usize> = (0..cams.len()).filter(|c| !test_cams.contains(c)).collect();
     // Motions and ground truth: one continuous take per split (takes are independent:
     // simulated in parallel), filmed frames numbered take after take.
     mkdir(&out.join("motions"))?;
@@ -294,6 +297,23 @@ fn film_capture(
         .collect();
     let motions: Vec<&NamedMotion> = takes.iter().flat_map(|t| &t.motions).collect();
     let gts: Vec<GroundTruth> = simulated.into_iter().flatten().collect();
+    // Cameras: the studio's dome when it frames the performance, else one refitted to it
+    // (crate::framing); a performance no dome frames is an error before anything is filmed.
+    let filmed: Vec<&[glam::Vec3]> = gts
+        .iter()
+        .flat_map(|g| g.frames.iter().map(Vec::as_slice))
+        .collect();
+    let (cams, test_cams, framing) = framed_dome(
+        o.cameras,
+        o.test_cameras,
+        o.image,
+        o.seed,
+        &filmed,
+        o.fit_dome,
+    )?;
+    let light = lights(cams.len(), o.seed);
+    write_calibration(&out.join("cameras.calibration"), &cams)?;
+    let train_cams: Vec<usize> = (0..cams.len()).filter(|c| !test_cams.contains(c)).collect();
     let mut first = Vec::with_capacity(motions.len());
     let mut total = 0usize;
     for m in &motions {
@@ -437,6 +457,7 @@ fn film_capture(
         images: total * cams.len(),
         motions: reports,
         test_deviation: mean_p95(&test_dev),
+        framing,
     })
 }
 

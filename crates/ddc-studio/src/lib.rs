@@ -39,6 +39,7 @@ pub mod cloth;
 pub mod dataset;
 pub mod dynamics;
 pub mod error;
+pub mod framing;
 pub mod motions;
 mod output;
 pub mod performance;

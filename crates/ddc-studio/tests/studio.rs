@@ -576,6 +576,7 @@ fn synth_character_without_garment_films_pure_skinning() {
         cloth: ClothParams::default(),
         overwrite: false,
         preset: "custom".into(),
+        fit_dome: true,
     };
     let nm = NamedMotion::new("wave", motion.clone(), MotionSplit::Train);
     let r = synth_character(&ch, &[nm], dir.path(), &opts, &|_| {}).unwrap();
@@ -627,6 +628,7 @@ fn synth_character_films_an_imported_gltf_figure() {
         cloth: ClothParams::default(),
         overwrite: false,
         preset: "custom".into(),
+        fit_dome: true,
     };
     let nm = NamedMotion::new("clip", motion, MotionSplit::Test);
     let r = synth_character(&ch, &[nm], dir.path(), &opts, &|_| {}).unwrap();

@@ -204,6 +204,7 @@ fn film_character(
         },
         overwrite: args.overwrite,
         preset: preset.name().into(),
+        fit_dome: true,
     };
     Ok(ddc_studio::synth_character(
         &ch, &motions, &args.out, &opts, progress,
@@ -274,6 +275,22 @@ fn print_report(r: &SynthReport) {
     println!(
         "cameras: {} (train {:?}, test {:?})",
         r.cameras, r.train_cameras, r.test_cameras
+    );
+    let f = &r.framing;
+    println!(
+        "dome: {} around ({:.2}, {:.2}, {:.2}) m, radius {:.2} m, field of view {:.1}°; the actor is at least {:.0} % of the image height in every view and frame{}",
+        if f.refitted { "refitted to the performance" } else { "the studio's" },
+        f.centre.x,
+        f.centre.y,
+        f.centre.z,
+        f.radius,
+        f.fov.to_degrees(),
+        100.0 * f.min_height_fraction,
+        if f.outside > 0 {
+            format!(", and within 2 % of the border or cut in {} views × frames", f.outside)
+        } else {
+            String::new()
+        }
     );
     println!("frames: {}, images: {}", r.frames, r.images);
     println!(
