@@ -120,15 +120,7 @@ pub fn run(args: &Args) -> Result<()> {
     let azimuth0 = c0.x.atan2(c0.z);
 
     // Frames go to a sibling temporary folder renamed at the end: no half-written output.
-    let parent = out
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    std::fs::create_dir_all(parent).with_context(|| format!("create {}", parent.display()))?;
-    let tmp = tempfile::Builder::new()
-        .prefix(".animate-")
-        .tempdir_in(parent)
-        .with_context(|| format!("temporary folder in {}", parent.display()))?;
+    let tmp = super::staging::Staged::new(out, "animate")?;
     let bar = crate::progress::bar("animate", motion.frame_count() as u64);
     let opts = RenderOptions {
         supersample: 2,
@@ -153,11 +145,7 @@ pub fn run(args: &Args) -> Result<()> {
     }
     bar.finish_and_clear();
     let video = encode_mp4(tmp.path(), fps);
-    if out.exists() {
-        std::fs::remove_dir(out).with_context(|| format!("replace {}", out.display()))?;
-    }
-    let kept = tmp.keep();
-    std::fs::rename(&kept, out).with_context(|| format!("move frames to {}", out.display()))?;
+    tmp.finish()?;
     eprintln!(
         "wrote {} frames ({}×{}, {}, {}) to {}{}",
         motion.frame_count(),

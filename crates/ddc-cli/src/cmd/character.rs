@@ -53,15 +53,7 @@ fn build(args: &BuildArgs) -> Result<()> {
     let built = build_character(&args.from, &config)
         .with_context(|| format!("build a character from {}", args.from.display()))?;
     let out = &args.out;
-    let parent = out
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    std::fs::create_dir_all(parent).with_context(|| format!("create {}", parent.display()))?;
-    let tmp = tempfile::Builder::new()
-        .prefix(".character-")
-        .tempdir_in(parent)
-        .with_context(|| format!("temporary folder in {}", parent.display()))?;
+    let tmp = super::staging::Staged::new(out, "character")?;
     let written = write_built(tmp.path(), &built)?;
     // Read back as training reads it: every file parses, the graph is the one built.
     let back =
@@ -76,11 +68,7 @@ fn build(args: &BuildArgs) -> Result<()> {
             built.files.mesh.vertex_count()
         );
     }
-    if out.exists() {
-        std::fs::remove_dir(out).with_context(|| format!("replace {}", out.display()))?;
-    }
-    let kept = tmp.keep();
-    std::fs::rename(&kept, out).with_context(|| format!("move the files to {}", out.display()))?;
+    tmp.finish()?;
     report(&args.from, out, &built, &back);
     Ok(())
 }

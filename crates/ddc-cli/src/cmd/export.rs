@@ -125,16 +125,7 @@ pub fn run(args: &Args) -> Result<()> {
             gltf_morph::write_morph_glb(out, mesh, png.as_deref(), &frames, fps)?;
         }
         Format::Obj | Format::Ply => {
-            let parent = out
-                .parent()
-                .filter(|p| !p.as_os_str().is_empty())
-                .unwrap_or(Path::new("."));
-            std::fs::create_dir_all(parent)
-                .with_context(|| format!("create {}", parent.display()))?;
-            let tmp = tempfile::Builder::new()
-                .prefix(".export-")
-                .tempdir_in(parent)
-                .with_context(|| format!("temporary folder in {}", parent.display()))?;
+            let tmp = super::staging::Staged::new(out, "export")?;
             let mut posed = mesh.clone();
             if let Some(png) = &png {
                 ddc_core::atomic::write_atomic_bytes(&tmp.path().join("texture.png"), png)?;
@@ -155,12 +146,7 @@ pub fn run(args: &Args) -> Result<()> {
                 bar.inc(1);
             }
             bar.finish_and_clear();
-            if out.exists() {
-                std::fs::remove_dir(out).with_context(|| format!("replace {}", out.display()))?;
-            }
-            let kept = tmp.keep();
-            std::fs::rename(&kept, out)
-                .with_context(|| format!("move the meshes to {}", out.display()))?;
+            tmp.finish()?;
         }
     }
     eprintln!(

@@ -12,6 +12,7 @@ pub mod motion_arg;
 pub mod pose;
 pub mod render;
 pub mod serve;
+pub mod staging;
 pub mod synth;
 pub mod train;
 pub mod trained;

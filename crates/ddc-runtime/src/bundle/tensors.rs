@@ -123,38 +123,9 @@ impl Writer {
             .collect::<Result<Vec<_>, _>>()?;
         let bare = safetensors::tensor::serialize(views, None)
             .map_err(|e| invalid("tensors", e.to_string()))?;
-        with_metadata(&bare, &self.metadata).map_err(|m| invalid("metadata", m))
+        ddc_core::safetensors_header::with_metadata(&bare, &self.metadata)
+            .map_err(|m| invalid("metadata", m))
     }
-}
-
-/// `bare` (safetensors bytes written without metadata) with `metadata` as the header's
-/// `__metadata__` entry, first, keys in sorted order; the header padded with spaces to a
-/// multiple of 8 bytes as the format asks. The tensor data is unchanged: its offsets are
-/// relative to the end of the header. (The same splice as `ddc-sagc`'s weight files; the
-/// library writes its metadata from a `HashMap`, whose order changes from run to run.)
-fn with_metadata(bare: &[u8], metadata: &BTreeMap<String, String>) -> Result<Vec<u8>, String> {
-    let n = bare
-        .get(..8)
-        .and_then(|b| <[u8; 8]>::try_from(b).ok())
-        .map(|b| u64::from_le_bytes(b) as usize)
-        .ok_or("no header length")?;
-    let header = bare.get(8..8 + n).ok_or("header length past the end")?;
-    let header = std::str::from_utf8(header).map_err(|e| e.to_string())?;
-    let body = header
-        .trim_end()
-        .strip_prefix('{')
-        .ok_or("header is not an object")?;
-    let meta = serde_json::to_string(metadata).map_err(|e| e.to_string())?;
-    let separator = if body.starts_with('}') { "" } else { "," };
-    let mut spliced = format!("{{\"__metadata__\":{meta}{separator}{body}");
-    while spliced.len() % 8 != 0 {
-        spliced.push(' ');
-    }
-    let mut out = Vec::with_capacity(8 + spliced.len() + bare.len() - 8 - n);
-    out.extend((spliced.len() as u64).to_le_bytes());
-    out.extend(spliced.as_bytes());
-    out.extend(&bare[8 + n..]);
-    Ok(out)
 }
 
 /// One expected dimension: a fixed size, or any.
