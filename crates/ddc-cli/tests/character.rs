@@ -3,21 +3,10 @@
 //! comes from the bone names, the graph covers the template; bad input — a glTF without a
 //! skin, a bad configuration key — is an error naming the missing part and writes nothing.
 
+mod common;
+use common::ddc;
 use ddc_character::Character;
 use std::path::{Path, PathBuf};
-use std::process::Command;
-
-fn ddc(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_ddc"))
-        .args(args)
-        .output()
-        .expect("run ddc");
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
 
 fn asset(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))

@@ -1,5 +1,7 @@
 //! End-to-end tests of the `ddc` binary on the real third-party assets.
 
+mod common;
+use common::ddc;
 use serde_json::Value;
 use std::path::PathBuf;
 use std::process::Command;
@@ -8,18 +10,6 @@ fn asset(rel: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("../ddc-formats/tests/data")
         .join(rel)
-}
-
-fn ddc(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_ddc"))
-        .args(args)
-        .output()
-        .expect("run ddc");
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
 }
 
 fn inspect_json(path: &str, extra: &[&str]) -> Value {

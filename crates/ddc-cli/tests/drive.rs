@@ -1,22 +1,12 @@
 //! Driving a trained character: `ddc export` (OBJ/PLY sequences, glTF with morph targets) and
 //! `ddc animate`, on one tiny run trained once for this test binary.
 
+mod common;
+use common::ddc;
 use ddc_core::glam::Vec3;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
-
-fn ddc(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_ddc"))
-        .args(args)
-        .output()
-        .expect("run ddc");
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
 
 fn cmu_walk() -> String {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

@@ -7,22 +7,11 @@
 #[path = "../../ddc-train/tests/capture_common/mod.rs"]
 mod capture_common;
 
+mod common;
 use capture_common::{cameras, write_capture};
+use common::ddc;
 use ddc_testkit::files::snapshot;
 use std::path::{Path, PathBuf};
-use std::process::Command;
-
-fn ddc(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_ddc"))
-        .args(args)
-        .output()
-        .expect("run ddc");
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
 
 /// Runs `ddc args` in a folder holding what `setup` made, and asserts that it fails with a
 /// message holding every one of `want` and writes nothing under the folder.
