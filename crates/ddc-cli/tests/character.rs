@@ -224,3 +224,67 @@ fn synth_dresses_a_rig_in_a_skirt_that_the_cloth_moves() {
     ]);
     assert!(!ok && e.contains("--character"), "{e}");
 }
+
+/// The shared CMU walk, retargeted onto RiggedFigure through a TOML joint map (no built-in
+/// table names its bones), filmed in a skirt by a dome refitted to the 3 m walk.
+#[test]
+fn synth_retargets_a_bvh_walk_onto_a_dressed_rig_and_frames_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let map = dir.path().join("map.toml");
+    let pairs = [
+        ("Hips", "torso-joint-1"),
+        ("LowerBack", "torso-joint-2"),
+        ("Spine", "torso-joint-3"),
+        ("Neck", "neck-joint-1"),
+        ("Head", "neck-joint-2"),
+        ("LeftUpLeg", "leg-joint-L-1"),
+        ("LeftLeg", "leg-joint-L-2"),
+        ("LeftFoot", "leg-joint-L-3"),
+        ("RightUpLeg", "leg-joint-R-1"),
+        ("RightLeg", "leg-joint-R-2"),
+        ("RightFoot", "leg-joint-R-3"),
+        ("LeftArm", "arm-joint-L-1"),
+        ("LeftForeArm", "arm-joint-L-2"),
+        ("RightArm", "arm-joint-R-1"),
+        ("RightForeArm", "arm-joint-R-2"),
+    ];
+    let toml: String = std::iter::once("[joints]\n".to_string())
+        .chain(pairs.iter().map(|(a, b)| format!("\"{a}\" = \"{b}\"\n")))
+        .collect();
+    std::fs::write(&map, toml).unwrap();
+    let rig = asset("rigged_figure/RiggedFigure.glb");
+    let walk = asset("cmu_mocap_bvh/cmu_12_01_walk.bvh");
+    let cap = dir.path().join("capture");
+    let (ok, out, e) = ddc(&[
+        "synth",
+        "--preset",
+        "tiny",
+        "--character",
+        rig.to_str().unwrap(),
+        "--garment",
+        "skirt",
+        "--map",
+        map.to_str().unwrap(),
+        "--bvh-scale",
+        "0.05644",
+        "--motion",
+        walk.to_str().unwrap(),
+        "--test-motion",
+        &format!("{}#0", rig.display()),
+        "--out",
+        cap.to_str().unwrap(),
+    ]);
+    assert!(ok, "{e}");
+    assert!(e.contains("retargeted") && e.contains("map.toml"), "{e}");
+    let dome = out
+        .lines()
+        .find(|l| l.starts_with("dome:"))
+        .expect("a dome line");
+    println!("{dome}");
+    assert!(dome.contains("refitted to the performance"), "{dome}");
+    let motions: Vec<_> = std::fs::read_dir(cap.join("motions"))
+        .unwrap()
+        .filter_map(|f| f.ok())
+        .collect();
+    assert_eq!(motions.len(), 2, "the walk and the clip");
+}

@@ -8,7 +8,7 @@
 //!   character's segmentation marks a skirt (12) or dress (6) for the cloth simulation, or
 //!   `--garment skirt|dress [--garment-length M]` dresses it in one ([`ddc_character::dress`]).
 
-use super::motion_arg::{extension, match_dofs, read_motion};
+use super::motion_arg::extension;
 use crate::progress;
 use anyhow::{bail, Context, Result};
 use ddc_formats::capture::MotionSplit;
@@ -46,6 +46,10 @@ pub struct Args {
     /// Metres per BVH unit (0.01 for centimetres).
     #[arg(long, default_value_t = ddc_formats::bvh::CENTIMETRES, value_parser = super::checks::bvh_scale)]
     bvh_scale: f32,
+    /// A TOML joint map (`[joints] "source" = "bone"`) laid over the built-in maps, for
+    /// motions of another rig (BVH, glTF clips), which are retargeted onto --character.
+    #[arg(long, requires = "character")]
+    map: Option<PathBuf>,
     /// Dress --character in a loose garment fitted to its hips and legs, simulated as cloth.
     #[arg(long, value_enum, requires = "character")]
     garment: Option<Garment>,
@@ -168,13 +172,15 @@ fn film_character(
         .map(|m| (m, false))
         .chain(args.test_motion.iter().map(|m| (m, true)))
     {
-        let mut motion = read_motion(spec, args.bvh_scale)?;
-        motion.frames = motion
-            .frames
-            .iter()
-            .map(|f| match_dofs(&skeleton, &motion.dof_names, f))
-            .collect::<Result<_>>()
-            .with_context(|| format!("motion {spec}"))?;
+        let fps = ddc_studio::motions::FPS;
+        let motion = super::trained::motion_for_skeleton(
+            &skeleton,
+            fps,
+            spec,
+            args.map.as_deref(),
+            args.bvh_scale,
+        )
+        .with_context(|| format!("motion {spec}"))?;
         let name = motion_name(spec, motions.len());
         let split = if test {
             MotionSplit::Test

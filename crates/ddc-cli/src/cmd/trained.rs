@@ -253,7 +253,18 @@ pub fn drive_motion(
     map: Option<&Path>,
     bvh_scale: f32,
 ) -> Result<Motion> {
-    let skeleton = &run.character().skeleton;
+    motion_for_skeleton(&run.character().skeleton, run.fps(), spec, map, bvh_scale)
+}
+
+/// [`drive_motion`] for any `skeleton`, retargeted clips resampled at `fps` (`ddc synth
+/// --character` films a clip of another rig this way).
+pub fn motion_for_skeleton(
+    skeleton: &ddc_core::Skeleton,
+    fps: f32,
+    spec: &str,
+    map: Option<&Path>,
+    bvh_scale: f32,
+) -> Result<Motion> {
     let (file, clip) = match spec.rsplit_once('#') {
         Some((f, c)) => (f, Some(c)),
         None => (spec, None),
@@ -270,7 +281,7 @@ pub fn drive_motion(
                 if match_dofs(skeleton, &own.dof_names, first).is_ok()
                     && own.dof_names.len() == skeleton.dofs.len()
                 {
-                    return own_dofs(run, own);
+                    return own_dofs(skeleton, own);
                 }
             }
             let g = gltf_import::import(file)?;
@@ -284,10 +295,10 @@ pub fn drive_motion(
             };
             SourceClip::from_gltf(file, &g, index)?
         }
-        _ => return own_dofs(run, read_motion(spec, bvh_scale)?),
+        _ => return own_dofs(skeleton, read_motion(spec, bvh_scale)?),
     };
     let mut options = RetargetOptions {
-        fps: Some(run.fps()),
+        fps: Some(fps),
         centre: true,
         feet: true,
         ..RetargetOptions::default()
@@ -329,8 +340,7 @@ pub fn drive_motion(
     Ok(out.motion)
 }
 
-fn own_dofs(run: &Trained, motion: Motion) -> Result<Motion> {
-    let skeleton = &run.character().skeleton;
+fn own_dofs(skeleton: &ddc_core::Skeleton, motion: Motion) -> Result<Motion> {
     let frames = motion
         .frames
         .iter()
