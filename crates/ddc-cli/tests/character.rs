@@ -225,10 +225,11 @@ fn synth_dresses_a_rig_in_a_skirt_that_the_cloth_moves() {
     assert!(!ok && e.contains("--character"), "{e}");
 }
 
-/// The shared CMU walk, retargeted onto RiggedFigure through a TOML joint map (no built-in
-/// table names its bones), filmed in a skirt by a dome refitted to the 3 m walk.
+/// The shared CMU walk and the studio's `tiny` repertoire, retargeted onto RiggedFigure
+/// through TOML joint maps (no built-in table names its bones), filmed in a skirt by a dome
+/// refitted to the performance.
 #[test]
-fn synth_retargets_a_bvh_walk_onto_a_dressed_rig_and_frames_it() {
+fn synth_retargets_a_bvh_walk_and_the_studio_repertoire_onto_a_dressed_rig_and_frames_it() {
     let dir = tempfile::tempdir().unwrap();
     let map = dir.path().join("map.toml");
     let pairs = [
@@ -248,10 +249,29 @@ fn synth_retargets_a_bvh_walk_onto_a_dressed_rig_and_frames_it() {
         ("RightArm", "arm-joint-R-1"),
         ("RightForeArm", "arm-joint-R-2"),
     ];
-    let toml: String = std::iter::once("[joints]\n".to_string())
-        .chain(pairs.iter().map(|(a, b)| format!("\"{a}\" = \"{b}\"\n")))
-        .collect();
-    std::fs::write(&map, toml).unwrap();
+    let studio = [
+        ("Root", "torso-joint-1"),
+        ("Spine1", "torso-joint-2"),
+        ("Spine2", "torso-joint-3"),
+        ("LeftShoulder", "arm-joint-L-1"),
+        ("LeftElbow", "arm-joint-L-2"),
+        ("RightShoulder", "arm-joint-R-1"),
+        ("RightElbow", "arm-joint-R-2"),
+        ("LeftHip", "leg-joint-L-1"),
+        ("LeftKnee", "leg-joint-L-2"),
+        ("LeftAnkle", "leg-joint-L-3"),
+        ("RightHip", "leg-joint-R-1"),
+        ("RightKnee", "leg-joint-R-2"),
+        ("RightAnkle", "leg-joint-R-3"),
+    ];
+    let toml = |pairs: &[(&str, &str)]| -> String {
+        std::iter::once("[joints]\n".to_string())
+            .chain(pairs.iter().map(|(a, b)| format!("\"{a}\" = \"{b}\"\n")))
+            .collect()
+    };
+    std::fs::write(&map, toml(&pairs)).unwrap();
+    let studio_map = dir.path().join("studio-map.toml");
+    std::fs::write(&studio_map, toml(&studio)).unwrap();
     let rig = asset("rigged_figure/RiggedFigure.glb");
     let walk = asset("cmu_mocap_bvh/cmu_12_01_walk.bvh");
     let cap = dir.path().join("capture");
@@ -267,6 +287,9 @@ fn synth_retargets_a_bvh_walk_onto_a_dressed_rig_and_frames_it() {
         map.to_str().unwrap(),
         "--bvh-scale",
         "0.05644",
+        "--repertoire",
+        "--repertoire-map",
+        studio_map.to_str().unwrap(),
         "--motion",
         walk.to_str().unwrap(),
         "--test-motion",
@@ -286,5 +309,9 @@ fn synth_retargets_a_bvh_walk_onto_a_dressed_rig_and_frames_it() {
         .unwrap()
         .filter_map(|f| f.ok())
         .collect();
-    assert_eq!(motions.len(), 2, "the walk and the clip");
+    assert!(
+        e.contains("the studio's tiny repertoire: 11 motions"),
+        "{e}"
+    );
+    assert_eq!(motions.len(), 13, "the walk, the clip and the repertoire");
 }

@@ -9,9 +9,12 @@
 //! refitted: the same rings, azimuths and seeded jitter, centred on the performance (the
 //! centre of the bounding box of the actor over all filmed frames), with the smallest radius
 //! and, for it, the widest field of view at which the actor stays inside every image (with a
-//! margin of [`MARGIN`] of the image) and at least [`MIN_HEIGHT_FRACTION`] of its height. A
-//! performance no dome of this shape can frame is an error that says how close the best one
-//! came, never a capture filmed blind.
+//! margin of [`MARGIN`] of the image) and at least [`MIN_HEIGHT_FRACTION`] of its height. When
+//! no dome of this shape does both (a wide performance of a small actor seen from the high
+//! rings), the one that keeps the actor inside every image with the largest smallest height
+//! is used and [`Framing::min_height_fraction`] says how tall the actor is; a performance no
+//! dome keeps inside every image is an error that says how close the best one came, never a
+//! capture filmed blind.
 
 use crate::cameras::dome_at;
 use crate::error::{Result, StudioError};
@@ -176,6 +179,51 @@ pub fn framed_dome(
             return Ok((cams, held, framing));
         }
     }
+    // No dome keeps the actor both inside every image and tall enough: the one that keeps it
+    // inside with the largest smallest height (for each scale the narrowest field of view at
+    // which nothing is cut), reported as such.
+    let mut fallback: Option<(f32, f32, f32)> = None; // (height, scale, fov)
+    for scale in (0..48).map(|i| 0.35 * 1.08f32.powi(i)) {
+        let eval = |fov: f32| {
+            let (c, _) = dome_at(count, test, size, seed, centre, scale, fov);
+            framing_of(&c, &sample, coarse)
+        };
+        let (mut lo, mut hi) = (2f32.to_radians(), 120f32.to_radians());
+        if eval(hi).1 > 0 {
+            continue;
+        }
+        for _ in 0..24 {
+            let mid = 0.5 * (lo + hi);
+            if eval(mid).1 == 0 {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        let h = eval(hi).0;
+        if fallback.is_none_or(|f| h > f.0) {
+            fallback = Some((h, scale, hi));
+        }
+    }
+    if let Some((_, scale, fov)) = fallback {
+        // A little wider than the bisection's edge, checked on every frame.
+        for widen in [1.0f32, 1.02, 1.05, 1.1, 1.2] {
+            let (cams, held) = dome_at(count, test, size, seed, centre, scale, fov * widen);
+            let (h, out) = framing_of(&cams, frames, stride);
+            if out == 0 {
+                let radius = mean_distance(&cams, centre);
+                let framing = Framing {
+                    centre,
+                    radius,
+                    fov: fov * widen,
+                    refitted: true,
+                    min_height_fraction: h,
+                    outside: 0,
+                };
+                return Ok((cams, held, framing));
+            }
+        }
+    }
     let detail = match best {
         Some((h, out, scale, fov)) => format!(
             "the best dome ({:.1} m, {:.1}°) leaves part of the actor outside {out} views × frames at {:.0} % height",
@@ -183,11 +231,10 @@ pub fn framed_dome(
             fov.to_degrees(),
             100.0 * h
         ),
-        None => "no dome keeps the actor tall enough".into(),
+        None => "no dome keeps the actor inside every image".into(),
     };
     Err(StudioError::Invalid(format!(
-        "the performance cannot be framed (every view, every frame, the actor at least {:.0} % of the image height): {detail}; the performance spans {:?} m",
-        100.0 * MIN_HEIGHT_FRACTION,
+        "the performance cannot be framed (the actor inside every view at every frame): {detail}; the performance spans {:?} m",
         extent(frames)
     )))
 }

@@ -74,6 +74,61 @@ impl SourceClip {
         })
     }
 
+    /// A motion `frames: [F][D]` of `skeleton` (e.g. the studio's rig), its joints the
+    /// `bones` `[(name, joint)]` — each bone follows the last joint of its chain — at `fps`;
+    /// rest = all DOFs zero. A bone's parent is the nearest bone above its joint.
+    pub fn from_skeleton(
+        file: &str,
+        skeleton: &ddc_core::Skeleton,
+        bones: &[(String, usize)],
+        frames: &[Vec<f32>],
+        fps: f32,
+    ) -> Result<SourceClip, RetargetError> {
+        let bad = |message: String| RetargetError::Source {
+            file: file.to_string(),
+            message,
+        };
+        if let Some((name, j)) = bones.iter().find(|(_, j)| *j >= skeleton.joints.len()) {
+            return Err(bad(format!(
+                "bone {name} follows joint {j} of {}",
+                skeleton.joints.len()
+            )));
+        }
+        let pose = |dofs: &[f32]| -> Result<Vec<JointPose>, RetargetError> {
+            let g = global_transforms(skeleton, dofs).map_err(|e| bad(e.to_string()))?;
+            Ok(bones
+                .iter()
+                .map(|&(_, j)| JointPose::from_affine(&g[j]))
+                .collect())
+        };
+        let parents = bones
+            .iter()
+            .map(|&(_, j)| {
+                let mut p = skeleton.joints[j].parent;
+                while let Some(q) = p {
+                    if let Some(b) = bones.iter().position(|&(_, k)| k == q) {
+                        return Some(b);
+                    }
+                    p = skeleton.joints[q].parent;
+                }
+                None
+            })
+            .collect();
+        let rest = pose(&vec![0.0; skeleton.dofs.len()])?;
+        let frames = frames
+            .iter()
+            .map(|f| pose(f))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(SourceClip {
+            file: file.to_string(),
+            names: bones.iter().map(|(n, _)| n.clone()).collect(),
+            parents,
+            rest,
+            frames,
+            fps,
+        })
+    }
+
     /// Clip `clip` of a glTF file: its skin joints (names with any `prefix:` namespace kept;
     /// matching strips it), rest = the nodes' rest TRS.
     pub fn from_gltf(

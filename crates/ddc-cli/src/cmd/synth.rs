@@ -47,9 +47,17 @@ pub struct Args {
     #[arg(long, default_value_t = ddc_formats::bvh::CENTIMETRES, value_parser = super::checks::bvh_scale)]
     bvh_scale: f32,
     /// A TOML joint map (`[joints] "source" = "bone"`) laid over the built-in maps, for
-    /// motions of another rig (BVH, glTF clips), which are retargeted onto --character.
+    /// motions of another rig (BVH, glTF clips, the studio's repertoire), which are
+    /// retargeted onto --character.
     #[arg(long, requires = "character")]
     map: Option<PathBuf>,
+    /// Add the preset's studio repertoire (its train, test and unseen-kind motions),
+    /// retargeted from the studio's rig onto --character.
+    #[arg(long, requires = "character")]
+    repertoire: bool,
+    /// The joint map for --repertoire (keys: the studio's bone names, `LeftHip`, …).
+    #[arg(long, requires = "repertoire")]
+    repertoire_map: Option<PathBuf>,
     /// Dress --character in a loose garment fitted to its hips and legs, simulated as cloth.
     #[arg(long, value_enum, requires = "character")]
     garment: Option<Garment>,
@@ -97,8 +105,8 @@ fn film_character(
     path: &Path,
     progress: &(dyn Fn(Progress) + Sync),
 ) -> Result<SynthReport> {
-    if args.motion.is_empty() && args.test_motion.is_empty() {
-        bail!("--character needs at least one --motion or --test-motion");
+    if args.motion.is_empty() && args.test_motion.is_empty() && !args.repertoire {
+        bail!("--character needs at least one --motion, --test-motion or --repertoire");
     }
     let (mesh, skeleton, skin, segmentation, texture, rest) = match extension(path).as_str() {
         "character" => {
@@ -189,6 +197,14 @@ fn film_character(
         };
         motions.push(NamedMotion::new(&name, motion, split));
     }
+    if args.repertoire {
+        motions.extend(studio_repertoire(
+            preset,
+            args.seed,
+            &skeleton,
+            args.repertoire_map.as_deref(),
+        )?);
+    }
     let ch = ddc_studio::Character::from_parts(
         mesh,
         skeleton,
@@ -215,6 +231,72 @@ fn film_character(
     Ok(ddc_studio::synth_character(
         &ch, &motions, &args.out, &opts, progress,
     )?)
+}
+
+/// The studio's repertoire of `preset` (seed `seed`), each motion — with its pre-roll and
+/// continuation — retargeted from the studio's rig onto `skeleton` through the built-in maps
+/// and `map`, keeping its split, kind and speed.
+fn studio_repertoire(
+    preset: Preset,
+    seed: u64,
+    skeleton: &ddc_core::Skeleton,
+    map: Option<&Path>,
+) -> Result<Vec<NamedMotion>> {
+    use ddc_character::retarget::{self, JointMap, RetargetOptions, SourceClip};
+    let rig = ddc_studio::rig::build_rig();
+    let bones: Vec<(String, usize)> = rig
+        .bones
+        .iter()
+        .map(|b| (b.name.clone(), b.joint))
+        .collect();
+    let fps = ddc_studio::motions::FPS;
+    let mut out = Vec::new();
+    for m in ddc_studio::library_motions(preset, &rig, seed) {
+        let (pre, n) = (m.lead_in.len(), m.motion.frames.len());
+        let frames: Vec<Vec<f32>> = (m.lead_in.iter().chain(&m.motion.frames).chain(&m.lead_out))
+            .cloned()
+            .collect();
+        let label = format!("studio:{}", m.name);
+        let source = SourceClip::from_skeleton(&label, &rig.skeleton, &bones, &frames, fps)?;
+        let mut options = RetargetOptions {
+            fps: Some(fps),
+            feet: true,
+            ..RetargetOptions::default()
+        };
+        if let Some(path) = map {
+            let mut j = retarget::built_in_map(&source, skeleton).unwrap_or_else(|_| JointMap {
+                origin: "no built-in map".into(),
+                ..JointMap::default()
+            });
+            j.override_with_file(path)?;
+            options.map = Some(j);
+        }
+        let r = retarget::retarget(&source, skeleton, &options)
+            .with_context(|| format!("retarget the studio's {} onto the character", m.name))?;
+        let mut motion = r.motion;
+        let all = std::mem::take(&mut motion.frames);
+        if all.len() != frames.len() {
+            bail!(
+                "{label}: retargeting changed the frame count ({} → {})",
+                frames.len(),
+                all.len()
+            );
+        }
+        motion.frames = all[pre..pre + n].to_vec();
+        motion.frame_ids = (0..n as i64).collect();
+        out.push(NamedMotion {
+            lead_in: all[..pre].to_vec(),
+            lead_out: all[pre + n..].to_vec(),
+            motion,
+            ..m
+        });
+    }
+    eprintln!(
+        "the studio's {} repertoire: {} motions retargeted onto the character",
+        preset.name(),
+        out.len()
+    );
+    Ok(out)
 }
 
 /// A file-name-safe motion name: the file stem plus the clip, unique by position.
@@ -298,6 +380,13 @@ fn print_report(r: &SynthReport) {
             String::new()
         }
     );
+    if f.min_height_fraction < ddc_studio::framing::MIN_HEIGHT_FRACTION {
+        eprintln!(
+            "warning: no dome keeps this actor inside every image at {:.0} % of its height (the performance is wide for the actor): the closest keeps it at {:.0} %",
+            100.0 * ddc_studio::framing::MIN_HEIGHT_FRACTION,
+            100.0 * f.min_height_fraction
+        );
+    }
     println!("frames: {}, images: {}", r.frames, r.images);
     println!(
         "garment deviation from skinning on the test motions: mean {:.1} cm, p95 {:.1} cm",
