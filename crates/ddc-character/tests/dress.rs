@@ -29,6 +29,28 @@ fn scaled(s: f32) -> GltfCharacter {
     g
 }
 
+/// [`dress`] of `g` in its rest pose (all DOFs zero), the default length.
+fn dress_at_rest(
+    kind: GarmentKind,
+    g: &mut GltfCharacter,
+    labels: &mut Vec<u8>,
+    seg: &ddc_character::segment::Segmentation,
+    texture: &mut image::RgbImage,
+) -> ddc_character::Result<ddc_character::dress::Fitted> {
+    let rest = vec![0.0; g.skeleton.dofs.len()];
+    dress(
+        kind,
+        None,
+        &mut g.mesh,
+        &g.skeleton,
+        &mut g.skin,
+        labels,
+        seg,
+        texture,
+        &rest,
+    )
+}
+
 #[test]
 fn the_garment_scales_with_the_rig_and_keeps_the_old_texture() {
     let mut fits = Vec::new();
@@ -49,19 +71,7 @@ fn the_garment_scales_with_the_rig_and_keeps_the_old_texture() {
         let mut texture =
             image::RgbImage::from_fn(40, 20, |x, y| image::Rgb([x as u8 * 6, y as u8 * 12, 99]));
         let old = texture.clone();
-        let rest = vec![0.0; g.skeleton.dofs.len()];
-        let f = dress(
-            GarmentKind::Skirt,
-            None,
-            &mut g.mesh,
-            &g.skeleton,
-            &mut g.skin,
-            &mut labels,
-            &seg,
-            &mut texture,
-            &rest,
-        )
-        .unwrap();
+        let f = dress_at_rest(GarmentKind::Skirt, &mut g, &mut labels, &seg, &mut texture).unwrap();
         println!("×{s}: {f:?}");
         let m = g.mesh.vertex_count();
         assert_eq!(m, n + f.vertices);
@@ -130,18 +140,6 @@ fn a_rig_without_legs_is_an_error_naming_them() {
     let seg = segment_from_bones(&g.mesh, &g.skeleton, &g.skin, &legless).unwrap();
     let mut labels = seg.labels.clone();
     let mut texture = image::RgbImage::new(4, 4);
-    let rest = vec![0.0; g.skeleton.dofs.len()];
-    let e = dress(
-        GarmentKind::Dress,
-        None,
-        &mut g.mesh,
-        &g.skeleton,
-        &mut g.skin,
-        &mut labels,
-        &seg,
-        &mut texture,
-        &rest,
-    )
-    .unwrap_err();
+    let e = dress_at_rest(GarmentKind::Dress, &mut g, &mut labels, &seg, &mut texture).unwrap_err();
     assert!(e.to_string().contains("left leg"), "{e}");
 }
