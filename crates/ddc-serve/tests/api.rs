@@ -422,3 +422,48 @@ fn load_test_2000_requests_over_8_connections() {
     let mut c = HttpClient::new(addr, TIMEOUT);
     assert_eq!(c.get("/api/character").expect("after the load").status, 200);
 }
+
+/// `ddc serve --bundle`: a bundle's character is served without motions, and a pose through
+/// the server equals the bundle's own runtime.
+#[test]
+fn a_bundle_is_served_without_motions_and_poses_as_its_runtime() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("tiny.ddcb");
+    let bundle = ddc_runtime::synth::bundle(ddc_runtime::synth::SynthSpec::tiny(), 3).unwrap();
+    bundle.write(&path).unwrap();
+    let model = std::sync::Arc::new(ddc_serve::Model::from_bundle(&path).unwrap());
+    assert!(model.motions().is_empty());
+    let options = ddc_serve::ServeOptions {
+        addr: "127.0.0.1:0".parse().unwrap(),
+        ..ddc_serve::ServeOptions::default()
+    };
+    let server = ddc_serve::spawn(std::sync::Arc::clone(&model), options).unwrap();
+    let mut c = HttpClient::new(server.addr(), TIMEOUT);
+    let info = c.get("/api/character").unwrap().json().unwrap();
+    assert_eq!(info["vertices"], bundle.character.vertex_count());
+    assert_eq!(info["motions"].as_array().map(Vec::len), Some(0));
+    let dofs: Vec<f32> = ddc_runtime::synth::walk(5)[4].clone();
+    let body = serde_json::json!({ "dofs": dofs }).to_string();
+    let r = c
+        .request(
+            "POST",
+            "/api/pose",
+            &[("accept", "application/octet-stream")],
+            body.as_bytes(),
+        )
+        .unwrap();
+    assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
+    let mut rt = bundle.runtime().unwrap();
+    let window = vec![dofs; bundle.options.frames_before + 1];
+    let want: Vec<f32> = rt
+        .frame(&window, window.len() - 1)
+        .unwrap()
+        .iter()
+        .flat_map(|v| v.to_array())
+        .collect();
+    let (i, d) = max_diff(&f32s_le(&r.body), &want);
+    assert_eq!(
+        d, 0.0,
+        "served pose differs from the bundle's runtime at {i} by {d}"
+    );
+}
