@@ -10,14 +10,20 @@
 use ddc_core::Mesh;
 use glam::Vec2;
 
+/// Cells per side of the square grid for `faces` triangles, two per cell: face `i` lies in
+/// cell `i / 2` (column `cell % side`, row `cell / side`, rows along v), the lower-left half for
+/// even `i`, the upper-right half for odd `i`.
+pub fn grid_side(faces: usize) -> usize {
+    (faces.div_ceil(2).max(1) as f64).sqrt().ceil() as usize
+}
+
 /// Per-corner uvs for `mesh`'s faces: `(uvs [2F·… ≤ 3F], face_uvs [F])`, for a texture of
 /// `size`² texels with `gutter` texels between charts (see the module docs). Needs
 /// `size ≥ 4`; with more faces than the texture has room for at that gutter, the gutter
 /// shrinks (never below 0.5 texel).
 pub fn generate_atlas(mesh: &Mesh, size: u32, gutter: f32) -> (Vec<Vec2>, Vec<[u32; 3]>) {
     let f = mesh.faces.len();
-    let cells = f.div_ceil(2).max(1);
-    let grid = (cells as f64).sqrt().ceil() as usize;
+    let grid = grid_side(f);
     let size = size.max(4) as f32;
     let cell = 1.0 / grid as f32;
     // The gutter in uv units, at most a quarter of a cell.

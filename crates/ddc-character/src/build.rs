@@ -30,7 +30,7 @@
 use crate::atlas::generate_atlas;
 use crate::graph::{EmbeddedGraph, GraphParams};
 use crate::segment::{segment_from_bones, BodyPart, BoneLabel, Segmentation};
-use crate::{Character, CharacterError, Result};
+use crate::{CharacterError, Result};
 use ddc_core::{ErrorKind, InputError, Location, Mesh};
 use ddc_formats::skeletool::{CharacterFiles, GraphFile, MAX_LABEL};
 use serde::Deserialize;
@@ -181,7 +181,7 @@ pub struct BuiltCharacter {
 }
 
 /// Reads `source` (`.glb`, `.gltf` or `.character`) and makes every part a trainable
-/// character needs (module docs). The graph is sampled exactly as [`Character::load`]
+/// character needs (module docs). The graph is sampled exactly as [`crate::Character::load`]
 /// would sample it with the same parameters.
 pub fn build_character(source: &Path, config: &BuildConfig) -> Result<BuiltCharacter> {
     let ext = source
@@ -204,9 +204,9 @@ pub fn build_character(source: &Path, config: &BuildConfig) -> Result<BuiltChara
             (files, texture)
         }
         "character" => {
-            let c = Character::load(source)?;
             let files = ddc_formats::skeletool::read_character(source)?;
-            (files, c.texture)
+            let texture = crate::load::template_texture(&files.mesh)?;
+            (files, texture)
         }
         _ => {
             return Err(CharacterError::UnsupportedFile(
@@ -348,8 +348,7 @@ fn label_colour(label: u8) -> [u8; 3] {
 /// bilinear lookups at chart borders see the chart's own colour) with its label's colour,
 /// ±8 % brightness per triangle (deterministic).
 fn paint_generated_atlas(mesh: &Mesh, labels: &[u8], size: u32) -> image::RgbImage {
-    let f = mesh.faces.len();
-    let grid = (f.div_ceil(2).max(1) as f64).sqrt().ceil() as usize;
+    let grid = crate::atlas::grid_side(mesh.faces.len());
     let s = size.max(4);
     let mut img = image::RgbImage::from_pixel(s, s, image::Rgb([128; 3]));
     for (y, row) in img.rows_mut().enumerate() {

@@ -67,6 +67,22 @@ impl Character {
     }
 }
 
+/// The static texture a Skeletool template's material names (`map_Kd`): `None` when it names
+/// none or the file does not exist; an error when it exists but does not decode.
+pub(crate) fn template_texture(mesh: &ddc_core::Mesh) -> Result<Option<image::RgbImage>> {
+    match &mesh.texture_path {
+        Some(p) if p.exists() => Ok(Some(
+            image::open(p)
+                .map_err(|e| CharacterError::Texture {
+                    path: p.display().to_string(),
+                    message: e.to_string(),
+                })?
+                .to_rgb8(),
+        )),
+        _ => Ok(None),
+    }
+}
+
 /// The parts of a `.character` file and the graph file it names, if any.
 fn skeletool_parts(
     path: &Path,
@@ -77,17 +93,7 @@ fn skeletool_parts(
         .as_ref()
         .and_then(|m| m.frames.first().cloned())
         .unwrap_or_default();
-    let texture = match &files.mesh.texture_path {
-        Some(p) if p.exists() => Some(
-            image::open(p)
-                .map_err(|e| CharacterError::Texture {
-                    path: p.display().to_string(),
-                    message: e.to_string(),
-                })?
-                .to_rgb8(),
-        ),
-        _ => None,
-    };
+    let texture = template_texture(&files.mesh)?;
     let parts = CharacterParts {
         mesh: files.mesh,
         skeleton: files.skeleton,

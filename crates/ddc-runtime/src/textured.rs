@@ -44,6 +44,22 @@ impl TexturedRuntime {
         }
     }
 
+    /// TexNet `weights` on the character `geometry` poses, refining the character's static
+    /// texture: `None` when the character has no static texture. Errors as
+    /// [`TextureRuntime::new`].
+    pub fn with_texnet(
+        geometry: GeometryRuntime,
+        weights: &ddc_texnet::TexNetWeights,
+    ) -> Result<Option<Self>> {
+        let character = geometry.character();
+        let Some(tex) = &character.texture else {
+            return Ok(None);
+        };
+        let planar = ddc_render::uvmaps::static_planar(tex, weights.arch.size);
+        let texture = TextureRuntime::new(&character.mesh, planar, weights)?;
+        Ok(Some(TexturedRuntime::new(geometry, texture)))
+    }
+
     /// Forgets the posed frames: call it when the motion changes (the cache is keyed by frame
     /// index).
     pub fn reset(&mut self) {

@@ -18,7 +18,7 @@
 
 use crate::cameras::dome_at;
 use crate::error::{Result, StudioError};
-use ddc_core::Camera;
+use ddc_core::{Aabb, Camera};
 use glam::Vec3;
 
 /// Least height of the actor in every view at every frame, as a fraction of the image height.
@@ -73,17 +73,20 @@ pub fn framing_of(cams: &[Camera], frames: &[&[Vec3]], stride: usize) -> (f32, u
     (if min_h.is_finite() { min_h } else { 0.0 }, outside)
 }
 
+/// The bounding box of the actor over all `frames`.
+fn bounds(frames: &[&[Vec3]]) -> Option<Aabb> {
+    frames
+        .iter()
+        .filter_map(|f| Aabb::of_points(f))
+        .reduce(|a, b| Aabb {
+            min: a.min.min(b.min),
+            max: a.max.max(b.max),
+        })
+}
+
 /// The centre of the actor's bounding box over all `frames`.
 pub fn performance_centre(frames: &[&[Vec3]]) -> Vec3 {
-    let (lo, hi) = frames.iter().flat_map(|f| f.iter()).fold(
-        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
-        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
-    );
-    if lo.is_finite() && hi.is_finite() {
-        0.5 * (lo + hi)
-    } else {
-        Vec3::ZERO
-    }
+    bounds(frames).map_or(Vec3::ZERO, |b| 0.5 * (b.min + b.max))
 }
 
 /// The dome for `frames` (module docs): the cameras, the held-out indices and how they frame
@@ -260,9 +263,6 @@ fn mean_distance(cams: &[Camera], centre: Vec3) -> f32 {
 }
 
 fn extent(frames: &[&[Vec3]]) -> [f32; 3] {
-    let (lo, hi) = frames.iter().flat_map(|f| f.iter()).fold(
-        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
-        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
-    );
-    (hi - lo).to_array().map(|v| (v * 100.0).round() / 100.0)
+    let size = bounds(frames).map_or(Vec3::ZERO, |b| b.size());
+    size.to_array().map(|v| (v * 100.0).round() / 100.0)
 }

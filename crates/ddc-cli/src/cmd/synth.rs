@@ -242,7 +242,7 @@ fn studio_repertoire(
     skeleton: &ddc_core::Skeleton,
     map: Option<&Path>,
 ) -> Result<Vec<NamedMotion>> {
-    use ddc_character::retarget::{self, JointMap, RetargetOptions, SourceClip};
+    use ddc_character::retarget::{self, SourceClip};
     let rig = ddc_studio::rig::build_rig();
     let bones: Vec<(String, usize)> = rig
         .bones
@@ -258,19 +258,7 @@ fn studio_repertoire(
             .collect();
         let label = format!("studio:{}", m.name);
         let source = SourceClip::from_skeleton(&label, &rig.skeleton, &bones, &frames, fps)?;
-        let mut options = RetargetOptions {
-            fps: Some(fps),
-            feet: true,
-            ..RetargetOptions::default()
-        };
-        if let Some(path) = map {
-            let mut j = retarget::built_in_map(&source, skeleton).unwrap_or_else(|_| JointMap {
-                origin: "no built-in map".into(),
-                ..JointMap::default()
-            });
-            j.override_with_file(path)?;
-            options.map = Some(j);
-        }
+        let options = super::trained::retarget_options(&source, skeleton, map, fps)?;
         let r = retarget::retarget(&source, skeleton, &options)
             .with_context(|| format!("retarget the studio's {} onto the character", m.name))?;
         let mut motion = r.motion;

@@ -10,9 +10,8 @@ use ddc_character::retarget::{self, JointMap, RetargetOptions, SourceClip};
 use ddc_character::Character;
 use ddc_core::{Camera, Motion};
 use ddc_formats::{bvh, gltf_import};
-use ddc_render::uvmaps::static_planar;
 use ddc_runtime::bundle::{Bundle, Standardisation};
-use ddc_runtime::{GeometryRuntime, NetSource, RuntimeOptions, TextureRuntime, TexturedRuntime};
+use ddc_runtime::{GeometryRuntime, NetSource, RuntimeOptions, TexturedRuntime};
 use ddc_train::capture::Capture;
 use ddc_train::pipeline::{
     latest_lighting, open_training_capture, run_capture_dir, trained_standardisation,
@@ -219,17 +218,10 @@ impl Trained {
     pub fn textured_runtime(&self) -> Result<Option<TexturedRuntime>> {
         match self {
             Trained::Run(r) => {
-                let character = &r.weights.character;
-                let (Some(w), Some(_), Some(tex)) = (
-                    trained_texnet(&r.run)?,
-                    &r.weights.deltanet,
-                    character.texture.as_ref(),
-                ) else {
+                let (Some(w), Some(_)) = (trained_texnet(&r.run)?, &r.weights.deltanet) else {
                     return Ok(None);
                 };
-                let planar = static_planar(tex, w.arch.size);
-                let texture = TextureRuntime::new(&character.mesh, planar, &w)?;
-                Ok(Some(TexturedRuntime::new(r.runtime()?, texture)))
+                Ok(TexturedRuntime::with_texnet(r.runtime()?, &w)?)
             }
             Trained::Bundle(bundle) => Ok(bundle.textured_runtime()?),
         }
@@ -297,20 +289,10 @@ pub fn motion_for_skeleton(
         }
         _ => return own_dofs(skeleton, read_motion(spec, bvh_scale)?),
     };
-    let mut options = RetargetOptions {
-        fps: Some(fps),
+    let options = RetargetOptions {
         centre: true,
-        feet: true,
-        ..RetargetOptions::default()
+        ..retarget_options(&source, skeleton, map, fps)?
     };
-    if let Some(path) = map {
-        let mut m = retarget::built_in_map(&source, skeleton).unwrap_or_else(|_| JointMap {
-            origin: "no built-in map".into(),
-            ..JointMap::default()
-        });
-        m.override_with_file(path)?;
-        options.map = Some(m);
-    }
     let out = retarget::retarget(&source, skeleton, &options)?;
     let r = &out.report;
     eprintln!(
@@ -338,6 +320,31 @@ pub fn motion_for_skeleton(
         eprintln!("note: {dof} held at its limit in {n} frames");
     }
     Ok(out.motion)
+}
+
+/// Retargeting of `source` onto `skeleton` at `fps` with ground contact: the built-in joint
+/// map between the detected rigs, with the TOML file `map` laid over it when given (over an
+/// empty map when no built-in one fits).
+pub fn retarget_options(
+    source: &SourceClip,
+    skeleton: &ddc_core::Skeleton,
+    map: Option<&Path>,
+    fps: f32,
+) -> Result<RetargetOptions> {
+    let mut options = RetargetOptions {
+        fps: Some(fps),
+        feet: true,
+        ..RetargetOptions::default()
+    };
+    if let Some(path) = map {
+        let mut m = retarget::built_in_map(source, skeleton).unwrap_or_else(|_| JointMap {
+            origin: "no built-in map".into(),
+            ..JointMap::default()
+        });
+        m.override_with_file(path)?;
+        options.map = Some(m);
+    }
+    Ok(options)
 }
 
 fn own_dofs(skeleton: &ddc_core::Skeleton, motion: Motion) -> Result<Motion> {

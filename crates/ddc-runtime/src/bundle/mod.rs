@@ -94,7 +94,7 @@ use ddc_sagc::{InputStandardisation, SagcnWeights};
 
 use ddc_texnet::TexNetWeights;
 
-use crate::{GeometryRuntime, NetSource, RuntimeOptions, TextureRuntime, TexturedRuntime};
+use crate::{GeometryRuntime, NetSource, RuntimeOptions, TexturedRuntime};
 pub use sections::MAX_FRAMES_BEFORE;
 
 /// Value of the `format` metadata key.
@@ -257,12 +257,7 @@ impl Bundle {
         let (Some(weights), Some(_)) = (&self.texnet, &self.deltanet) else {
             return Ok(None);
         };
-        let Some(texture) = &self.character.texture else {
-            return Ok(None);
-        };
-        let planar = ddc_render::uvmaps::static_planar(texture, weights.arch.size);
-        let texture = TextureRuntime::new(&self.character.mesh, planar, weights)?;
-        Ok(Some(TexturedRuntime::new(self.runtime()?, texture)))
+        TexturedRuntime::with_texnet(self.runtime()?, weights)
     }
 
     /// `EGNet + DeltaNet` or `EGNet`, for messages.
