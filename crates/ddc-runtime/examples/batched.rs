@@ -1,6 +1,7 @@
 //! Batched geometry throughput at paper scale (networks at random initialisation, built with
 //! burn and exported as plain weights): `cargo run --release -p ddc-runtime --example
-//! batched -- [batch] [frames] [f32|bf16|amx]` prints frames/s and per-frame stage times.
+//! batched -- [batch] [frames] [f32|bf16|amx]` prints frames/s and per-frame stage times
+//! (batch 0: one frame per call through `GeometryRuntime::frame`).
 
 use std::time::Instant;
 
@@ -13,6 +14,9 @@ use ddc_runtime::{GeometryRuntime, Precision};
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
     let batch: usize = args.next().map_or(Ok(8), |a| a.parse())?;
+    // Batch 0: one frame per call through `GeometryRuntime::frame` (the viewer's path).
+    let single = batch == 0;
+    let batch = batch.max(1);
     let frames: usize = args.next().map_or(Ok(160), |a| a.parse())?;
     let precision = match args.next().as_deref() {
         Some("bf16") => Precision::Bf16,
@@ -44,6 +48,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     )?
     .with_batch_capacity(batch);
     rt.frames(&motion, 0, batch)?;
+    rt.frame(&motion, 0)?;
     println!(
         "{}: tile windows per block (EGNet, DeltaNet) {:?}",
         rt.isa(),
@@ -56,14 +61,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for _ in 0..rounds {
         rt.reset_stage_times();
         let t = Instant::now();
-        let calls = frames.div_ceil(batch);
+        let calls = frames.div_ceil(batch.max(1));
         for i in 0..calls {
-            rt.frames(&motion, i * batch % frames.max(1), batch)?;
+            if single {
+                rt.frame(&motion, i % frames.max(1))?;
+            } else {
+                rt.frames(&motion, i * batch % frames.max(1), batch)?;
+            }
         }
         let s = rt.stage_times();
         let per = |d: std::time::Duration| d.as_secs_f64() * 1e3 / s.frames as f64;
         println!(
-            "B={batch} {precision:?}: {:.1} fps  inputs {:.3} egnet {:.3} deltanet {:.3} pose {:.3} ms/frame",
+            "B={} {precision:?}: {:.1} fps  inputs {:.3} egnet {:.3} deltanet {:.3} pose {:.3} ms/frame",
+            if single { 0 } else { batch },
             (calls * batch) as f64 / t.elapsed().as_secs_f64(),
             per(s.inputs),
             per(s.egnet),

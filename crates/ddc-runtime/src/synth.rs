@@ -22,6 +22,10 @@ pub struct SynthSpec {
     pub segments: usize,
     /// Target embedded-graph nodes K.
     pub nodes: usize,
+    /// How the vertices are numbered: `None` ring by ring (every ring's vertices consecutive),
+    /// `Some(seed)` in a random order drawn with `seed`, as a template from a file may come
+    /// (its order carries no locality that a kernel could count on).
+    pub shuffle: Option<u64>,
 }
 
 impl SynthSpec {
@@ -31,6 +35,7 @@ impl SynthSpec {
             rings: 74,
             segments: 75,
             nodes: 500,
+            shuffle: None,
         }
     }
 
@@ -40,6 +45,7 @@ impl SynthSpec {
             rings: 8,
             segments: 8,
             nodes: 10,
+            shuffle: None,
         }
     }
 }
@@ -125,6 +131,26 @@ fn tube(rings: usize, seg: usize) -> Mesh {
     }
 }
 
+/// Renumbers the vertices of `mesh` by a random permutation drawn with `seed` (Fisher–Yates),
+/// the faces following.
+fn shuffle_vertices(mesh: &mut Mesh, seed: u64) {
+    let n = mesh.positions.len();
+    let mut rng = SplitMix64::new(seed);
+    // order[new] = old
+    let mut order: Vec<usize> = (0..n).collect();
+    for i in (1..n).rev() {
+        order.swap(i, rng.below(i + 1));
+    }
+    let mut new_id = vec![0u32; n];
+    for (new, &old) in order.iter().enumerate() {
+        new_id[old] = new as u32;
+    }
+    mesh.positions = order.iter().map(|&old| mesh.positions[old]).collect();
+    for f in &mut mesh.faces {
+        *f = f.map(|v| new_id[v as usize]);
+    }
+}
+
 fn smoothstep(x: f32) -> f32 {
     let t = x.clamp(0.0, 1.0);
     t * t * (3.0 - 2.0 * t)
@@ -138,7 +164,10 @@ pub fn character(spec: SynthSpec) -> Result<Character> {
             spec.rings, spec.segments
         )));
     }
-    let mesh = tube(spec.rings, spec.segments);
+    let mut mesh = tube(spec.rings, spec.segments);
+    if let Some(seed) = spec.shuffle {
+        shuffle_vertices(&mut mesh, seed);
+    }
     let influences = mesh
         .positions
         .iter()

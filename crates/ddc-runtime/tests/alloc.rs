@@ -42,6 +42,7 @@ fn steady_state_frames_allocate_nothing() {
         rings: 31,
         segments: 30,
         nodes: 60,
+        shuffle: None,
     };
     let c = synth::character(spec).expect("character");
     let device = burn::tensor::Device::flex();

@@ -274,6 +274,7 @@ fn networks_that_do_not_fit_are_refused_before_writing() {
         rings: 5,
         segments: 5,
         nodes: 6,
+        shuffle: None,
     })
     .unwrap();
     b.deltanet = Some(synth::plain_networks(&other, 1).1);

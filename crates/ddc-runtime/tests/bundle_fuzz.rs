@@ -26,6 +26,7 @@ fn fuzz_bundle() {
             rings: 4,
             segments: 4,
             nodes: 4,
+            shuffle: None,
         },
         5,
     )

@@ -26,6 +26,7 @@ const SPEC: SynthSpec = SynthSpec {
     rings: 12,
     segments: 10,
     nodes: 20,
+    shuffle: None,
 };
 
 /// Largest per-vertex distance the comparison allows, metres.

@@ -20,6 +20,7 @@ const SPEC: SynthSpec = SynthSpec {
     rings: 12,
     segments: 10,
     nodes: 20,
+    shuffle: None,
 };
 
 fn data<const D: usize>(t: Tensor<D>) -> Vec<f32> {
@@ -404,5 +405,48 @@ fn push_after_reset_equals_a_fresh_runtime() {
         let a = used.push(f).expect("a").to_vec();
         let b = fresh.push(f).expect("b").to_vec();
         assert_vec3s_close("after reset vs fresh", &a, &b, Tol::abs(0.0));
+    }
+}
+
+/// `frame` poses each raw frame of its window once and re-uses it for the next windows: a
+/// frame is bit-identical whatever was evaluated before (in order, backwards, jumping, on a
+/// fresh runtime), and equals streaming the same poses with `push`; a shuffled template
+/// (vertex order with no locality) runs as well.
+#[test]
+fn frames_do_not_depend_on_what_was_evaluated_before() {
+    for shuffle in [None, Some(3)] {
+        let c = synth::character(SynthSpec { shuffle, ..SPEC }).expect("character");
+        let (eg, d) = weights(&c);
+        let make = || {
+            GeometryRuntime::new(
+                c.clone(),
+                NetSource::Weights(&eg),
+                Some(NetSource::Weights(&d)),
+                RuntimeOptions::default(),
+            )
+            .expect("runtime")
+        };
+        let motion = synth::walk(12);
+        let mut streamed = make();
+        let pushed: Vec<Vec<Vec3>> = motion
+            .iter()
+            .map(|f| streamed.push(f).expect("push").to_vec())
+            .collect();
+        let mut used = make();
+        for t in (0..motion.len())
+            .chain((0..motion.len()).rev())
+            .chain([7, 2, 11, 3])
+        {
+            let a = used.frame(&motion, t).expect("frame").to_vec();
+            let b = make().frame(&motion, t).expect("fresh").to_vec();
+            let what = format!("frame {t} (shuffle {shuffle:?})");
+            assert_vec3s_close(
+                &format!("{what} after others vs fresh"),
+                &a,
+                &b,
+                Tol::abs(0.0),
+            );
+            assert_vec3s_close(&format!("{what} vs pushed"), &a, &pushed[t], Tol::abs(0.0));
+        }
     }
 }

@@ -12,6 +12,7 @@
 //! | module | contents |
 //! | --- | --- |
 //! | [`graph`] | [`SagcGraph`] (CSR R-ring neighbourhoods with the a_kl of Eq. 6, unlabelled), [`SagcTopology`] (sparse rings with the transposed CSR, or the dense block) |
+//! | [`order`] | [`order::locality_order`] (a node order with locality, by recursive bisection) and [`SagcGraph::permuted`]: the inference network renumbers its nodes so that neighbourhoods share cache lines, whatever order the template came in |
 //! | [`mesh`] | [`mesh::ring_graph`] (the R-ring graph of an adjacency), [`mesh::grid_adjacency`] (tests, benchmarks) |
 //! | [`isa`] | [`Isa`]: the one instruction-set dispatch (portable, AVX2, AVX-512, AMX) |
 //! | [`kernel`] | the training kernels: forward and backward, batch-major `x: [B, N, H]` |
@@ -31,6 +32,7 @@ pub mod graph;
 pub mod isa;
 pub mod kernel;
 pub mod mesh;
+pub mod order;
 pub mod plain;
 pub mod standardise;
 pub mod weights;

@@ -359,3 +359,82 @@ fn mismatched_weights_and_graphs_are_errors() {
     );
     assert!(PlainSagcn::from_adjacency(&w, &grid_adjacency(3, 3), Precision::F32).is_err());
 }
+
+/// An irregular graph in a random node order: 150 random points of the unit square, each
+/// linked to its 5 nearest (both ways), so degrees vary and ids carry no locality.
+fn random_adjacency(seed: u64) -> Vec<Vec<u32>> {
+    let n = 150;
+    let v = ddc_testkit::signed_values(2 * n, seed);
+    let p: Vec<(f32, f32)> = (0..n).map(|i| (v[2 * i], v[2 * i + 1])).collect();
+    let mut adj = vec![Vec::new(); n];
+    for i in 0..n {
+        let mut by: Vec<(f32, usize)> = (0..n)
+            .filter(|&j| j != i)
+            .map(|j| ((p[i].0 - p[j].0).powi(2) + (p[i].1 - p[j].1).powi(2), j))
+            .collect();
+        by.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for &(_, j) in &by[..5] {
+            adj[i].push(j as u32);
+            adj[j].push(i as u32);
+        }
+    }
+    for a in &mut adj {
+        a.sort_unstable();
+        a.dedup();
+    }
+    adj
+}
+
+/// On an irregular graph in a random order (the network renumbers it for locality inside):
+/// every instruction set, one sample and a batch, equals the definition; the batch rows equal
+/// single samples.
+#[test]
+fn plain_network_on_a_random_graph_matches_the_definition_on_every_isa() {
+    let adj = random_adjacency(11);
+    for (name, shape) in [("egnet", EG), ("deltanet", DELTA)] {
+        let w = weights(
+            Shape {
+                nodes: adj.len(),
+                ..shape
+            },
+            4,
+        );
+        let graph = ring_graph(&adj, w.rings).expect("rings");
+        let topology = Arc::new(SagcTopology::sparse(graph.clone()).expect("topology"));
+        let batch = 5;
+        let x = inputs(w.nodes, batch, w.input, 9);
+        for isa in isas(&format!("plain_network_on_a_random_graph {name}")) {
+            for precision in [Precision::F32, Precision::Bf16] {
+                let mut p = PlainSagcn::new(&w, topology.clone(), precision)
+                    .expect("plain")
+                    .with_batch_capacity(batch)
+                    .with_isa(isa);
+                let many = p.run_batch(&x, batch).expect("batch").to_vec();
+                for j in 0..batch {
+                    let xj = sample(&x, w.nodes, batch, w.input, j);
+                    let want = reference(&w, &graph, &xj);
+                    let scale = want.iter().fold(1e-3f32, |m, v| m.max(v.abs()));
+                    let tol = match precision {
+                        Precision::F32 => 1e-5,
+                        _ => 2e-2,
+                    } * scale;
+                    let one = p.run(&xj).expect("run").to_vec();
+                    let (d, at) = worst(&one, &want);
+                    assert!(
+                        d <= tol,
+                        "{name} {precision:?} on {isa}, sample {j}: index {at}: {} vs {}, \
+                         difference {d} (scale {scale})",
+                        one[at],
+                        want[at]
+                    );
+                    let (d, at) = worst(&sample(&many, w.nodes, batch, w.output, j), &one);
+                    assert!(
+                        d <= 1e-6 * (1.0 + one[at].abs()),
+                        "{name} {precision:?} on {isa}: batch row {j} vs one sample: index \
+                         {at}, difference {d}"
+                    );
+                }
+            }
+        }
+    }
+}

@@ -34,6 +34,11 @@ pub struct GeometryBenchConfig {
     pub segments: usize,
     /// Target graph nodes K.
     pub nodes: usize,
+    /// The tube's vertices numbered in a random order drawn with this seed (`None`: ring by
+    /// ring). A template from a file comes in its modelling tool's order, not a ring order
+    /// made for the kernels: the runtime must not depend on it (it renumbers the nodes
+    /// itself, `ddc_sagc::order`).
+    pub shuffle: Option<u64>,
     /// Timed frames per round of the plain runtimes.
     pub frames: usize,
     /// Timed rounds (the median round is reported).
@@ -64,6 +69,7 @@ impl Default for GeometryBenchConfig {
             rings: p.rings,
             segments: p.segments,
             nodes: p.nodes,
+            shuffle: Some(1),
             frames: 160,
             rounds: 5,
             burn_frames: 10,
@@ -134,6 +140,8 @@ pub struct GeometryBench {
     pub memory_floor_fps_batched_bf16: f64,
     /// The CPU's model name.
     pub cpu: String,
+    /// How the bench template's vertices are numbered: `"shuffled (seed S)"` or `"rings"`.
+    pub vertex_order: String,
     /// `fps / memory_floor_fps`.
     pub floor_fraction: f64,
     /// `fps_bf16 / memory_floor_fps_bf16`.
@@ -363,6 +371,7 @@ pub fn bench_geometry(config: &GeometryBenchConfig) -> Result<GeometryBench> {
         rings: config.rings,
         segments: config.segments,
         nodes: config.nodes,
+        shuffle: config.shuffle,
     };
     let character = synth::character(spec)?;
     let (egnet, deltanet) = random_networks(&character)?;
@@ -485,6 +494,10 @@ pub fn bench_geometry(config: &GeometryBenchConfig) -> Result<GeometryBench> {
         memory_floor_fps_batched: memory_floor_fps * batch as f64,
         memory_floor_fps_batched_bf16: memory_floor_fps_bf16 * batch as f64,
         cpu: peak::cpu_model(),
+        vertex_order: match config.shuffle {
+            Some(seed) => format!("shuffled (seed {seed})"),
+            None => "rings".into(),
+        },
         floor_fraction,
         floor_fraction_bf16,
         floor_fraction_batched,
@@ -524,6 +537,7 @@ mod tests {
             rings: 10,
             segments: 10,
             nodes: 12,
+            shuffle: Some(1),
             frames: 5,
             rounds: 1,
             burn_frames: 2,

@@ -7,6 +7,7 @@ fn tube() -> Character {
         rings: 24,
         segments: 12,
         nodes: 30,
+        shuffle: None,
     })
     .unwrap()
 }

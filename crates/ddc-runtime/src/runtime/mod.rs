@@ -2,6 +2,7 @@
 //! batched offline path in `batch`, the networks' construction from plain weights in `nets`.
 
 mod batch;
+mod memo;
 mod nets;
 
 use std::time::{Duration, Instant};
@@ -15,6 +16,7 @@ use ddc_sagc::{IsaLevel, PlainSagcn, Precision};
 
 use crate::{Result, RuntimeError};
 use batch::FrameSlot;
+use memo::PosedMemo;
 use nets::{build, Expected};
 pub use nets::{deltanet_adjacency, egnet_adjacency, NetSource};
 
@@ -98,6 +100,8 @@ pub struct GeometryRuntime {
     ring: Vec<PosedFrame>,
     /// Frames pushed since the last reset (the ring's write position).
     pushed: usize,
+    /// [`Self::frame`]: recent raw frames, posed (empty where the inputs cannot re-use them).
+    memo: PosedMemo,
     egnet: PlainSagcn,
     deltanet: Option<PlainSagcn>,
     rotations: Vec<Vec3>,
@@ -163,8 +167,15 @@ impl GeometryRuntime {
             }
             None => None,
         };
+        let ws = inputs.workspace(&character);
+        let memo_rows = if inputs.reuses_posed_frames() && f < MAX_WINDOW {
+            1 + f
+        } else {
+            0
+        };
+        let memo = PosedMemo::new(&character, memo_rows, ws.raw.dof_count());
         Ok(Self {
-            ws: inputs.workspace(&character),
+            ws,
             eg_in: vec![0.0; inputs.eg_len(&character)],
             delta_in: vec![0.0; inputs.delta_len(&character)],
             eg_batch: vec![0.0; inputs.eg_len(&character)],
@@ -182,6 +193,7 @@ impl GeometryRuntime {
             posed: reusable(&inputs, &character, 1 + f),
             ring: reusable(&inputs, &character, 1 + f),
             pushed: 0,
+            memo,
             inputs,
             egnet: eg,
             deltanet: delta,
@@ -227,7 +239,30 @@ impl GeometryRuntime {
     /// Offline: evaluates frame `t` of `frames: [T][≤ D]` (window with first-frame padding).
     pub fn frame(&mut self, frames: &[Vec<f32>], t: usize) -> Result<&[Vec3]> {
         self.ws.raw.fill(frames, t)?;
-        self.evaluate()
+        if self.memo.is_empty() {
+            return self.evaluate();
+        }
+        // Each raw frame of the window posed once, re-used by the next windows (`memo`).
+        let t0 = Instant::now();
+        let count = self.ws.raw.frame_count();
+        let mut slots = [0usize; MAX_WINDOW];
+        self.memo.begin();
+        for (f, slot) in slots[..count].iter_mut().enumerate() {
+            let dofs = self.ws.raw.frame(f).unwrap_or(&[]);
+            *slot = self.memo.slot(&self.inputs, &self.character, dofs)?;
+        }
+        let mut rows = [self.memo.frame(0); MAX_WINDOW];
+        for (row, &slot) in rows.iter_mut().zip(&slots[..count]) {
+            *row = self.memo.frame(slot);
+        }
+        self.inputs.geometry_from_posed_into(
+            &self.character,
+            &mut self.ws,
+            &rows[..count],
+            &mut self.eg_in,
+            &mut self.delta_in,
+        )?;
+        self.evaluate_networks(t0)
     }
 
     /// Empties the streaming window (the next push pads it again).
@@ -250,22 +285,33 @@ impl GeometryRuntime {
     /// The networks and posing of the inputs in `eg_in`, `delta_in` (built since `t0`).
     fn evaluate_networks(&mut self, t0: Instant) -> Result<&[Vec3]> {
         let t1 = Instant::now();
-        let eg = self.egnet.run(&self.eg_in)?;
-        for ((row, a), t) in eg
-            .chunks_exact(6)
-            .zip(&mut self.rotations)
-            .zip(&mut self.translations)
-        {
-            *a = Vec3::new(row[0], row[1], row[2]);
-            *t = Vec3::new(row[3], row[4], row[5]);
-        }
-        let t2 = Instant::now();
-        if let Some(d) = &mut self.deltanet {
-            let out = d.run(&self.delta_in)?;
-            for (row, v) in out.chunks_exact(3).zip(&mut self.displacements) {
-                *v = Vec3::new(row[0], row[1], row[2]);
-            }
-        }
+        // The networks are independent: EGNet (500 nodes, too small to split well over the
+        // threads) runs beside DeltaNet, as in a batch; each stage time is its own, the two
+        // overlap.
+        let (egnet, deltanet) = (&mut self.egnet, &mut self.deltanet);
+        let (eg_in, delta_in) = (&self.eg_in, &self.delta_in);
+        let (rotations, translations) = (&mut self.rotations, &mut self.translations);
+        let displacements = &mut self.displacements;
+        let (eg_time, delta_time) = rayon::join(
+            || -> Result<Duration> {
+                let eg = egnet.run(eg_in)?;
+                for ((row, a), t) in eg.chunks_exact(6).zip(rotations).zip(translations) {
+                    *a = Vec3::new(row[0], row[1], row[2]);
+                    *t = Vec3::new(row[3], row[4], row[5]);
+                }
+                Ok(t1.elapsed())
+            },
+            || -> Result<Duration> {
+                if let Some(d) = deltanet {
+                    let out = d.run(delta_in)?;
+                    for (row, v) in out.chunks_exact(3).zip(displacements) {
+                        *v = Vec3::new(row[0], row[1], row[2]);
+                    }
+                }
+                Ok(t1.elapsed())
+            },
+        );
+        let (eg_time, delta_time) = (eg_time?, delta_time?);
         let t3 = Instant::now();
         let mut vertices = std::mem::take(&mut self.vertices);
         let posed = self.pose_current(true, &mut vertices);
@@ -275,8 +321,12 @@ impl GeometryRuntime {
         let s = &mut self.times;
         s.frames += 1;
         s.inputs += t1 - t0;
-        s.egnet += t2 - t1;
-        s.deltanet += t3 - t2;
+        s.egnet += eg_time;
+        s.deltanet += if self.deltanet.is_some() {
+            delta_time
+        } else {
+            Duration::ZERO
+        };
         s.pose += t4 - t3;
         Ok(&self.vertices)
     }

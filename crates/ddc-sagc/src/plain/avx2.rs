@@ -67,6 +67,23 @@ impl Load8 for Bf16 {
     }
 }
 
+/// Kernels this many nodes ahead are prefetched.
+const PREFETCH_NODES: usize = 6;
+
+/// Asks for node `l`'s kernel `w[l·256 .. + 256]` to be brought into L1 (nothing when it lies
+/// past the end): one node's kernel streams from memory while another's is multiplied.
+#[inline(always)]
+fn prefetch_kernel<W>(w: &[W], l: usize) {
+    if (l + 1) * 256 <= w.len() {
+        let p = w[l * 256..].as_ptr() as *const i8;
+        let bytes = 256 * std::mem::size_of::<W>();
+        for off in (0..bytes).step_by(64) {
+            // SAFETY: prefetching has no architectural effect; the address lies within `w`.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(p.add(off)) };
+        }
+    }
+}
+
 /// e^x for x ≤ 0, 8 lanes: the polynomial of [`super::simd::exp_nonpositive`].
 ///
 /// # Safety
@@ -105,7 +122,7 @@ unsafe fn exp_nonpositive(x: __m256) -> __m256 {
 
 /// The pre-activation of a layer's 16 input features in registers (two halves).
 #[derive(Clone, Copy)]
-struct Pre {
+pub(super) struct Pre {
     scale: [__m256; 2],
     shift: [__m256; 2],
     alpha: __m256,
@@ -118,7 +135,7 @@ impl Pre {
     /// # Safety
     /// AVX2 must be available.
     #[inline(always)]
-    unsafe fn new(pre: Option<&PreAct>) -> Pre {
+    pub(super) unsafe fn new(pre: Option<&PreAct>) -> Pre {
         // SAFETY: the loads read 16 values of slices asserted to hold at least 16; AVX2 is the
         // caller's contract.
         unsafe {
@@ -181,7 +198,7 @@ impl Pre {
     /// # Safety
     /// AVX2 must be available; `src .. src + 16` readable, `dst .. dst + 16` writable.
     #[inline(always)]
-    unsafe fn row(&self, src: *const f32, dst: *mut f32) {
+    pub(super) unsafe fn row(&self, src: *const f32, dst: *mut f32) {
         // SAFETY: the caller's contract.
         unsafe {
             _mm256_storeu_ps(dst, self.apply(_mm256_loadu_ps(src), 0));
@@ -210,6 +227,42 @@ unsafe fn kernel_rows<const R: usize, W: Load8>(wp: *const W, tp: *const f32, ou
             let k0 = [W::load8(wp.add(i * 16)), W::load8(wp.add(i * 16 + 8))];
             let k1 = [W::load8(wp.add(i * 16 + 16)), W::load8(wp.add(i * 16 + 24))];
             for (r, a) in acc.iter_mut().enumerate() {
+                let t0 = _mm256_broadcast_ss(&*tp.add(r * 16 + i));
+                let t1 = _mm256_broadcast_ss(&*tp.add(r * 16 + i + 1));
+                for half in 0..2 {
+                    a[half][0] = _mm256_fmadd_ps(t0, k0[half], a[half][0]);
+                    a[half][1] = _mm256_fmadd_ps(t1, k1[half], a[half][1]);
+                }
+            }
+        }
+        for (r, a) in acc.iter().enumerate() {
+            for (half, [p0, p1]) in a.iter().enumerate() {
+                _mm256_storeu_ps(out.add(r * 16 + half * 8), _mm256_add_ps(*p0, *p1));
+            }
+        }
+    }
+}
+
+/// [`kernel_rows`] for one row of each of two nodes, each with its own kernel: row r of
+/// `t: [2, 16]` through the kernel at `wp + 256r` into row r of `out: [2, 16]`, the two
+/// chains interleaved. One frame has one row per node, so without this each node's chain of
+/// multiply-adds ran alone; each row's sums are in the same order as in [`kernel_rows`].
+///
+/// # Safety
+/// AVX2 must be available; `wp .. wp + 512` and `tp .. tp + 32` readable, `out .. out + 32`
+/// writable.
+#[inline(always)]
+unsafe fn kernel_node_pair<W: Load8>(wp: *const W, tp: *const f32, out: *mut f32) {
+    // SAFETY: as in `kernel_rows`, for two kernels and two rows.
+    unsafe {
+        std::arch::asm!("/* {0} */", in(reg) tp, options(nostack, preserves_flags));
+        // acc[node][half][parity]
+        let mut acc = [[[_mm256_setzero_ps(); 2]; 2]; 2];
+        for i in (0..16).step_by(2) {
+            for (r, a) in acc.iter_mut().enumerate() {
+                let w = wp.add(r * 256 + i * 16);
+                let k0 = [W::load8(w), W::load8(w.add(8))];
+                let k1 = [W::load8(w.add(16)), W::load8(w.add(24))];
                 let t0 = _mm256_broadcast_ss(&*tp.add(r * 16 + i));
                 let t1 = _mm256_broadcast_ss(&*tp.add(r * 16 + i + 1));
                 for half in 0..2 {
@@ -303,6 +356,9 @@ pub(crate) unsafe fn product16<W: Load8>(
                     pre.row(xp.add((l * batch + b0 + b) * 16), tp.add(b * 16));
                 }
                 let out = hp.add((r * batch + b0) * 16);
+                if b0 == 0 {
+                    prefetch_kernel(w, l + PREFETCH_NODES);
+                }
                 kernel_chunk(w.as_ptr().add(l * 256), tp, c, out);
             }
         }
@@ -379,6 +435,93 @@ unsafe fn mix_rows<const R: usize>(
                 if let Some((pre, tp)) = next {
                     _mm256_storeu_ps(tp.add(j * 16 + half * 8), pre.apply(o, half));
                 }
+            }
+        }
+    }
+}
+
+/// Neighbours 2q and 2q + 1 of a row (`nb`, `a`) into `acc[half][parity]` (B = 1).
+///
+/// # Safety
+/// AVX2 and FMA; 2q + 1 < `nb.len()` = `a.len()`, every `nb[i]`'s row of 16 in `h`.
+#[inline(always)]
+unsafe fn neighbour_pair(
+    acc: &mut [[__m256; 2]; 2],
+    nb: &[u32],
+    a: &[f32],
+    q: usize,
+    h: *const f32,
+) {
+    // SAFETY: the caller's contract.
+    unsafe {
+        let (l0, l1) = (*nb.get_unchecked(2 * q), *nb.get_unchecked(2 * q + 1));
+        let s0 = _mm256_broadcast_ss(a.get_unchecked(2 * q));
+        let s1 = _mm256_broadcast_ss(a.get_unchecked(2 * q + 1));
+        let (h0, h1) = (h.add(l0 as usize * 16), h.add(l1 as usize * 16));
+        for (half, ah) in acc.iter_mut().enumerate() {
+            ah[0] = _mm256_fmadd_ps(s0, _mm256_loadu_ps(h0.add(half * 8)), ah[0]);
+            ah[1] = _mm256_fmadd_ps(s1, _mm256_loadu_ps(h1.add(half * 8)), ah[1]);
+        }
+    }
+}
+
+/// [`mix_rows`] for one row (B = 1) of each of two nodes with their own neighbourhoods
+/// `rows[j] = (neighbours, weights)`, the two nodes' chains interleaved: node j's sum goes to
+/// `y + 16j` (when `store`) and pre-activated to `next + 16j`. Each node's sum is in the same
+/// order as in [`mix_rows`], so a frame's rows equal a batch's.
+///
+/// # Safety
+/// As [`mix_rows`] with R = 1 for each node, `y` rows `0 .. 32` and `next`'s 32 values.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+unsafe fn mix_node_pair(
+    rows: [(&[u32], &[f32]); 2],
+    h: *const f32,
+    bias: [[__m256; 2]; 2],
+    y: *mut f32,
+    add: bool,
+    store: bool,
+    pre: &Pre,
+    next: *mut f32,
+) {
+    // SAFETY: as in `mix_rows`: every index stays below its row's length, every neighbour
+    // block lies in `h` (B = 1, a row of 16 per node).
+    unsafe {
+        // acc[node][half][parity]
+        let mut acc = [[[_mm256_setzero_ps(); 2]; 2]; 2];
+        let pairs = [rows[0].0.len() / 2, rows[1].0.len() / 2];
+        let common = pairs[0].min(pairs[1]);
+        for q in 0..common {
+            let [a0, a1] = &mut acc;
+            neighbour_pair(a0, rows[0].0, rows[0].1, q, h);
+            neighbour_pair(a1, rows[1].0, rows[1].1, q, h);
+        }
+        for (j, (nb, a)) in rows.iter().enumerate() {
+            for q in common..pairs[j] {
+                neighbour_pair(&mut acc[j], nb, a, q, h);
+            }
+            if nb.len() % 2 == 1 {
+                let q = nb.len() - 1;
+                let s0 = _mm256_broadcast_ss(a.get_unchecked(q));
+                let h0 = h.add(*nb.get_unchecked(q) as usize * 16);
+                for (half, ah) in acc[j].iter_mut().enumerate() {
+                    ah[0] = _mm256_fmadd_ps(s0, _mm256_loadu_ps(h0.add(half * 8)), ah[0]);
+                }
+            }
+        }
+        for (j, accj) in acc.iter().enumerate() {
+            for (half, [a0, a1]) in accj.iter().enumerate() {
+                let s = _mm256_add_ps(*a0, *a1);
+                let yp = y.add(j * 16 + half * 8);
+                let o = if add {
+                    _mm256_add_ps(_mm256_add_ps(_mm256_loadu_ps(yp), bias[j][half]), s)
+                } else {
+                    _mm256_add_ps(bias[j][half], s)
+                };
+                if store {
+                    _mm256_storeu_ps(yp, o);
+                }
+                _mm256_storeu_ps(next.add(j * 16 + half * 8), pre.apply(o, half));
             }
         }
     }
@@ -488,7 +631,19 @@ pub(crate) unsafe fn mix16<W: Load8>(
             // are in bounds by the assertion.
             unsafe {
                 let pre = Pre::new(next.pre);
-                for r in 0..rows {
+                // One frame: two nodes at a time (their sums and products interleaved), the
+                // last one of an odd chunk below.
+                let paired = if batch == 1 { rows / 2 * 2 } else { 0 };
+                for r in (0..paired).step_by(2) {
+                    let k = first + r;
+                    prefetch_kernel(next.w, k + PREFETCH_NODES);
+                    prefetch_kernel(next.w, k + PREFETCH_NODES + 1);
+                    let b = [bias_of(k), bias_of(k + 1)];
+                    let nbs = [graph.row(k), graph.row(k + 1)];
+                    mix_node_pair(nbs, hp, b, yp.add(r * 16), add, store, &pre, tp);
+                    kernel_node_pair(next.w.as_ptr().add(k * 256), tp, hn.add(r * 16));
+                }
+                for r in paired..rows {
                     let k = first + r;
                     let (nb, a) = graph.row(k);
                     let b = bias_of(k);
@@ -500,6 +655,9 @@ pub(crate) unsafe fn mix16<W: Load8>(
                             rows_of(b0 + c - j0, nb, a, width, j0, hp, b, yk, add, store, tj);
                         }
                         let out = hn.add((r * batch + b0) * 16);
+                        if b0 == 0 {
+                            prefetch_kernel(next.w, k + PREFETCH_NODES);
+                        }
                         kernel_chunk(next.w.as_ptr().add(k * 256), tp, c, out);
                     }
                 }

@@ -6,9 +6,12 @@ use std::sync::Arc;
 
 use rayon::prelude::*;
 
+use super::aligned::Aligned;
 #[cfg(target_arch = "x86_64")]
 use super::amx;
 use super::dispatch;
+#[cfg(target_arch = "x86_64")]
+use super::narrow;
 use super::simd::{Bf16, PreAct};
 use super::Precision;
 use crate::{Isa, LayerWeights, SagcTopology};
@@ -18,8 +21,8 @@ const PAR_WORK: usize = 1 << 16;
 
 /// Stored kernels `[N, H, H']`.
 pub(super) enum Kernels {
-    F32(Vec<f32>),
-    Bf16(Vec<Bf16>),
+    F32(Aligned<f32>),
+    Bf16(Aligned<Bf16>),
 }
 
 /// One SAGC layer with the pre-activation of its input.
@@ -33,6 +36,9 @@ pub(super) struct Layer {
     /// The kernels in AMX pair layout `[N, 8, 16, 2]` (bf16 bits), for 16 → 16 sparse layers
     /// at [`Precision::Bf16Amx`].
     pub(super) tiles: Option<Vec<u16>>,
+    /// The kernels padded to 4 or 8 outputs (`narrow`), for one frame through a 16 → H'
+    /// (H' ≤ 8) sparse output layer on AVX2 and above.
+    narrow: Option<Kernels>,
 }
 
 impl Layer {
@@ -60,11 +66,27 @@ impl Layer {
             _ => None,
         };
         let kernels = match precision {
-            Precision::F32 => Kernels::F32(w.kernels.clone()),
+            Precision::F32 => Kernels::F32(Aligned::from_slice(&w.kernels)),
             Precision::Bf16 | Precision::Bf16Amx => {
-                Kernels::Bf16(bits().into_iter().map(Bf16).collect())
+                let b: Vec<Bf16> = bits().into_iter().map(Bf16).collect();
+                Kernels::Bf16(Aligned::from_slice(&b))
             }
         };
+        #[cfg(target_arch = "x86_64")]
+        let narrow = (fin == 16 && narrow::lanes(fout).is_some() && topology.graph().is_some())
+            .then(|| {
+                let n = topology.num_nodes();
+                match &kernels {
+                    Kernels::F32(k) => {
+                        Kernels::F32(Aligned::from_slice(&narrow::padded_kernels(k, n, fout)))
+                    }
+                    Kernels::Bf16(k) => {
+                        Kernels::Bf16(Aligned::from_slice(&narrow::padded_kernels(k, n, fout)))
+                    }
+                }
+            });
+        #[cfg(not(target_arch = "x86_64"))]
+        let narrow = None;
         Self {
             fin,
             fout,
@@ -73,6 +95,7 @@ impl Layer {
             topology,
             pre,
             tiles,
+            narrow,
         }
     }
 
@@ -131,6 +154,27 @@ impl Layer {
         next: Option<(&Layer, &mut [f32])>,
     ) -> bool {
         let (n, fi, fo) = (self.nodes(), self.fin, self.fout);
+        #[cfg(target_arch = "x86_64")]
+        if let Some(k) = self.narrow.as_ref().filter(|_| batch == 1 && !ready) {
+            if isa.has(crate::IsaLevel::Avx2) {
+                let (t, p) = (&self.topology, self.pre.as_ref());
+                // SAFETY: an `Isa` at AVX2 or above exists only where AVX2 and FMA were
+                // detected; the padded kernels are `[N, 16, P]`, x `[N, 16]`, h and y hold a
+                // frame, and the topology is a validated sparse one (`narrow` is only built
+                // for those).
+                unsafe {
+                    match k {
+                        Kernels::F32(w) => {
+                            narrow::output_layer(fo, t, x, w, p, &self.bias, h, y, add)
+                        }
+                        Kernels::Bf16(w) => {
+                            narrow::output_layer(fo, t, x, w, p, &self.bias, h, y, add)
+                        }
+                    }
+                }
+                return false;
+            }
+        }
         let width = fo * batch;
         let h = &mut h[..n * width];
         let pre = self.pre.as_ref();

@@ -18,6 +18,7 @@
 //!
 //! [`BatchNormWeights::fold`]: crate::BatchNormWeights::fold
 
+mod aligned;
 #[cfg(target_arch = "x86_64")]
 mod amx;
 #[cfg(target_arch = "x86_64")]
@@ -26,6 +27,8 @@ mod avx2;
 mod avx512;
 mod dispatch;
 mod layer;
+#[cfg(target_arch = "x86_64")]
+mod narrow;
 pub(crate) mod simd;
 #[cfg(target_arch = "x86_64")]
 mod tiles;
@@ -39,6 +42,7 @@ use crate::{
     BatchNormWeights, BlockWeights, Isa, IsaLevel, LayerWeights, SagcError, SagcTopology,
     SagcnWeights,
 };
+use aligned::Aligned;
 use layer::{dense_block, Layer};
 use simd::PreAct;
 #[cfg(target_arch = "x86_64")]
@@ -76,12 +80,20 @@ pub struct PlainSagcn {
     dense: Option<Layer>,
     after: Vec<[Layer; 2]>,
     last: Layer,
-    stream: Vec<f32>,
-    t: Vec<f32>,
-    h: Vec<f32>,
+    stream: Aligned<f32>,
+    t: Aligned<f32>,
+    h: Aligned<f32>,
     /// The next layer's product when a pass computes it with the neighbour sum.
-    h2: Vec<f32>,
-    out: Vec<f32>,
+    h2: Aligned<f32>,
+    /// The output layer's rows in the network's node order.
+    out: Aligned<f32>,
+    /// New node id → the caller's ([`crate::order::locality_order`]); `None` when the two
+    /// orders are the same.
+    order: Option<Vec<u32>>,
+    /// The input rows in the network's node order.
+    input_rows: Aligned<f32>,
+    /// The output rows in the caller's node order.
+    output_rows: Aligned<f32>,
     /// The AMX path, where the precision asks for it and the machine has it.
     #[cfg(target_arch = "x86_64")]
     amx: Option<AmxState>,
@@ -117,6 +129,21 @@ impl PlainSagcn {
                 got: format!("{nodes}"),
             });
         }
+        // The kernels run in an order with locality; `run_batch` permutes the rows in and out.
+        let graph = rings.graph().expect("sparse, checked above");
+        let order = crate::order::locality_order(graph);
+        let identity = order.iter().enumerate().all(|(k, &o)| o as usize == k);
+        let (rings, weights, order) = if identity {
+            (rings, std::borrow::Cow::Borrowed(weights), None)
+        } else {
+            let permuted = graph
+                .permuted(&order)
+                .ok_or_else(|| SagcError::Csr("the locality order is not a permutation".into()))?;
+            let topology = Arc::new(SagcTopology::sparse(permuted)?);
+            let w = std::borrow::Cow::Owned(weights.permuted(&order));
+            (topology, w, Some(order))
+        };
+        let weights = &*weights;
         let alpha = weights.elu_alpha;
         let pre = |bn: &Option<BatchNormWeights>| {
             Some(PreAct {
@@ -158,11 +185,21 @@ impl PlainSagcn {
             dense,
             after: weights.after.iter().map(block).collect(),
             last: layer(&weights.output_layer, &rings, pre(&None)),
-            stream: vec![0.0; nodes * hidden],
-            t: vec![0.0; nodes * hidden],
-            h: vec![0.0; nodes * wide],
-            h2: vec![0.0; nodes * wide],
-            out: vec![0.0; nodes * output],
+            stream: Aligned::filled(nodes * hidden, 0.0),
+            t: Aligned::filled(nodes * hidden, 0.0),
+            h: Aligned::filled(nodes * wide, 0.0),
+            h2: Aligned::filled(nodes * wide, 0.0),
+            out: Aligned::filled(nodes * output, 0.0),
+            input_rows: Aligned::filled(
+                if order.is_some() {
+                    nodes * weights.input
+                } else {
+                    0
+                },
+                0.0,
+            ),
+            output_rows: Aligned::filled(if order.is_some() { nodes * output } else { 0 }, 0.0),
+            order,
             #[cfg(target_arch = "x86_64")]
             amx: None,
         };
@@ -215,6 +252,10 @@ impl PlainSagcn {
         self.h.resize(n * c * wide, 0.0);
         self.h2.resize(n * c * wide, 0.0);
         self.out.resize(n * c * self.output, 0.0);
+        if self.order.is_some() {
+            self.input_rows.resize(n * c * self.input, 0.0);
+            self.output_rows.resize(n * c * self.output, 0.0);
+        }
         #[cfg(target_arch = "x86_64")]
         if let Some(a) = &mut self.amx {
             a.reserve(c);
@@ -275,7 +316,10 @@ impl PlainSagcn {
     /// The output of the last [`Self::run`], `[N, H_output]` (the first sample's after a
     /// batch: [`Self::run_batch`] returns all of them).
     pub fn output(&self) -> &[f32] {
-        &self.out[..self.nodes * self.output]
+        match self.order {
+            Some(_) => &self.output_rows[..self.nodes * self.output],
+            None => &self.out[..self.nodes * self.output],
+        }
     }
 
     /// Runs the network on `input: [N, H_input]`; returns `[N, H_output]`, valid until the
@@ -303,10 +347,39 @@ impl PlainSagcn {
                 got: format!("{}", input.len()),
             });
         }
+        // Rows into the network's node order, the network, and rows back.
+        let mut rows = std::mem::take(&mut self.input_rows);
+        let input = match &self.order {
+            Some(order) => {
+                gather_rows(input, order, batch * self.input, &mut rows);
+                &rows[..nb * self.input]
+            }
+            None => input,
+        };
+        self.run_ordered(input, batch);
+        self.input_rows = rows;
+        Ok(match &self.order {
+            Some(order) => {
+                let width = batch * self.output;
+                let out = &mut self.output_rows[..nb * self.output];
+                for (k, &old) in order.iter().enumerate() {
+                    let old = old as usize;
+                    out[old * width..(old + 1) * width]
+                        .copy_from_slice(&self.out[k * width..(k + 1) * width]);
+                }
+                out
+            }
+            None => &self.out[..nb * self.output],
+        })
+    }
+
+    /// [`Self::run_batch`] on input rows in the network's node order, into `self.out`.
+    fn run_ordered(&mut self, input: &[f32], batch: usize) {
+        let nb = self.nodes * batch;
         #[cfg(target_arch = "x86_64")]
         if self.amx.is_some() {
             self.run_tiles(input, batch);
-            return Ok(&self.out[..nb * self.output]);
+            return;
         }
         let isa = self.isa;
         let s = &mut self.stream[..nb * self.hidden];
@@ -360,6 +433,13 @@ impl PlainSagcn {
             }
         }
         self.last.run(isa, b, s, h, ready, out, false, true, None);
-        Ok(&self.out[..nb * self.output])
+    }
+}
+
+/// `rows[k] = x[order[k]]` for rows of `width` values (`x: [N, width]`).
+fn gather_rows(x: &[f32], order: &[u32], width: usize, rows: &mut [f32]) {
+    for (dst, &old) in rows.chunks_exact_mut(width).zip(order) {
+        let old = old as usize;
+        dst.copy_from_slice(&x[old * width..(old + 1) * width]);
     }
 }

@@ -25,7 +25,7 @@ impl Elem for f32 {
 
 /// bf16 as raw bits; widening is a 16-bit shift, which vectorises (a conversion with a NaN
 /// branch would not).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 #[repr(transparent)]
 pub(crate) struct Bf16(pub u16);
 

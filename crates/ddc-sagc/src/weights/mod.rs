@@ -121,7 +121,58 @@ pub struct SagcnWeights {
     pub output_layer: LayerWeights,
 }
 
+impl LayerWeights {
+    /// The layer for nodes renumbered by `order` (new node k is old node `order[k]`): kernel
+    /// and bias rows moved with their node. `order` must be a permutation of 0..N.
+    pub fn permuted(&self, order: &[u32]) -> LayerWeights {
+        let (kw, bw) = (self.fin * self.fout, self.fout);
+        let rows = |v: &[f32], w: usize| -> Vec<f32> {
+            order
+                .iter()
+                .flat_map(|&old| &v[old as usize * w..(old as usize + 1) * w])
+                .copied()
+                .collect()
+        };
+        LayerWeights {
+            fin: self.fin,
+            fout: self.fout,
+            kernels: rows(&self.kernels, kw),
+            bias: rows(&self.bias, bw),
+        }
+    }
+}
+
 impl SagcnWeights {
+    /// The network for nodes renumbered by `order` (new node k is old node `order[k]`, a
+    /// permutation of 0..N): every layer's per-node rows move with their node (the dense
+    /// block's too: it sums over all nodes, so only the order of that sum changes); batch norm
+    /// is per feature and stays.
+    pub fn permuted(&self, order: &[u32]) -> SagcnWeights {
+        let block = |b: &BlockWeights| BlockWeights {
+            bn1: b.bn1.clone(),
+            conv1: b.conv1.permuted(order),
+            bn2: b.bn2.clone(),
+            conv2: b.conv2.permuted(order),
+        };
+        SagcnWeights {
+            nodes: self.nodes,
+            rings: self.rings,
+            input: self.input,
+            hidden: self.hidden,
+            output: self.output,
+            dense_skip: self.dense_skip,
+            elu_alpha: self.elu_alpha,
+            input_layer: self.input_layer.permuted(order),
+            before: self.before.iter().map(block).collect(),
+            dense: self.dense.as_ref().map(|d| DenseWeights {
+                bn: d.bn.clone(),
+                conv: d.conv.permuted(order),
+            }),
+            after: self.after.iter().map(block).collect(),
+            output_layer: self.output_layer.permuted(order),
+        }
+    }
+
     /// Residual blocks L (before and after the dense block).
     pub fn blocks(&self) -> usize {
         self.before.len() + self.after.len()
