@@ -158,3 +158,41 @@ fn heading_frame_rotates_relative_translation() {
         row[3]
     );
 }
+
+/// Regression (`ddc train` on a character built from a glTF rig failed with "heading-frame
+/// translation needs the y rotation to be the outermost root rotation"): the importer chose
+/// the root's Euler order for gimbal margin alone, and it could put y inside. Both shared rigs
+/// now import with the heading outermost, so the heading-frame normalisation accepts them and
+/// keeps the current frame's heading and position at zero.
+#[test]
+fn regression_gltf_rigs_take_the_heading_frame_normalisation() {
+    use ddc_motion::{Normaliser, RootDofs, Target, TranslationFrame, Window};
+    let data = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../ddc-formats/tests/data");
+    for rig in ["greenman/greenman.glb", "rigged_figure/RiggedFigure.glb"] {
+        let c = ddc_formats::gltf_import::import(data.join(rig)).expect("import");
+        let skeleton = &c.skeleton;
+        let root = RootDofs::detect(skeleton).expect("root dofs");
+        assert!(
+            root.y_is_outermost(skeleton),
+            "{rig}: the heading is not outermost"
+        );
+        let config = ddc_motion::NormaliseConfig {
+            translation_frame: TranslationFrame::Heading,
+            ..Default::default()
+        };
+        let n = Normaliser::new(skeleton, root.clone(), config).expect(rig);
+        let (_, clip) = c.clips.last().expect("a clip");
+        let frames = &clip.frames;
+        let t = frames.len() - 1;
+        let w = Window::from_frames(frames, t, 2, skeleton.dofs.len()).expect("window");
+        let m = n.normalise(&w, Target::Geometry).expect("normalise");
+        let cur = m.current();
+        for d in root.global_dofs() {
+            assert!(
+                cur[d].abs() < 1e-6,
+                "{rig}: dof {d} of the current frame is {}",
+                cur[d]
+            );
+        }
+    }
+}

@@ -182,10 +182,12 @@ pub fn framed_dome(
             return Ok((cams, held, framing));
         }
     }
-    // No dome keeps the actor both inside every image and tall enough: the one that keeps it
-    // inside with the largest smallest height (for each scale the narrowest field of view at
-    // which nothing is cut), reported as such.
-    let mut fallback: Option<(f32, f32, f32)> = None; // (height, scale, fov)
+    // No dome keeps the actor both inside every image and tall enough: for each scale the
+    // narrowest field of view at which nothing is cut, and of those the nearest dome whose
+    // smallest height is within [`FALLBACK_HEIGHT_SHARE`] of the largest, reported as such.
+    // (The smallest height only creeps up with distance, toward the orthographic limit: the
+    // largest alone chose the farthest dome tried, 55 m away at a field of view of 3°.)
+    let mut fits: Vec<(f32, f32, f32)> = Vec::new(); // (height, scale, fov)
     for scale in (0..48).map(|i| 0.35 * 1.08f32.powi(i)) {
         let eval = |fov: f32| {
             let (c, _) = dome_at(count, test, size, seed, centre, scale, fov);
@@ -203,11 +205,13 @@ pub fn framed_dome(
                 lo = mid;
             }
         }
-        let h = eval(hi).0;
-        if fallback.is_none_or(|f| h > f.0) {
-            fallback = Some((h, scale, hi));
-        }
+        fits.push((eval(hi).0, scale, hi));
     }
+    let tallest = fits.iter().map(|f| f.0).fold(0f32, f32::max);
+    let fallback = fits
+        .iter()
+        .find(|f| f.0 >= FALLBACK_HEIGHT_SHARE * tallest)
+        .copied();
     if let Some((_, scale, fov)) = fallback {
         // A little wider than the bisection's edge, checked on every frame.
         for widen in [1.0f32, 1.02, 1.05, 1.1, 1.2] {
@@ -241,6 +245,10 @@ pub fn framed_dome(
         extent(frames)
     )))
 }
+
+/// The fallback dome is the nearest whose actor is at least this share of the tallest
+/// fallback's height.
+const FALLBACK_HEIGHT_SHARE: f32 = 0.95;
 
 /// The first frame at which no point of the actor projects inside any camera's image.
 fn unseen_frame(cams: &[Camera], frames: &[&[Vec3]], stride: usize) -> Option<usize> {

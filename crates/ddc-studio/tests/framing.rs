@@ -120,3 +120,42 @@ fn an_offset_walking_actor_is_in_every_mask_at_40_percent_of_the_height() {
     }
     println!("{checked} masks checked");
 }
+
+/// Regression (the fallback dome went to the farthest dome tried, 55 m away at 3°, so the
+/// actor was ~10 pixels tall at 64²): a walk too long to keep the actor 40 % tall in every
+/// view is filmed from the nearest dome whose smallest height is within 95 % of the best,
+/// with the actor inside every view.
+#[test]
+fn regression_an_unframeable_walk_is_filmed_from_a_near_dome() {
+    // A 1.7 m column walking 6 m along z: too far to stay 40 % tall in every view.
+    let column: Vec<glam::Vec3> = (0..40)
+        .map(|i| {
+            let a = i as f32 * 0.9;
+            glam::Vec3::new(0.2 * a.cos(), 1.7 * (i % 10) as f32 / 9.0, 0.2 * a.sin())
+        })
+        .collect();
+    let posed: Vec<Vec<glam::Vec3>> = (0..30)
+        .map(|t| {
+            let z = 6.0 * t as f32 / 29.0 - 3.0;
+            column
+                .iter()
+                .map(|p| *p + glam::Vec3::new(0.0, 0.0, z))
+                .collect()
+        })
+        .collect();
+    let frames: Vec<&[glam::Vec3]> = posed.iter().map(Vec::as_slice).collect();
+    let (cams, _, f) = ddc_studio::framing::framed_dome(8, 1, 64, 3, &frames, true).unwrap();
+    println!("{f:?}");
+    assert!(f.refitted && f.outside == 0, "inside every view: {f:?}");
+    assert!(
+        f.min_height_fraction < MIN_HEIGHT_FRACTION,
+        "a fallback: {f:?}"
+    );
+    let (h, out) = framing_of(&cams, &frames, 1);
+    assert_eq!(out, 0);
+    assert!(h > 0.0);
+    assert!(
+        f.radius < 30.0 && f.fov > 5f32.to_radians(),
+        "a near dome, not the farthest tried: {f:?}"
+    );
+}

@@ -112,7 +112,15 @@ pub(crate) fn build(
                 > ROTATION_TOL_RAD
         });
         let has_t = model_parent.is_none() || t_moves;
-        let order = (is_joint[node] || r_moves).then(|| best_order(scene, node, qp, frames()));
+        // The model root turns about y (the heading) outermost: the geometry normalisation
+        // (Sec. 3.2) subtracts the current frame's heading α_y, and its heading-frame
+        // translation needs that rotation outermost (`ddc_motion::RootDofs::y_is_outermost`).
+        let orders: &[Order] = match model_parent {
+            None => &HEADING_FIRST,
+            Some(_) => &ORDERS,
+        };
+        let order =
+            (is_joint[node] || r_moves).then(|| best_order(scene, node, qp, frames(), orders));
         // Offset: the rest position relative to the parent's, in the parent's world-aligned
         // rest frame (all model frames are world-aligned at rest).
         let parent_pos = match (parent, model_parent) {
@@ -187,18 +195,23 @@ pub(crate) fn build(
     })
 }
 
-/// The Euler order keeping the middle angle farthest from gimbal lock over all frames.
+/// The orders a model root may take: y (up, the heading) outermost.
+const HEADING_FIRST: [Order; 2] = [[1, 0, 2], [1, 2, 0]];
+
+/// The Euler order of `orders` keeping the middle angle farthest from gimbal lock over all
+/// frames.
 fn best_order<'a>(
     scene: &Scene64,
     node: usize,
     qp: DQuat,
     frames: impl Iterator<Item = &'a Vec<Trs64>>,
+    orders: &[Order],
 ) -> Order {
     let mats: Vec<DMat3> = frames
         .map(|f| chain_rotation(qp, f[node].r, scene.rest[node].r))
         .collect();
-    let mut best = (ORDERS[0], -1.0);
-    for o in ORDERS {
+    let mut best = (orders[0], -1.0);
+    for &o in orders {
         let m = mats.iter().map(|m| euler::margin(m, o)).fold(1.0, f64::min);
         if m > best.1 + 1e-3 {
             best = (o, m);
