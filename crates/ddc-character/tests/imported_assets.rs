@@ -206,3 +206,45 @@ fn cmu_walk_feet_stay_near_the_floor_below_the_hips() {
         "hips only {min_hip_clearance} m above a foot"
     );
 }
+
+/// Regression (`ddc synth --character greenman … --motion cmu_12_01_walk.bvh` failed with
+/// "target leg length is 0"): greenman's leg bones start at its hips, so none of its driven
+/// joints lies below the mapped root. Such a rig stands on its floor (y = 0): the leg is the
+/// root's height above it, and the walk retargets with its root motion scaled by that leg.
+#[test]
+fn regression_a_rig_whose_legs_start_at_the_hips_retargets_the_cmu_walk() {
+    use ddc_character::retarget::{retarget, JointMap, RetargetOptions, SourceClip};
+    let bvh = asset("cmu_mocap_bvh/cmu_12_01_walk.bvh");
+    let clip = read_bvh(&bvh, CMU_CGSPEED_M_PER_UNIT).unwrap();
+    let source = SourceClip::from_bvh("cmu_12_01_walk.bvh", &clip).unwrap();
+    let target = import(asset("greenman/greenman.glb")).unwrap();
+    let mut map = JointMap {
+        origin: "greenman test map".into(),
+        ..JointMap::default()
+    };
+    for (s, t) in [
+        ("Hips", "body-low"),
+        ("LowerBack", "body-up"),
+        ("LeftArm", "hand-L"),
+        ("RightArm", "hand-R"),
+        ("LeftUpLeg", "hip-L"),
+        ("LeftLeg", "leg-L"),
+        ("RightUpLeg", "hip-R"),
+        ("RightLeg", "leg-R"),
+    ] {
+        map.entries.insert(s.into(), t.into());
+    }
+    let options = RetargetOptions {
+        map: Some(map),
+        ..RetargetOptions::default()
+    };
+    let r = retarget(&source, &target.skeleton, &options).expect("retargets");
+    println!("root-motion scale {}", r.report.scale);
+    // greenman's hips stand ~0.37 m above its floor against the CMU subject's ~0.9 m.
+    assert!(
+        (0.2..0.7).contains(&r.report.scale),
+        "scale {}",
+        r.report.scale
+    );
+    assert_eq!(r.motion.frame_count(), clip.motion.frame_count());
+}

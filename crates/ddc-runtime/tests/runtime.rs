@@ -380,21 +380,24 @@ fn batched_frames_equal_single_frames() {
     }
 }
 
+/// The runtime of `c` with EGNet `eg` and DeltaNet `d`, default options.
+fn runtime(c: &ddc_character::Character, eg: &SagcnWeights, d: &SagcnWeights) -> GeometryRuntime {
+    GeometryRuntime::new(
+        c.clone(),
+        NetSource::Weights(eg),
+        Some(NetSource::Weights(d)),
+        RuntimeOptions::default(),
+    )
+    .expect("runtime")
+}
+
 /// Streaming re-uses each pushed frame's skinning for the next windows: after `reset` the
 /// window pads again, exactly as a fresh runtime's.
 #[test]
 fn push_after_reset_equals_a_fresh_runtime() {
     let c = synth::character(SPEC).expect("character");
     let (eg, d) = weights(&c);
-    let make = || {
-        GeometryRuntime::new(
-            c.clone(),
-            NetSource::Weights(&eg),
-            Some(NetSource::Weights(&d)),
-            RuntimeOptions::default(),
-        )
-        .expect("runtime")
-    };
+    let make = || runtime(&c, &eg, &d);
     let motion = synth::walk(9);
     let (mut used, mut fresh) = (make(), make());
     for f in &motion[5..] {
@@ -417,15 +420,7 @@ fn frames_do_not_depend_on_what_was_evaluated_before() {
     for shuffle in [None, Some(3)] {
         let c = synth::character(SynthSpec { shuffle, ..SPEC }).expect("character");
         let (eg, d) = weights(&c);
-        let make = || {
-            GeometryRuntime::new(
-                c.clone(),
-                NetSource::Weights(&eg),
-                Some(NetSource::Weights(&d)),
-                RuntimeOptions::default(),
-            )
-            .expect("runtime")
-        };
+        let make = || runtime(&c, &eg, &d);
         let motion = synth::walk(12);
         let mut streamed = make();
         let pushed: Vec<Vec<Vec3>> = motion

@@ -66,9 +66,11 @@ pub enum RetargetError {
         /// Its joint names, comma separated.
         joints: String,
     },
-    /// Leg length cannot be measured (root at or below its lowest driven joint).
+    /// Leg length cannot be measured (the root at or below its lowest driven joint, and for the
+    /// target also at or below the floor y = 0).
     #[error(
-        "{file}: {side} leg length is {length} (the root must stand above its lowest driven joint)"
+        "{file}: {side} leg length is {length} (the root must stand above its lowest driven joint{})",
+        if *side == "target" { " or the floor y = 0" } else { "" }
     )]
     Legs {
         /// The clip file.

@@ -324,7 +324,13 @@ pub fn retarget(
         .iter()
         .map(|&b| rest[driver[b].unwrap_or(0)].position.y)
         .fold(f32::INFINITY, f32::min);
-    let leg_t = t_pos[root].y - t_low;
+    // A target whose leg bones all start at or above its root (e.g. a rig with a short leg
+    // chain whose bones start at the hips) stands on its floor, y = 0, as a rig's rest pose
+    // does: its leg is then the root's height above the floor.
+    let leg_t = match t_pos[root].y - t_low {
+        l if l > 1e-6 => l,
+        _ => t_pos[root].y,
+    };
     let leg_s = rest[src_root].position.y - s_low;
     if leg_t.is_nan() || leg_t <= 1e-6 {
         return Err(RetargetError::Legs {

@@ -207,15 +207,37 @@ impl Pre {
     }
 }
 
-/// `out[b] = Kᵀ t[b]` for `R` pre-activated rows `t: [R, 16]` and the kernel `K: [16, 16]`
-/// at `wp`, each kernel row loaded once for the `R` rows; per output half two partial sums
-/// (even and odd inputs), added at the end (the order is the same for every `R`).
+/// Rows i and i + 1 of the 16 × 16 kernel at `w`, two halves each.
 ///
 /// # Safety
-/// AVX2 must be available; `wp .. wp + 256` and `tp .. tp + 16R` readable, `out .. out + 16R`
-/// writable.
+/// AVX2 must be available; `w + 16i .. w + 16i + 32` readable.
 #[inline(always)]
-unsafe fn kernel_rows<const R: usize, W: Load8>(wp: *const W, tp: *const f32, out: *mut f32) {
+unsafe fn kernel_pair<W: Load8>(w: *const W, i: usize) -> ([__m256; 2], [__m256; 2]) {
+    // SAFETY: the caller's contract.
+    unsafe {
+        (
+            [W::load8(w.add(i * 16)), W::load8(w.add(i * 16 + 8))],
+            [W::load8(w.add(i * 16 + 16)), W::load8(w.add(i * 16 + 24))],
+        )
+    }
+}
+
+/// `out[b] = K_bᵀ t[b]` for `R` pre-activated rows `t: [R, 16]`, row b's kernel
+/// `K_b: [16, 16]` at `wp + b·STRIDE`: with `STRIDE` 0 one kernel for every row (a batch),
+/// each kernel row loaded once for the `R` rows; with 256 one kernel per row (consecutive
+/// nodes of one frame, whose chains then interleave). Per output half two partial sums (even
+/// and odd inputs), added at the end (the order is the same for every `R` and `STRIDE`, so a
+/// frame's rows equal a batch's).
+///
+/// # Safety
+/// AVX2 must be available; `wp .. wp + 256 + (R − 1)·STRIDE` and `tp .. tp + 16R` readable,
+/// `out .. out + 16R` writable.
+#[inline(always)]
+unsafe fn kernel_rows<const R: usize, const STRIDE: usize, W: Load8>(
+    wp: *const W,
+    tp: *const f32,
+    out: *mut f32,
+) {
     // SAFETY: every pointer stays within the ranges the caller guarantees; the empty asm only
     // names `tp` (it reads and writes nothing).
     unsafe {
@@ -224,45 +246,13 @@ unsafe fn kernel_rows<const R: usize, W: Load8>(wp: *const W, tp: *const f32, ou
         // acc[r][half][parity]
         let mut acc = [[[_mm256_setzero_ps(); 2]; 2]; R];
         for i in (0..16).step_by(2) {
-            let k0 = [W::load8(wp.add(i * 16)), W::load8(wp.add(i * 16 + 8))];
-            let k1 = [W::load8(wp.add(i * 16 + 16)), W::load8(wp.add(i * 16 + 24))];
+            let shared = kernel_pair(wp, i);
             for (r, a) in acc.iter_mut().enumerate() {
-                let t0 = _mm256_broadcast_ss(&*tp.add(r * 16 + i));
-                let t1 = _mm256_broadcast_ss(&*tp.add(r * 16 + i + 1));
-                for half in 0..2 {
-                    a[half][0] = _mm256_fmadd_ps(t0, k0[half], a[half][0]);
-                    a[half][1] = _mm256_fmadd_ps(t1, k1[half], a[half][1]);
-                }
-            }
-        }
-        for (r, a) in acc.iter().enumerate() {
-            for (half, [p0, p1]) in a.iter().enumerate() {
-                _mm256_storeu_ps(out.add(r * 16 + half * 8), _mm256_add_ps(*p0, *p1));
-            }
-        }
-    }
-}
-
-/// [`kernel_rows`] for one row of each of two nodes, each with its own kernel: row r of
-/// `t: [2, 16]` through the kernel at `wp + 256r` into row r of `out: [2, 16]`, the two
-/// chains interleaved. One frame has one row per node, so without this each node's chain of
-/// multiply-adds ran alone; each row's sums are in the same order as in [`kernel_rows`].
-///
-/// # Safety
-/// AVX2 must be available; `wp .. wp + 512` and `tp .. tp + 32` readable, `out .. out + 32`
-/// writable.
-#[inline(always)]
-unsafe fn kernel_node_pair<W: Load8>(wp: *const W, tp: *const f32, out: *mut f32) {
-    // SAFETY: as in `kernel_rows`, for two kernels and two rows.
-    unsafe {
-        std::arch::asm!("/* {0} */", in(reg) tp, options(nostack, preserves_flags));
-        // acc[node][half][parity]
-        let mut acc = [[[_mm256_setzero_ps(); 2]; 2]; 2];
-        for i in (0..16).step_by(2) {
-            for (r, a) in acc.iter_mut().enumerate() {
-                let w = wp.add(r * 256 + i * 16);
-                let k0 = [W::load8(w), W::load8(w.add(8))];
-                let k1 = [W::load8(w.add(16)), W::load8(w.add(24))];
+                let (k0, k1) = if STRIDE == 0 {
+                    shared
+                } else {
+                    kernel_pair(wp.add(r * STRIDE), i)
+                };
                 let t0 = _mm256_broadcast_ss(&*tp.add(r * 16 + i));
                 let t1 = _mm256_broadcast_ss(&*tp.add(r * 16 + i + 1));
                 for half in 0..2 {
@@ -313,11 +303,11 @@ unsafe fn kernel_blocks<W: Load8>(wp: *const W, tp: *const f32, c: usize, out: *
     unsafe {
         let mut b = 0;
         while b + PRODUCT_ROWS <= c {
-            kernel_rows::<PRODUCT_ROWS, W>(wp, tp.add(b * 16), out.add(b * 16));
+            kernel_rows::<PRODUCT_ROWS, 0, W>(wp, tp.add(b * 16), out.add(b * 16));
             b += PRODUCT_ROWS;
         }
         if b < c {
-            kernel_rows::<1, W>(wp, tp.add(b * 16), out.add(b * 16));
+            kernel_rows::<1, 0, W>(wp, tp.add(b * 16), out.add(b * 16));
         }
     }
 }
@@ -641,7 +631,7 @@ pub(crate) unsafe fn mix16<W: Load8>(
                     let b = [bias_of(k), bias_of(k + 1)];
                     let nbs = [graph.row(k), graph.row(k + 1)];
                     mix_node_pair(nbs, hp, b, yp.add(r * 16), add, store, &pre, tp);
-                    kernel_node_pair(next.w.as_ptr().add(k * 256), tp, hn.add(r * 16));
+                    kernel_rows::<2, 256, W>(next.w.as_ptr().add(k * 256), tp, hn.add(r * 16));
                 }
                 for r in paired..rows {
                     let k = first + r;
