@@ -24,6 +24,9 @@ unsafe impl Plain for f32 {}
 unsafe impl Plain for u16 {}
 // SAFETY: as above.
 unsafe impl Plain for Bf16 {}
+// SAFETY: as above (`Bf16Pair` is a `repr(transparent)` u16).
+#[cfg(target_arch = "x86_64")]
+unsafe impl Plain for super::avx2::Bf16Pair {}
 
 /// One cache line.
 #[derive(Clone, Copy)]

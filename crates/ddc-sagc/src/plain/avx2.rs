@@ -67,6 +67,77 @@ impl Load8 for Bf16 {
     }
 }
 
+/// A stored weight type whose 16-weight kernel rows the kernels widen to two 8-lane halves.
+pub(crate) trait Rows16: Copy {
+    /// Whether a row load is more than one instruction per half (bf16 is widened): a kernel
+    /// used for several sample rows is then widened once into an f32 scratch
+    /// ([`kernel_chunk`]).
+    const WIDENS: bool;
+
+    /// Row `p .. p + 16` of a kernel as f32: outputs 0–7 and 8–15.
+    ///
+    /// # Safety
+    /// `p .. p + 16` must be readable and AVX2 available.
+    unsafe fn row16(p: *const Self) -> [__m256; 2];
+}
+
+impl<W: Load8> Rows16 for W {
+    const WIDENS: bool = W::WIDENS;
+
+    #[inline(always)]
+    unsafe fn row16(p: *const W) -> [__m256; 2] {
+        // SAFETY: the caller's contract.
+        unsafe { [W::load8(p), W::load8(p.add(8))] }
+    }
+}
+
+/// A bf16 weight of a kernel stored in pair order: each 16-weight row as
+/// `[w0, w8, w1, w9, …, w7, w15]` ([`pair_rows`]), so one 32-byte load holds the row and
+/// outputs 0–7 are the low halves of its 32-bit lanes (a shift makes them f32), outputs 8–15
+/// the high halves (a mask does): two operations per row where the standard order widens each
+/// half with two. The AVX2 kernels' layout of 16 → 16 bf16 layers.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(transparent)]
+pub(crate) struct Bf16Pair(pub u16);
+
+impl Rows16 for Bf16Pair {
+    const WIDENS: bool = true;
+
+    #[inline(always)]
+    unsafe fn row16(p: *const Bf16Pair) -> [__m256; 2] {
+        // SAFETY: 16 `Bf16Pair` are the 32 bytes of one unaligned 256-bit load; AVX2 is the
+        // caller's contract.
+        unsafe {
+            let raw = _mm256_loadu_si256(p as *const __m256i);
+            let high = _mm256_set1_epi32(0xffff_0000u32 as i32);
+            [
+                _mm256_castsi256_ps(_mm256_slli_epi32(raw, 16)),
+                _mm256_castsi256_ps(_mm256_and_si256(raw, high)),
+            ]
+        }
+    }
+}
+
+/// [`pair_rows`] undone.
+pub(crate) fn unpair_rows(pairs: &[Bf16Pair]) -> Vec<Bf16> {
+    pairs
+        .chunks_exact(16)
+        .flat_map(|r| {
+            let lo = (0..8).map(move |o| Bf16(r[2 * o].0));
+            let hi = (0..8).map(move |o| Bf16(r[2 * o + 1].0));
+            lo.chain(hi)
+        })
+        .collect()
+}
+
+/// bf16 kernel rows `[rows, 16]` (bits) in pair order: row `[w0 … w15]` becomes
+/// `[w0, w8, w1, w9, …, w7, w15]`.
+pub(crate) fn pair_rows(bits: &[Bf16]) -> Vec<Bf16Pair> {
+    bits.chunks_exact(16)
+        .flat_map(|r| (0..8).flat_map(move |o| [Bf16Pair(r[o].0), Bf16Pair(r[o + 8].0)]))
+        .collect()
+}
+
 /// Kernels this many nodes ahead are prefetched.
 const PREFETCH_NODES: usize = 6;
 
@@ -212,14 +283,9 @@ impl Pre {
 /// # Safety
 /// AVX2 must be available; `w + 16i .. w + 16i + 32` readable.
 #[inline(always)]
-unsafe fn kernel_pair<W: Load8>(w: *const W, i: usize) -> ([__m256; 2], [__m256; 2]) {
+unsafe fn kernel_pair<W: Rows16>(w: *const W, i: usize) -> ([__m256; 2], [__m256; 2]) {
     // SAFETY: the caller's contract.
-    unsafe {
-        (
-            [W::load8(w.add(i * 16)), W::load8(w.add(i * 16 + 8))],
-            [W::load8(w.add(i * 16 + 16)), W::load8(w.add(i * 16 + 24))],
-        )
-    }
+    unsafe { (W::row16(w.add(i * 16)), W::row16(w.add(i * 16 + 16))) }
 }
 
 /// `out[b] = K_bᵀ t[b]` for `R` pre-activated rows `t: [R, 16]`, row b's kernel
@@ -233,7 +299,7 @@ unsafe fn kernel_pair<W: Load8>(w: *const W, i: usize) -> ([__m256; 2], [__m256;
 /// AVX2 must be available; `wp .. wp + 256 + (R − 1)·STRIDE` and `tp .. tp + 16R` readable,
 /// `out .. out + 16R` writable.
 #[inline(always)]
-unsafe fn kernel_rows<const R: usize, const STRIDE: usize, W: Load8>(
+unsafe fn kernel_rows<const R: usize, const STRIDE: usize, W: Rows16>(
     wp: *const W,
     tp: *const f32,
     out: *mut f32,
@@ -277,14 +343,16 @@ unsafe fn kernel_rows<const R: usize, const STRIDE: usize, W: Load8>(
 /// # Safety
 /// As [`kernel_rows`] with `16c` values of `t` and `out`.
 #[inline(always)]
-unsafe fn kernel_chunk<W: Load8>(wp: *const W, tp: *const f32, c: usize, out: *mut f32) {
+unsafe fn kernel_chunk<W: Rows16>(wp: *const W, tp: *const f32, c: usize, out: *mut f32) {
     if W::WIDENS && c > PRODUCT_ROWS {
         let mut k = [0f32; 256];
         // SAFETY: `wp .. wp + 256` is readable (the caller's contract) and `k` holds 256
         // values; the rows are then as in the arm below, with an f32 kernel.
         unsafe {
-            for i in (0..256).step_by(8) {
-                _mm256_storeu_ps(k.as_mut_ptr().add(i), W::load8(wp.add(i)));
+            for i in (0..256).step_by(16) {
+                let [a, b] = W::row16(wp.add(i));
+                _mm256_storeu_ps(k.as_mut_ptr().add(i), a);
+                _mm256_storeu_ps(k.as_mut_ptr().add(i + 8), b);
             }
             return kernel_blocks(k.as_ptr(), tp, c, out);
         }
@@ -298,7 +366,7 @@ unsafe fn kernel_chunk<W: Load8>(wp: *const W, tp: *const f32, c: usize, out: *m
 /// # Safety
 /// As [`kernel_chunk`].
 #[inline(always)]
-unsafe fn kernel_blocks<W: Load8>(wp: *const W, tp: *const f32, c: usize, out: *mut f32) {
+unsafe fn kernel_blocks<W: Rows16>(wp: *const W, tp: *const f32, c: usize, out: *mut f32) {
     // SAFETY: each block reads rows `b .. b + R ≤ c` of `t` and writes the same rows of `out`.
     unsafe {
         let mut b = 0;
@@ -318,7 +386,7 @@ unsafe fn kernel_blocks<W: Load8>(wp: *const W, tp: *const f32, c: usize, out: *
 /// # Safety
 /// AVX2 and FMA must be available.
 #[target_feature(enable = "avx2,fma")]
-pub(crate) unsafe fn product16<W: Load8>(
+pub(crate) unsafe fn product16<W: Rows16>(
     first: usize,
     batch: usize,
     x: &[f32],
@@ -563,7 +631,7 @@ pub(crate) struct Next<'a, W> {
 /// [`SagcTopology`] only holds a graph that `SagcTopology::sparse` validated (every id < N).
 #[target_feature(enable = "avx2,fma")]
 #[allow(clippy::too_many_arguments)]
-pub(crate) unsafe fn mix16<W: Load8>(
+pub(crate) unsafe fn mix16<W: Rows16>(
     first: usize,
     batch: usize,
     topology: &SagcTopology,
@@ -652,6 +720,39 @@ pub(crate) unsafe fn mix16<W: Load8>(
                     }
                 }
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Pair order round-trips, and a pair-order row widens to the standard row's values.
+    #[test]
+    fn pair_order_rows_widen_to_the_standard_rows() {
+        let bits: Vec<Bf16> = (0..64u16)
+            .map(|i| Bf16(half::bf16::from_f32(i as f32 * 0.37 - 7.0).to_bits()))
+            .collect();
+        let pairs = pair_rows(&bits);
+        assert_eq!(unpair_rows(&pairs), bits);
+        let Some(isa) = crate::Isa::new(crate::IsaLevel::Avx2) else {
+            eprintln!("pair order: avx2 skipped (CPU lacks it)");
+            return;
+        };
+        eprintln!("pair order: {isa} tested");
+        for r in 0..4 {
+            let (mut a, mut b) = ([0f32; 16], [0f32; 16]);
+            // SAFETY: AVX2 was detected (`isa`); each row has 16 values.
+            unsafe {
+                let [p0, p1] = Bf16Pair::row16(pairs.as_ptr().add(16 * r));
+                let [s0, s1] = Bf16::row16(bits.as_ptr().add(16 * r));
+                _mm256_storeu_ps(a.as_mut_ptr(), p0);
+                _mm256_storeu_ps(a.as_mut_ptr().add(8), p1);
+                _mm256_storeu_ps(b.as_mut_ptr(), s0);
+                _mm256_storeu_ps(b.as_mut_ptr().add(8), s1);
+            }
+            assert_eq!(a, b, "row {r}");
         }
     }
 }

@@ -9,6 +9,8 @@ use rayon::prelude::*;
 use super::aligned::Aligned;
 #[cfg(target_arch = "x86_64")]
 use super::amx;
+#[cfg(target_arch = "x86_64")]
+use super::avx2;
 use super::dispatch;
 #[cfg(target_arch = "x86_64")]
 use super::narrow;
@@ -23,6 +25,9 @@ const PAR_WORK: usize = 1 << 16;
 pub(super) enum Kernels {
     F32(Aligned<f32>),
     Bf16(Aligned<Bf16>),
+    /// bf16 16 → 16 kernels in the AVX2 kernels' pair order ([`Layer::lay_out_for`]).
+    #[cfg(target_arch = "x86_64")]
+    Bf16Pairs(Aligned<avx2::Bf16Pair>),
 }
 
 /// One SAGC layer with the pre-activation of its input.
@@ -83,6 +88,8 @@ impl Layer {
                     Kernels::Bf16(k) => {
                         Kernels::Bf16(Aligned::from_slice(&narrow::padded_kernels(k, n, fout)))
                     }
+                    // Built here in the standard order; pair order comes later, 16 → 16 only.
+                    Kernels::Bf16Pairs(_) => unreachable!("pair order before `lay_out_for`"),
                 }
             });
         #[cfg(not(target_arch = "x86_64"))]
@@ -107,6 +114,8 @@ impl Layer {
         let k = match &self.kernels {
             Kernels::F32(w) => w.len() * 4,
             Kernels::Bf16(w) => w.len() * 2,
+            #[cfg(target_arch = "x86_64")]
+            Kernels::Bf16Pairs(w) => w.len() * 2,
         };
         k + self.bias.len() * 4
     }
@@ -129,10 +138,28 @@ impl Layer {
             && self.topology.graph().is_some()
             && next.fin == 16
             && next.fout == 16
-            && matches!(
-                (&self.kernels, &next.kernels),
-                (Kernels::F32(_), Kernels::F32(_)) | (Kernels::Bf16(_), Kernels::Bf16(_))
-            )
+            // Both f32, or both bf16 (in either order of the kernels' rows).
+            && matches!(self.kernels, Kernels::F32(_)) == matches!(next.kernels, Kernels::F32(_))
+    }
+
+    /// Stores the 16 → 16 bf16 kernels in the order the kernels of `isa` read: pair order
+    /// for AVX2 (not AVX-512, whose kernels widen the standard order, nor the portable loops).
+    pub(super) fn lay_out_for(&mut self, isa: Isa) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            let pairs = isa.level() == crate::IsaLevel::Avx2 && self.fin == 16 && self.fout == 16;
+            match (&self.kernels, pairs) {
+                (Kernels::Bf16(k), true) => {
+                    self.kernels = Kernels::Bf16Pairs(Aligned::from_slice(&avx2::pair_rows(k)));
+                }
+                (Kernels::Bf16Pairs(k), false) => {
+                    self.kernels = Kernels::Bf16(Aligned::from_slice(&avx2::unpair_rows(k)));
+                }
+                _ => {}
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = isa;
     }
 
     /// y (=, or += when `add`) SAGC(pre(x)) for `batch` samples, node-major: `x: [N, B, H]`,
@@ -170,6 +197,8 @@ impl Layer {
                         Kernels::Bf16(w) => {
                             narrow::output_layer(fo, t, x, w, p, &self.bias, h, y, add)
                         }
+                        // Narrow layers are never 16 → 16, so never in pair order.
+                        Kernels::Bf16Pairs(_) => unreachable!("a narrow layer in pair order"),
                     }
                 }
                 return false;
@@ -187,6 +216,13 @@ impl Layer {
                     Kernels::Bf16(w) => {
                         dispatch::product(isa, first, fi, fo, batch, x, &w[..], pre, chunk)
                     }
+                    // SAFETY: pair order exists only while the network runs at AVX2
+                    // (`lay_out_for`), which exists only where AVX2 and FMA were detected; the
+                    // layer is 16 → 16.
+                    #[cfg(target_arch = "x86_64")]
+                    Kernels::Bf16Pairs(w) => unsafe {
+                        avx2::product16(first, batch, x, &w[..], pre, chunk)
+                    },
                 }
             });
         }
@@ -233,6 +269,26 @@ impl Layer {
                         npre,
                         hc,
                     ),
+                    // SAFETY: as for the product above; the graph is a validated topology's.
+                    #[cfg(target_arch = "x86_64")]
+                    Kernels::Bf16Pairs(w) => unsafe {
+                        let next = avx2::Next {
+                            w: &w[..],
+                            pre: npre,
+                            h: hc,
+                        };
+                        avx2::mix16(
+                            first,
+                            batch,
+                            &self.topology,
+                            &self.bias,
+                            h,
+                            yc,
+                            add,
+                            store,
+                            Some(next),
+                        )
+                    },
                 },
             );
             return true;

@@ -203,6 +203,7 @@ impl PlainSagcn {
             #[cfg(target_arch = "x86_64")]
             amx: None,
         };
+        net.lay_out_kernels();
         net.build_tiles();
         Ok(net)
     }
@@ -222,8 +223,25 @@ impl PlainSagcn {
     /// default; AMX tiles run only at [`IsaLevel::Amx`] and [`Precision::Bf16Amx`]).
     pub fn with_isa(mut self, isa: Isa) -> Self {
         self.isa = isa;
+        self.lay_out_kernels();
         self.build_tiles();
         self
+    }
+
+    /// Every layer's kernels in the order the instruction set's kernels read.
+    fn lay_out_kernels(&mut self) {
+        let isa = self.isa;
+        let blocks = self
+            .before
+            .iter_mut()
+            .chain(self.after.iter_mut())
+            .flatten();
+        for l in blocks
+            .chain(self.dense.as_mut())
+            .chain([&mut self.first, &mut self.last])
+        {
+            l.lay_out_for(isa);
+        }
     }
 
     /// The AMX state where the instruction set and precision ask for it.
