@@ -234,41 +234,29 @@ impl Layer {
             let hn = &mut hn[..n * width];
             let work = (graph.nnz() / n.max(1) + 16) * width;
             let npre = nl.pre.as_ref();
-            rows2(
-                n,
-                width,
-                work,
-                &mut y[..n * width],
-                hn,
-                |first, yc, hc| match &nl.kernels {
-                    Kernels::F32(w) => dispatch::mix_product16(
-                        isa,
-                        first,
-                        batch,
-                        &self.topology,
-                        &self.bias,
-                        h,
-                        yc,
-                        add,
-                        store,
-                        &w[..],
-                        npre,
-                        hc,
-                    ),
-                    Kernels::Bf16(w) => dispatch::mix_product16(
-                        isa,
-                        first,
-                        batch,
-                        &self.topology,
-                        &self.bias,
-                        h,
-                        yc,
-                        add,
-                        store,
-                        &w[..],
-                        npre,
-                        hc,
-                    ),
+            rows2(n, width, work, &mut y[..n * width], hn, |first, yc, hc| {
+                // The fused pass for the next layer's kernels `w` (f32 or bf16).
+                macro_rules! fused {
+                    ($w:expr) => {
+                        dispatch::mix_product16(
+                            isa,
+                            first,
+                            batch,
+                            &self.topology,
+                            &self.bias,
+                            h,
+                            yc,
+                            add,
+                            store,
+                            $w,
+                            npre,
+                            hc,
+                        )
+                    };
+                }
+                match &nl.kernels {
+                    Kernels::F32(w) => fused!(&w[..]),
+                    Kernels::Bf16(w) => fused!(&w[..]),
                     // SAFETY: as for the product above; the graph is a validated topology's.
                     #[cfg(target_arch = "x86_64")]
                     Kernels::Bf16Pairs(w) => unsafe {
@@ -289,8 +277,8 @@ impl Layer {
                             Some(next),
                         )
                     },
-                },
-            );
+                }
+            });
             return true;
         }
         match self.topology.graph() {
