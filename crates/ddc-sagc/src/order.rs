@@ -23,7 +23,6 @@ use crate::SagcGraph;
 /// patches was measured ~4 % slower than a tube's ring order, which is exactly this order).
 pub fn locality_order(graph: &SagcGraph) -> Vec<u32> {
     let n = graph.num_nodes();
-    let all = vec![0u32; n];
     let mut bfs = Bfs::new(n);
     let mut order = Vec::with_capacity(n);
     let mut placed = vec![false; n];
@@ -32,10 +31,9 @@ pub fn locality_order(graph: &SagcGraph) -> Vec<u32> {
             continue;
         }
         // The part of s, searched from its far end.
-        let part = bfs.component(graph, &all, s);
-        let far = *part.last().unwrap_or(&s);
-        let far = *bfs.component(graph, &all, far).last().unwrap_or(&far);
-        for &v in bfs.component(graph, &all, far) {
+        let far = *bfs.component(graph, s).last().unwrap_or(&s);
+        let far = *bfs.component(graph, far).last().unwrap_or(&far);
+        for &v in bfs.component(graph, far) {
             placed[v as usize] = true;
             order.push(v);
         }
@@ -43,7 +41,7 @@ pub fn locality_order(graph: &SagcGraph) -> Vec<u32> {
     order
 }
 
-/// Breadth-first search restricted to one part, with its buffers kept between calls.
+/// Breadth-first search, with its buffers kept between calls.
 struct Bfs {
     seen: Vec<u32>,
     stamp: u32,
@@ -59,40 +57,20 @@ impl Bfs {
         }
     }
 
-    /// The nodes reachable from `start` in breadth-first order.
-    fn component(&mut self, graph: &SagcGraph, part: &[u32], start: u32) -> &[u32] {
-        self.order(graph, part, part[start as usize], start, &[])
-    }
-
-    /// Every node of `nodes` (the members of part `id`) in breadth-first order from `start`
-    /// over `graph`'s rows; nodes not reached follow in the order of `nodes`, each starting a
-    /// search of its own.
-    fn order(
-        &mut self,
-        graph: &SagcGraph,
-        part: &[u32],
-        id: u32,
-        start: u32,
-        nodes: &[u32],
-    ) -> &[u32] {
+    /// The nodes reachable from `start` over `graph`'s rows, in breadth-first order.
+    fn component(&mut self, graph: &SagcGraph, start: u32) -> &[u32] {
         self.stamp += 1;
         self.visit.clear();
+        self.seen[start as usize] = self.stamp;
+        self.visit.push(start);
         let mut head = 0;
-        for s in std::iter::once(start).chain(nodes.iter().copied()) {
-            if self.seen[s as usize] == self.stamp {
-                continue;
-            }
-            self.seen[s as usize] = self.stamp;
-            self.visit.push(s);
-            while head < self.visit.len() {
-                let v = self.visit[head];
-                head += 1;
-                for &u in graph.row(v as usize).0 {
-                    let ui = u as usize;
-                    if part[ui] == id && self.seen[ui] != self.stamp {
-                        self.seen[ui] = self.stamp;
-                        self.visit.push(u);
-                    }
+        while head < self.visit.len() {
+            let v = self.visit[head];
+            head += 1;
+            for &u in graph.row(v as usize).0 {
+                if self.seen[u as usize] != self.stamp {
+                    self.seen[u as usize] = self.stamp;
+                    self.visit.push(u);
                 }
             }
         }

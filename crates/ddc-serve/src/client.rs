@@ -79,6 +79,12 @@ impl HttpClient {
         self.request("POST", path, &[("content-type", "application/json")], body)
     }
 
+    /// `POST path` with a JSON body, asking for the binary answer (`Accept:`
+    /// [`crate::api::BINARY`]).
+    pub fn post_json_for_binary(&mut self, path: &str, body: &[u8]) -> io::Result<HttpResponse> {
+        self.request("POST", path, &[("accept", crate::api::BINARY)], body)
+    }
+
     /// Sends one request and reads its answer. A connection the server had closed is
     /// reopened once.
     pub fn request(

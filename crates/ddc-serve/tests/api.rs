@@ -49,12 +49,7 @@ fn pose_answers_equal_the_runtime_in_json_and_binary() {
     assert!(d < 1e-6, "JSON positions differ at {i} by {d}");
 
     let r = c
-        .request(
-            "POST",
-            "/api/pose",
-            &[("accept", "application/octet-stream")],
-            body.as_bytes(),
-        )
+        .post_json_for_binary("/api/pose", body.as_bytes())
         .expect("binary pose");
     assert_eq!(r.status, 200);
     assert_eq!(r.header("content-type"), Some("application/octet-stream"));
@@ -69,12 +64,7 @@ fn motion_pose_uses_the_motion_window() {
     let mut c = HttpClient::new(server.addr(), TIMEOUT);
     let walk = ddc_runtime::synth::walk(common::WALK_FRAMES);
     let r = c
-        .request(
-            "POST",
-            "/api/pose",
-            &[("accept", "application/octet-stream")],
-            br#"{"motion": "walk", "frame": 10}"#,
-        )
+        .post_json_for_binary("/api/pose", br#"{"motion": "walk", "frame": 10}"#)
         .expect("pose");
     assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
     let got = f32s_le(&r.body);
@@ -445,12 +435,7 @@ fn a_bundle_is_served_without_motions_and_poses_as_its_runtime() {
     let dofs: Vec<f32> = ddc_runtime::synth::walk(5)[4].clone();
     let body = serde_json::json!({ "dofs": dofs }).to_string();
     let r = c
-        .request(
-            "POST",
-            "/api/pose",
-            &[("accept", "application/octet-stream")],
-            body.as_bytes(),
-        )
+        .post_json_for_binary("/api/pose", body.as_bytes())
         .unwrap();
     assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
     let mut rt = bundle.runtime().unwrap();

@@ -11,8 +11,8 @@
 //! and, for it, the widest field of view at which the actor stays inside every image (with a
 //! margin of [`MARGIN`] of the image) and at least [`MIN_HEIGHT_FRACTION`] of its height. When
 //! no dome of this shape does both (a wide performance of a small actor seen from the high
-//! rings), the one that keeps the actor inside every image with the largest smallest height
-//! is used and [`Framing::min_height_fraction`] says how tall the actor is; a performance no
+//! rings), the nearest dome that keeps the actor inside every image at nearly the largest
+//! smallest height is used and [`Framing::min_height_fraction`] says how tall the actor is; a performance no
 //! dome keeps inside every image is an error that says how close the best one came, never a
 //! capture filmed blind.
 
@@ -73,6 +73,21 @@ pub fn framing_of(cams: &[Camera], frames: &[&[Vec3]], stride: usize) -> (f32, u
     (if min_h.is_finite() { min_h } else { 0.0 }, outside)
 }
 
+impl Framing {
+    /// How `cams`, aimed at `centre` with the field of view `fov`, frame the actor: smallest
+    /// height `h`, `outside` views × frames cut; the radius is the cameras' mean distance.
+    fn of(cams: &[Camera], centre: Vec3, fov: f32, refitted: bool, h: f32, outside: usize) -> Self {
+        Framing {
+            centre,
+            radius: mean_distance(cams, centre),
+            fov,
+            refitted,
+            min_height_fraction: h,
+            outside,
+        }
+    }
+}
+
 /// The bounding box of the actor over all `frames`.
 fn bounds(frames: &[&[Vec3]]) -> Option<Aabb> {
     frames
@@ -117,15 +132,7 @@ pub fn framed_dome(
         }
     }
     if (h >= MIN_HEIGHT_FRACTION && out == 0) || !fit {
-        let radius = mean_distance(&cams, fixed);
-        let framing = Framing {
-            centre: fixed,
-            radius,
-            fov: 40f32.to_radians(),
-            refitted: false,
-            min_height_fraction: h,
-            outside: out,
-        };
+        let framing = Framing::of(&cams, fixed, 40f32.to_radians(), false, h, out);
         return Ok((cams, held, framing));
     }
     let centre = performance_centre(frames);
@@ -170,15 +177,7 @@ pub fn framed_dome(
             best = Some((h, out, scale, lo));
         }
         if out == 0 && h >= MIN_HEIGHT_FRACTION {
-            let radius = mean_distance(&cams, centre);
-            let framing = Framing {
-                centre,
-                radius,
-                fov: lo,
-                refitted: true,
-                min_height_fraction: h,
-                outside: 0,
-            };
+            let framing = Framing::of(&cams, centre, lo, true, h, 0);
             return Ok((cams, held, framing));
         }
     }
@@ -218,15 +217,7 @@ pub fn framed_dome(
             let (cams, held) = dome_at(count, test, size, seed, centre, scale, fov * widen);
             let (h, out) = framing_of(&cams, frames, stride);
             if out == 0 {
-                let radius = mean_distance(&cams, centre);
-                let framing = Framing {
-                    centre,
-                    radius,
-                    fov: fov * widen,
-                    refitted: true,
-                    min_height_fraction: h,
-                    outside: 0,
-                };
+                let framing = Framing::of(&cams, centre, fov * widen, true, h, 0);
                 return Ok((cams, held, framing));
             }
         }

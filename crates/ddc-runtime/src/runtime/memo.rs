@@ -4,8 +4,7 @@
 //! A window of F + 1 frames shares F of them with the window of the next frame. Posing a raw
 //! frame (`ddc_motion::posed`) is a function of its DOFs alone, so a frame whose DOFs equal a
 //! remembered one's (bit for bit) re-uses that posing, and the result is the same whatever
-//! was evaluated before: a frame costs one FK pass and skinning of one pose instead of F + 1
-//! (on a 2-core AVX2 machine at paper scale the inputs of a frame took ~0.35 ms of ~6).
+//! was evaluated before: a frame costs one FK pass and skinning of one pose instead of F + 1.
 
 use ddc_character::Character;
 use ddc_motion::{MotionInputs, PosedFrame};

@@ -96,11 +96,8 @@ pub struct GeometryRuntime {
     /// Raw frames posed once for the windows of a batch (`[capacity + F]`); empty where the
     /// inputs cannot re-use posed frames.
     posed: Vec<PosedFrame>,
-    /// Streaming: the last F + 1 pushed frames, posed (a ring).
-    ring: Vec<PosedFrame>,
-    /// Frames pushed since the last reset (the ring's write position).
-    pushed: usize,
-    /// [`Self::frame`]: recent raw frames, posed (empty where the inputs cannot re-use them).
+    /// Recent raw frames, posed, for [`Self::frame`] and [`Self::push`] (empty where the inputs
+    /// cannot re-use them).
     memo: PosedMemo,
     egnet: PlainSagcn,
     deltanet: Option<PlainSagcn>,
@@ -191,8 +188,6 @@ impl GeometryRuntime {
                 pose: PoseBuffers::new(&character),
             }],
             posed: reusable(&inputs, &character, 1 + f),
-            ring: reusable(&inputs, &character, 1 + f),
-            pushed: 0,
             memo,
             inputs,
             egnet: eg,
@@ -212,37 +207,21 @@ impl GeometryRuntime {
     /// is skinned once and re-used by the next F windows (`ddc_motion::posed`).
     pub fn push(&mut self, dofs: &[f32]) -> Result<&[Vec3]> {
         self.ws.push(dofs)?;
-        let frames = self.ring.len();
-        if frames == 0 || frames > MAX_WINDOW {
-            return self.evaluate();
-        }
-        let t0 = Instant::now();
-        self.inputs
-            .pose_frame_into(&self.character, dofs, &mut self.ring[self.pushed % frames])?;
-        self.pushed += 1;
-        // Window row f holds push max(pushed − frames + f, 0): the first push pads the window.
-        let mut rows = [&self.ring[0]; MAX_WINDOW];
-        for (f, row) in rows[..frames].iter_mut().enumerate() {
-            let i = (self.pushed + f).saturating_sub(frames);
-            *row = &self.ring[i % frames];
-        }
-        self.inputs.geometry_from_posed_into(
-            &self.character,
-            &mut self.ws,
-            &rows[..frames],
-            &mut self.eg_in,
-            &mut self.delta_in,
-        )?;
-        self.evaluate_networks(t0)
+        self.evaluate_window()
     }
 
     /// Offline: evaluates frame `t` of `frames: [T][≤ D]` (window with first-frame padding).
     pub fn frame(&mut self, frames: &[Vec<f32>], t: usize) -> Result<&[Vec3]> {
         self.ws.raw.fill(frames, t)?;
+        self.evaluate_window()
+    }
+
+    /// The raw window in `ws.raw`, each of its frames posed once and re-used by the next
+    /// windows (`memo`) where the inputs allow it.
+    fn evaluate_window(&mut self) -> Result<&[Vec3]> {
         if self.memo.is_empty() {
             return self.evaluate();
         }
-        // Each raw frame of the window posed once, re-used by the next windows (`memo`).
         let t0 = Instant::now();
         let count = self.ws.raw.frame_count();
         let mut slots = [0usize; MAX_WINDOW];
@@ -268,7 +247,6 @@ impl GeometryRuntime {
     /// Empties the streaming window (the next push pads it again).
     pub fn reset(&mut self) {
         self.ws.raw.reset();
-        self.pushed = 0;
     }
 
     fn evaluate(&mut self) -> Result<&[Vec3]> {
@@ -302,11 +280,12 @@ impl GeometryRuntime {
                 Ok(t1.elapsed())
             },
             || -> Result<Duration> {
-                if let Some(d) = deltanet {
-                    let out = d.run(delta_in)?;
-                    for (row, v) in out.chunks_exact(3).zip(displacements) {
-                        *v = Vec3::new(row[0], row[1], row[2]);
-                    }
+                let Some(d) = deltanet else {
+                    return Ok(Duration::ZERO);
+                };
+                let out = d.run(delta_in)?;
+                for (row, v) in out.chunks_exact(3).zip(displacements) {
+                    *v = Vec3::new(row[0], row[1], row[2]);
                 }
                 Ok(t1.elapsed())
             },
@@ -322,11 +301,7 @@ impl GeometryRuntime {
         s.frames += 1;
         s.inputs += t1 - t0;
         s.egnet += eg_time;
-        s.deltanet += if self.deltanet.is_some() {
-            delta_time
-        } else {
-            Duration::ZERO
-        };
+        s.deltanet += delta_time;
         s.pose += t4 - t3;
         Ok(&self.vertices)
     }

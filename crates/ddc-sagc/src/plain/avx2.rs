@@ -479,20 +479,43 @@ unsafe fn mix_rows<const R: usize>(
             }
         }
         for (j, accj) in acc.iter().enumerate() {
-            for (half, [a0, a1]) in accj.iter().enumerate() {
-                let s = _mm256_add_ps(*a0, *a1);
-                let yp = y.add((j0 + j) * 16 + half * 8);
-                let o = if add {
-                    _mm256_add_ps(_mm256_add_ps(_mm256_loadu_ps(yp), bias[half]), s)
-                } else {
-                    _mm256_add_ps(bias[half], s)
-                };
-                if store {
-                    _mm256_storeu_ps(yp, o);
-                }
-                if let Some((pre, tp)) = next {
-                    _mm256_storeu_ps(tp.add(j * 16 + half * 8), pre.apply(o, half));
-                }
+            let next = next.map(|(pre, tp)| (pre, tp.add(j * 16)));
+            finish_row(accj, bias, y.add((j0 + j) * 16), add, store, next);
+        }
+    }
+}
+
+/// The end of one output row's neighbour sum: its two partial sums per half `acc[half]`
+/// added, plus the bias (and the old row at `y` when `add`), stored to `y` when `store`, and
+/// pre-activated for the next layer into `next` when given.
+///
+/// # Safety
+/// AVX2 and FMA; `y .. y + 16` readable (when `add`) and writable (when `store`), the next
+/// row's 16 values writable.
+#[inline(always)]
+unsafe fn finish_row(
+    acc: &[[__m256; 2]; 2],
+    bias: [__m256; 2],
+    y: *mut f32,
+    add: bool,
+    store: bool,
+    next: Option<(&Pre, *mut f32)>,
+) {
+    // SAFETY: the caller's contract.
+    unsafe {
+        for (half, [a0, a1]) in acc.iter().enumerate() {
+            let s = _mm256_add_ps(*a0, *a1);
+            let yp = y.add(half * 8);
+            let o = if add {
+                _mm256_add_ps(_mm256_add_ps(_mm256_loadu_ps(yp), bias[half]), s)
+            } else {
+                _mm256_add_ps(bias[half], s)
+            };
+            if store {
+                _mm256_storeu_ps(yp, o);
+            }
+            if let Some((pre, tp)) = next {
+                _mm256_storeu_ps(tp.add(half * 8), pre.apply(o, half));
             }
         }
     }
@@ -568,19 +591,8 @@ unsafe fn mix_node_pair(
             }
         }
         for (j, accj) in acc.iter().enumerate() {
-            for (half, [a0, a1]) in accj.iter().enumerate() {
-                let s = _mm256_add_ps(*a0, *a1);
-                let yp = y.add(j * 16 + half * 8);
-                let o = if add {
-                    _mm256_add_ps(_mm256_add_ps(_mm256_loadu_ps(yp), bias[j][half]), s)
-                } else {
-                    _mm256_add_ps(bias[j][half], s)
-                };
-                if store {
-                    _mm256_storeu_ps(yp, o);
-                }
-                _mm256_storeu_ps(next.add(j * 16 + half * 8), pre.apply(o, half));
-            }
+            let next = Some((pre, next.add(j * 16)));
+            finish_row(accj, bias[j], y.add(j * 16), add, store, next);
         }
     }
 }
