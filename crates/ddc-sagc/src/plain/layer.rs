@@ -30,6 +30,14 @@ pub(super) enum Kernels {
     Bf16Pairs(Aligned<avx2::Bf16Pair>),
 }
 
+/// A narrow output layer's kernels `[N, 16, P]`, padded to P = 4 or 8 outputs
+/// (`narrow::padded_kernels`), at the layer's precision.
+#[cfg(target_arch = "x86_64")]
+enum Narrow {
+    F32(Aligned<f32>),
+    Bf16(Aligned<Bf16>),
+}
+
 /// One SAGC layer with the pre-activation of its input.
 pub(super) struct Layer {
     pub(super) fin: usize,
@@ -43,7 +51,8 @@ pub(super) struct Layer {
     pub(super) tiles: Option<Vec<u16>>,
     /// The kernels padded to 4 or 8 outputs (`narrow`), for one frame through a 16 → H'
     /// (H' ≤ 8) sparse output layer on AVX2 and above.
-    narrow: Option<Kernels>,
+    #[cfg(target_arch = "x86_64")]
+    narrow: Option<Narrow>,
 }
 
 impl Layer {
@@ -81,19 +90,16 @@ impl Layer {
         let narrow = (fin == 16 && narrow::lanes(fout).is_some() && topology.graph().is_some())
             .then(|| {
                 let n = topology.num_nodes();
-                match &kernels {
-                    Kernels::F32(k) => {
-                        Kernels::F32(Aligned::from_slice(&narrow::padded_kernels(k, n, fout)))
+                match precision {
+                    Precision::F32 => Narrow::F32(Aligned::from_slice(&narrow::padded_kernels(
+                        &w.kernels, n, fout,
+                    ))),
+                    Precision::Bf16 | Precision::Bf16Amx => {
+                        let b: Vec<Bf16> = bits().into_iter().map(Bf16).collect();
+                        Narrow::Bf16(Aligned::from_slice(&narrow::padded_kernels(&b, n, fout)))
                     }
-                    Kernels::Bf16(k) => {
-                        Kernels::Bf16(Aligned::from_slice(&narrow::padded_kernels(k, n, fout)))
-                    }
-                    // Built here in the standard order; pair order comes later, 16 → 16 only.
-                    Kernels::Bf16Pairs(_) => unreachable!("pair order before `lay_out_for`"),
                 }
             });
-        #[cfg(not(target_arch = "x86_64"))]
-        let narrow = None;
         Self {
             fin,
             fout,
@@ -102,6 +108,7 @@ impl Layer {
             topology,
             pre,
             tiles,
+            #[cfg(target_arch = "x86_64")]
             narrow,
         }
     }
@@ -191,14 +198,12 @@ impl Layer {
                 // for those).
                 unsafe {
                     match k {
-                        Kernels::F32(w) => {
+                        Narrow::F32(w) => {
                             narrow::output_layer(fo, t, x, w, p, &self.bias, h, y, add)
                         }
-                        Kernels::Bf16(w) => {
+                        Narrow::Bf16(w) => {
                             narrow::output_layer(fo, t, x, w, p, &self.bias, h, y, add)
                         }
-                        // Narrow layers are never 16 → 16, so never in pair order.
-                        Kernels::Bf16Pairs(_) => unreachable!("a narrow layer in pair order"),
                     }
                 }
                 return false;
