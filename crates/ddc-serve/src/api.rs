@@ -108,6 +108,8 @@ pub struct AppState {
     pub mesh_json: Bytes,
     /// Turns true when the server shuts down (ends the streams).
     pub shutdown: watch::Receiver<bool>,
+    /// The streams still playing (a shutdown waits for their close frames).
+    pub streams: Arc<crate::stream::Streams>,
 }
 
 impl AppState {
@@ -119,6 +121,7 @@ impl AppState {
             mesh_json: mesh_json(model).into(),
             pool,
             shutdown,
+            streams: Arc::default(),
         }
     }
 

@@ -59,7 +59,7 @@ async fn bind(addr: SocketAddr) -> Result<TcpListener> {
 }
 
 /// Serves the model of `pool` on `listener` until `shutdown` resolves, then lets the open
-/// requests finish (streams end at once).
+/// requests finish; each open stream ends at once with its close frame (waited for up to 5 s).
 pub async fn serve(
     pool: Arc<RuntimePool>,
     listener: TcpListener,
@@ -67,7 +67,9 @@ pub async fn serve(
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) -> Result<()> {
     let (stop_tx, stop_rx) = watch::channel(false);
-    let app = router(AppState::new(pool, stop_rx.clone()), options.body_limit);
+    let state = AppState::new(pool, stop_rx.clone());
+    let streams = Arc::clone(&state.streams);
+    let app = router(state, options.body_limit);
     let mut stopped = stop_rx;
     let signal = async move {
         tokio::select! {
@@ -76,13 +78,17 @@ pub async fn serve(
         }
         let _ = stop_tx.send(true);
     };
-    axum::serve(listener, app)
+    let served = axum::serve(listener, app)
         .with_graceful_shutdown(signal)
         .await
         .map_err(|source| ServeError::Io {
             what: "serving".into(),
             source,
-        })
+        });
+    // The upgraded WebSockets are not the graceful shutdown's to wait for: each sees the
+    // stop signal and sends its close frame.
+    streams.wait_idle(std::time::Duration::from_secs(5)).await;
+    served
 }
 
 fn tokio_runtime(threads: usize) -> Result<tokio::runtime::Runtime> {

@@ -97,9 +97,14 @@ pub async fn handler(
             return ApiError::bad_request(format!("not a WebSocket request: {e}")).into_response()
         }
     };
+    // Counted from here, so that a shutdown waits for the stream to send its close frame.
+    let open = s.streams.enter();
     ws.max_message_size(MAX_CLIENT_MESSAGE)
         .max_frame_size(MAX_CLIENT_MESSAGE)
-        .on_upgrade(move |socket| play(s, plan, socket))
+        .on_upgrade(move |socket| async move {
+            play(s, plan, socket).await;
+            drop(open);
+        })
 }
 
 /// What the client did while a frame was being prepared.
@@ -211,4 +216,53 @@ fn close(code: u16, reason: &str) -> Message {
         code,
         reason: reason.into(),
     }))
+}
+
+/// The streams still playing: a WebSocket outlives the request that upgraded it, so the
+/// server's graceful shutdown does not wait for it; [`Streams::wait_idle`] does, so that each
+/// stream ends with its close frame rather than a reset connection.
+#[derive(Default)]
+pub struct Streams {
+    open: std::sync::atomic::AtomicUsize,
+    idle: tokio::sync::Notify,
+}
+
+/// One open stream of [`Streams`] (counted until dropped).
+pub struct OpenStream(std::sync::Arc<Streams>);
+
+impl Streams {
+    /// Counts one more open stream.
+    pub fn enter(self: &std::sync::Arc<Self>) -> OpenStream {
+        self.open.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+        OpenStream(std::sync::Arc::clone(self))
+    }
+
+    /// Waits until no stream is open, or `limit`.
+    pub async fn wait_idle(&self, limit: Duration) {
+        let idle = async {
+            loop {
+                let notified = self.idle.notified();
+                tokio::pin!(notified);
+                notified.as_mut().enable();
+                if self.open.load(std::sync::atomic::Ordering::SeqCst) == 0 {
+                    return;
+                }
+                notified.await;
+            }
+        };
+        let _ = tokio::time::timeout(limit, idle).await;
+    }
+}
+
+impl Drop for OpenStream {
+    fn drop(&mut self) {
+        if self
+            .0
+            .open
+            .fetch_sub(1, std::sync::atomic::Ordering::SeqCst)
+            == 1
+        {
+            self.0.idle.notify_waiters();
+        }
+    }
 }

@@ -307,6 +307,31 @@ fn stream_sends_consecutive_frames_with_their_windows() {
     assert!(secs >= 0.17, "10 frames at 50 fps in {secs:.3} s");
 }
 
+/// Regression (`shutdown_ends_an_endless_stream` failed about one run in ten with "Connection
+/// reset without closing handshake"): the graceful shutdown did not wait for upgraded
+/// WebSockets, so the runtime could drop a stream before it sent its close frame. Several
+/// streams, shut down several times, each end with a close frame.
+#[test]
+fn regression_a_shutdown_sends_every_stream_its_close_frame() {
+    for round in 0..6 {
+        let (_model, server) = common::start();
+        let addr = server.addr();
+        let readers: Vec<_> = (0..3)
+            .map(|_| {
+                std::thread::spawn(move || {
+                    stream_frames(addr, "/api/stream?motion=walk", usize::MAX, TIMEOUT)
+                })
+            })
+            .collect();
+        std::thread::sleep(Duration::from_millis(150));
+        server.shutdown().expect("shutdown");
+        for r in readers {
+            let stats = r.join().expect("reader thread");
+            assert!(stats.is_ok(), "round {round}: {:?}", stats.err());
+        }
+    }
+}
+
 #[test]
 fn shutdown_ends_an_endless_stream() {
     let (_model, server) = common::start();
